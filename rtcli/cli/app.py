@@ -1,0 +1,49 @@
+"""The `rtcli` command line: one typer app, one thin module per command.
+
+Heavy modules (scipy, mcap, matplotlib) are imported inside the commands that use them,
+so that `rtcli --help` starts fast.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from rtcli import __version__
+
+
+app = typer.Typer(
+    name="rtcli",
+    help=(
+        "Teach-and-replay and adaptive control of a rotation-translation robot, in simulation.\n\n"
+        "Example: rtcli replay -o run.mcap  (the paper's four-wave path on the default robot)"
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"rtcli {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """rtcli: teach, replay, adapt, report."""
+
+
+
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app(prog_name="rtcli")
+    sys.exit(0)

@@ -1,0 +1,48 @@
+"""How the CLI turns an `RtcliError` into `Error: …` on stderr and an exit code."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import ParamSpec, TypeVar
+
+import typer
+
+from rtcli.core.errors import RtcliError
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def print_error(error: RtcliError) -> None:
+    """Print `Error: message` and the hint (if any) to stderr."""
+    typer.echo(f"Error: {error.message}", err=True)
+    if error.hint:
+        typer.echo(f"Hint: {error.hint}", err=True)
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """Map RtcliError to its exit code and KeyboardInterrupt to 130, without a traceback."""
+    try:
+        yield
+    except RtcliError as error:
+        print_error(error)
+        raise typer.Exit(error.exit_code) from None
+    except KeyboardInterrupt:
+        typer.echo("Interrupted.", err=True)
+        sys.stderr.flush()
+        raise typer.Exit(130) from None
+
+
+def handles_errors(command: Callable[P, R]) -> Callable[P, R]:
+    """Decorator form of `user_errors` for typer commands."""
+    import functools
+
+    @functools.wraps(command)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
+        with user_errors():
+            return command(*args, **kwargs)
+
+    return wrapper

@@ -1,0 +1,1 @@
+"""Numbers only: profile types, mechanics, trajectories, control, statistics. No files, no printing."""

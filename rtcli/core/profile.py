@@ -1,0 +1,296 @@
+"""The robot profile: one frozen description of the robot and its controller.
+
+Every field is SI. `profiles/rt-robot.yaml` fills these types for the robot of the
+paper, each value with its unit and its source in a comment. The lumped-parameter
+models (`rtcli.core.robot_model`) are built from nothing but this description.
+
+Cross-field checks that the per-field bounds cannot express live in `profile_problems`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from rtcli.core.quantity import NON_NEGATIVE, Bounds, quantity
+
+FRACTION = Bounds(gt=0.0, lt=1.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DCMotor:
+    """A permanent-magnet DC motor with its amplifier: `L di/dt = u - R i - Ke w`, `tau = Kt i`."""
+
+    resistance: float = quantity("ohm")
+    inductance: float = quantity("H")
+    torque_constant: float = quantity("N m/A")
+    emf_constant: float = quantity("V s/rad")
+    rotor_inertia: float = quantity("kg m^2")
+    viscous_friction: float = quantity("N m s/rad", NON_NEGATIVE)
+    coulomb_friction: float = quantity("N m", NON_NEGATIVE)
+    voltage_limit: float = quantity("V")
+    encoder_resolution: float = quantity("rad")
+    tacho_noise: float = quantity("rad/s", NON_NEGATIVE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GearStage:
+    """One stage of the turntable's gear train: speed ratio in/out, mesh stiffness and damping
+    referred to the stage's output shaft, and the inertia of that output shaft with its wheels."""
+
+    ratio: float = quantity("1", Bounds(ge=1.0))
+    stiffness: float = quantity("N m/rad")
+    damping: float = quantity("N m s/rad", NON_NEGATIVE)
+    output_inertia: float = quantity("kg m^2")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RotationAxis:
+    """Motor, coupling, four-stage gear train, turntable (paper §2.2).
+
+    Chain: motor φ0 -(coupling)- pinion φ1 -(stage 1)- φ3 -(stage 2)- φ5 -(stage 3)- φ7
+    -(stage 4)- turntable γ. The output inertia of the last stage is the turntable's own
+    inertia with everything fixed on it; the arm's moving part and the payload add J2(x).
+    """
+
+    motor: DCMotor
+    coupling_stiffness: float = quantity("N m/rad")
+    coupling_damping: float = quantity("N m s/rad", NON_NEGATIVE)
+    pinion_inertia: float = quantity("kg m^2")
+    stages: tuple[GearStage, ...]
+    table_viscous_friction: float = quantity("N m s/rad", NON_NEGATIVE, default=0.0)
+    table_coulomb_friction: float = quantity("N m", NON_NEGATIVE, default=0.0)
+    encoder_resolution: float = quantity("rad", default=1e-5)
+    angle_min: float = quantity("rad", Bounds(), default=-math.pi)
+    angle_max: float = quantity("rad", Bounds(), default=math.pi)
+    velocity_limit: float = quantity("rad/s", default=math.pi / 2)
+    acceleration_limit: float = quantity("rad/s^2", default=math.pi / 2)
+
+    @property
+    def gear_ratio(self) -> float:
+        """i^R: motor speed over turntable speed."""
+        return float(np.prod([s.ratio for s in self.stages]))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Spindle:
+    """Ball-screw spindle with a preloaded nut (paper §2.1).
+
+    The locating (axial) bearing and the motor sit at the outer end of the arm module,
+    at `locating_bearing_x`; the length of spindle loaded in tension/compression and
+    torsion between that bearing and the nut is `locating_bearing_x - x`.
+    """
+
+    lead: float = quantity("m/rev")
+    inertia: float = quantity("kg m^2")
+    root_diameter: float = quantity("m")
+    young_modulus: float = quantity("Pa")
+    shear_modulus: float = quantity("Pa")
+    bearing_stiffness: float = quantity("N/m")
+    nut_stiffness: float = quantity("N/m")
+    locating_bearing_x: float = quantity("m", Bounds())
+    damping_ratio: float = quantity("1", FRACTION)
+
+    @property
+    def ratio(self) -> float:
+        """i^T: spindle rotation per carriage travel, rad/m."""
+        return 2.0 * math.pi / self.lead
+
+
+@dataclass(frozen=True, kw_only=True)
+class TranslationAxis:
+    """Motor with tacho and encoder, coupling, spindle, nut, carriage (paper §2.1).
+
+    Chain: motor ψ0 -(shaft)- tacho/coupling hub ψ1 -(coupling)- spindle ψ2 -(screw)-
+    nut s1 -(nut mounting)- carriage x. The carriage carries the arm's moving mass and
+    the payload.
+    """
+
+    motor: DCMotor
+    tacho_inertia: float = quantity("kg m^2")
+    shaft_stiffness: float = quantity("N m/rad")
+    shaft_damping: float = quantity("N m s/rad", NON_NEGATIVE)
+    coupling_stiffness: float = quantity("N m/rad")
+    coupling_damping: float = quantity("N m s/rad", NON_NEGATIVE)
+    spindle: Spindle
+    nut_mass: float = quantity("kg")
+    mounting_stiffness: float = quantity("N/m")
+    mounting_damping: float = quantity("N s/m", NON_NEGATIVE)
+    guide_viscous_friction: float = quantity("N s/m", NON_NEGATIVE)
+    guide_coulomb_friction: float = quantity("N", NON_NEGATIVE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Arm:
+    """Geometry and limits of the linear arm on the turntable (paper Table 1).
+
+    Radii are measured from the turntable's axis; x is the carriage position, whose zero
+    is mid-stroke in the paper's sense (x from -0.270 to +0.365 m).
+    """
+
+    moving_mass: float = quantity("kg")
+    moving_com_offset: float = quantity("m", Bounds())
+    moving_inertia: float = quantity("kg m^2", NON_NEGATIVE)
+    tip_offset: float = quantity("m", Bounds())
+    stroke_min: float = quantity("m", Bounds())
+    stroke_max: float = quantity("m", Bounds())
+    encoder_length: float = quantity("m")
+    encoder_resolution: float = quantity("m")
+    velocity_limit: float = quantity("m/s")
+    acceleration_limit: float = quantity("m/s^2")
+    max_load: float = quantity("kg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PDGains:
+    """Feedback gains of eq. 8, in volts per unit error: rows act on the rotation motor
+    (errors of φm and φ) and on the arm motor (error of x)."""
+
+    kp_rotation_motor: float = quantity("V/rad", NON_NEGATIVE)
+    kp_turntable: float = quantity("V/rad", NON_NEGATIVE)
+    kp_arm: float = quantity("V/m", NON_NEGATIVE)
+    kd_rotation_motor: float = quantity("V s/rad", NON_NEGATIVE)
+    kd_turntable: float = quantity("V s/rad", NON_NEGATIVE)
+    kd_arm: float = quantity("V s/m", NON_NEGATIVE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AxisReference:
+    """Reference model of one DOF's error: ë + 2ξω ė + ω² e = 0 (eq. 20)."""
+
+    damping: float = quantity("1")
+    frequency: float = quantity("rad/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceModel:
+    """Decoupled reference models of the three control DOFs."""
+
+    rotation_motor: AxisReference
+    turntable: AxisReference
+    arm: AxisReference
+
+
+@dataclass(frozen=True, kw_only=True)
+class AdaptationGains:
+    """Positive adaptation gains of eq. 24, one per adapted parameter (δ for F, β for C,
+    γ for B, λ for A, α for Kp, α1 for Kd). A zero gain freezes its parameter."""
+
+    A_R: float = quantity("", NON_NEGATIVE)
+    A_T: float = quantity("", NON_NEGATIVE)
+    B1_R: float = quantity("", NON_NEGATIVE)
+    B2_R: float = quantity("", NON_NEGATIVE)
+    B1_T: float = quantity("", NON_NEGATIVE)
+    B2_T: float = quantity("", NON_NEGATIVE)
+    C1_R: float = quantity("", NON_NEGATIVE)
+    C2_R: float = quantity("", NON_NEGATIVE)
+    C_T: float = quantity("", NON_NEGATIVE)
+    F_R: float = quantity("", NON_NEGATIVE)
+    F_T: float = quantity("", NON_NEGATIVE)
+    Kp_rotation_motor: float = quantity("", NON_NEGATIVE)
+    Kp_turntable: float = quantity("", NON_NEGATIVE)
+    Kp_arm: float = quantity("", NON_NEGATIVE)
+    Kd_rotation_motor: float = quantity("", NON_NEGATIVE)
+    Kd_turntable: float = quantity("", NON_NEGATIVE)
+    Kd_arm: float = quantity("", NON_NEGATIVE)
+
+    def as_array(self) -> np.ndarray:
+        """The 17 gains in the order of `rtcli.core.seraji.PARAMETER_NAMES`."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Adaptation:
+    """Settings of the adaptive loop (paper §3.2–3.3)."""
+
+    reference: ReferenceModel
+    lyapunov_q: tuple[tuple[float, ...], ...]
+    gains: AdaptationGains
+    update_every: int = 1
+    scale: float = quantity("1", default=1.0)
+    proportional_ratio: float = quantity("s", NON_NEGATIVE, default=0.0)
+    leakage: float = quantity("1/s", NON_NEGATIVE, default=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Controller:
+    """The controller board: sample time, PD gains, adaptation settings."""
+
+    sample_time: float = quantity("s")
+    pd: PDGains
+    adaptation: Adaptation
+
+
+@dataclass(frozen=True, kw_only=True)
+class Profile:
+    """One robot with one controller configuration."""
+
+    name: str
+    rotation: RotationAxis
+    translation: TranslationAxis
+    arm: Arm
+    controller: Controller
+
+
+def profile_problems(profile: Profile) -> list[tuple[str, str]]:
+    """Cross-field problems as (key path, message); empty when the profile is consistent."""
+    problems: list[tuple[str, str]] = []
+    arm = profile.arm
+    if arm.stroke_min >= arm.stroke_max:
+        problems.append(
+            ("arm.stroke_min", f"{arm.stroke_min:g} must be below arm.stroke_max {arm.stroke_max:g}")
+        )
+    stroke = arm.stroke_max - arm.stroke_min
+    if stroke > arm.encoder_length:
+        problems.append(
+            (
+                "arm.stroke_max",
+                f"stroke {stroke:g} m is longer than the encoder (arm.encoder_length "
+                f"{arm.encoder_length:g} m)",
+            )
+        )
+    spindle = profile.translation.spindle
+    if spindle.locating_bearing_x <= arm.stroke_max:
+        problems.append(
+            (
+                "translation.spindle.locating_bearing_x",
+                f"{spindle.locating_bearing_x:g} m must lie beyond the stroke end "
+                f"arm.stroke_max {arm.stroke_max:g} m",
+            )
+        )
+    if len(profile.rotation.stages) != 4:
+        problems.append(
+            (
+                "rotation.stages",
+                f"the paper's gear train has 4 stages, got {len(profile.rotation.stages)}",
+            )
+        )
+    rot = profile.rotation
+    if rot.angle_min >= rot.angle_max:
+        problems.append(("rotation.angle_min", f"{rot.angle_min:g} must be below angle_max"))
+    adaptation = profile.controller.adaptation
+    q = np.array(adaptation.lyapunov_q, dtype=float)
+    if q.shape != (6, 6):
+        problems.append(
+            ("controller.adaptation.lyapunov_q", f"must be a 6x6 matrix, got shape {q.shape}")
+        )
+    elif not np.allclose(q, q.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(q).max()))):
+        problems.append(("controller.adaptation.lyapunov_q", "must be symmetric"))
+    elif float(np.linalg.eigvalsh(q).min()) <= 0.0:
+        problems.append(
+            (
+                "controller.adaptation.lyapunov_q",
+                f"must be positive definite (smallest eigenvalue "
+                f"{float(np.linalg.eigvalsh(q).min()):.3g})",
+            )
+        )
+    if adaptation.update_every < 1:
+        problems.append(
+            (
+                "controller.adaptation.update_every",
+                f"{adaptation.update_every} must be an integer >= 1",
+            )
+        )
+    return problems

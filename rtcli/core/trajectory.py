@@ -1,0 +1,40 @@
+"""A sampled joint-space path of the robot's two axes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+JOINT_NAMES: tuple[str, str] = ("turntable", "arm")
+"""Axis names in files and JSON: turntable φ (rad), arm x (m)."""
+
+CONTROL_DOF_NAMES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")
+"""The control model's DOFs q = [φm, φ, x] (rad, rad, m)."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Desired path sampled at times `t`.
+
+    t: (N,) s, strictly increasing, t[0] = 0.
+    q, dq, ddq: (N, 2) positions, velocities, accelerations of [turntable (rad), arm (m)].
+    segments: (S, 2) start and end time of each wave segment, s (for per-wave statistics).
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    ddq: NDArray[np.float64]
+    segments: NDArray[np.float64]
+
+    @property
+    def duration(self) -> float:
+        """Length of the path, s."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def samples(self) -> int:
+        """Number of samples N."""
+        return int(self.t.shape[0])

@@ -1,0 +1,53 @@
+"""Robot profiles: YAML in, `rtcli.core.profile.Profile` out."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.profile import Profile, profile_problems
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml
+
+DEFAULT_PROFILE_NAME = "rt-robot.yaml"
+
+
+@dataclass(frozen=True)
+class LoadedProfile:
+    """A profile with the text it came from (to attach to outputs) and that text's digest."""
+
+    profile: Profile
+    source: str
+    text: str
+
+    @property
+    def digest(self) -> str:
+        """sha256 of the YAML text, 'sha256:<hex>'; identifies the profile in output metadata."""
+        return "sha256:" + hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+
+def default_profile_path() -> Path:
+    """The robot of the paper: shipped inside the wheel, or `profiles/` in a source checkout."""
+    packaged = resources.files("rtcli") / "data" / DEFAULT_PROFILE_NAME
+    if packaged.is_file():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parents[2] / "profiles" / DEFAULT_PROFILE_NAME
+
+
+def parse_profile(text: str, source: str) -> Profile:
+    """Validate profile YAML text; raises ProfileError listing every problem."""
+    return load_dataclass(Profile, parse_yaml(text, source), source, profile_problems)
+
+
+def load_profile(path: Path | None = None) -> LoadedProfile:
+    """Load and validate a profile file (the default profile when `path` is None)."""
+    path = default_profile_path() if path is None else path
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InvalidInputError(f"{path}: no such profile file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: cannot read: {exc}") from None
+    return LoadedProfile(parse_profile(text, str(path)), str(path), text)
