@@ -1,0 +1,138 @@
+# The modular rotation-translation robot of the paper ("Adaptive control of a modular
+# robot system"): a linear arm on a turntable, two 1 kW DC motors, loads up to 50 kg,
+# a 7 ms controller. SI units throughout; each value says where it comes from:
+#   [T1]/[T2]  the paper's Tables 1 and 2 (design specifications)
+#   [§x]       the paper's text
+#   [DS]       a data sheet of that class of part (1 kW disc-armature DC motors,
+#              16x20 ball screws, preloaded spur gears), not the paper's own figure
+#   [FIT]      derived so that the extended model's modes match the paper's
+#              eigenfrequencies (see tests/core/test_modal.py and `rtcli model modes`)
+#   [CTL]      a controller setting chosen for this simulation
+name: rt-robot
+
+rotation:
+  motor:                       # BBC MC 19P, 1 kW disc-armature DC motor [T2], values [DS]
+    resistance: 0.45           # ohm, armature
+    inductance: 0.0002         # H, disc armatures have almost no inductance
+    torque_constant: 0.30      # N m/A
+    emf_constant: 0.30         # V s/rad (= Kt in SI)
+    rotor_inertia: 0.0006      # kg m^2, rotor + tacho + encoder disc
+    viscous_friction: 0.0001   # N m s/rad, brushes and bearings (b1^R)
+    coulomb_friction: 0.04     # N m
+    voltage_limit: 120.0       # V, amplifier saturation
+    encoder_resolution: 0.00015707963267948966  # rad, 10000 lines x4 on the motor shaft
+    tacho_noise: 0.02          # rad/s RMS, tachogenerator ripple and noise
+  coupling_stiffness: 3000.0   # N m/rad, motor shaft + coupling to the first pinion [DS]
+  coupling_damping: 0.02       # N m s/rad
+  pinion_inertia: 0.00005      # kg m^2, first pinion phi1 [DS]
+  stages:                      # 4-stage preloaded spur-gear train [§2.2]; i^R = 200 so that
+                               # 3000 rpm at the motor give pi/2 rad/s at the table [T2]
+    - {ratio: 5.0, stiffness: 20000.0, damping: 0.17, output_inertia: 0.0004}   # phi1 -> phi3
+    - {ratio: 5.0, stiffness: 50000.0, damping: 0.6, output_inertia: 0.002}     # phi3 -> phi5
+    - {ratio: 4.0, stiffness: 100000.0, damping: 1.9, output_inertia: 0.01}     # phi5 -> phi7
+    - {ratio: 2.0, stiffness: 133100.0, damping: 100.0, output_inertia: 7.5}    # phi7 -> table
+      # last stage: mesh + table structure [FIT: 18.2 Hz at x = 0, no load];
+      # its output inertia is the turntable with everything fixed on it [DS]
+  table_viscous_friction: 2.0  # N m s/rad, table bearing (b2^R)
+  table_coulomb_friction: 3.0  # N m
+  encoder_resolution: 0.00001  # rad, Heidenhain LIDA 360 with x100 subdivision [T2, §2.2]
+  angle_min: -3.141592653589793  # rad, working range pi..2 pi [T2]
+  angle_max: 3.141592653589793
+  velocity_limit: 1.5707963267948966      # rad/s [T2]
+  acceleration_limit: 1.5707963267948966  # rad/s^2 [T2]
+
+translation:
+  motor:                       # Axem MC 19 PR 26, 1 kW disc-armature DC motor [T1], values [DS]
+    resistance: 0.45
+    inductance: 0.0002
+    torque_constant: 0.30
+    emf_constant: 0.30
+    rotor_inertia: 0.0006      # kg m^2, rotor + encoder
+    viscous_friction: 0.0001
+    coulomb_friction: 0.04
+    voltage_limit: 120.0
+    encoder_resolution: 0.00015707963267948966
+    tacho_noise: 0.02
+  tacho_inertia: 0.0001        # kg m^2, tachogenerator and coupling hub psi1 [DS]
+  shaft_stiffness: 5000.0      # N m/rad, motor to tacho
+  shaft_damping: 0.02
+  coupling_stiffness: 8000.0   # N m/rad, bellows coupling to the spindle
+  coupling_damping: 0.03
+  spindle:                     # ball screw with preloaded nut [§2.1]
+    lead: 0.02                 # m/rev: 1 m/s at 3000 rpm [T1]
+    inertia: 0.00016           # kg m^2
+    root_diameter: 0.01435     # m [FIT: 110..134 Hz over the stroke; a 16x20 screw]
+    young_modulus: 2.1e11      # Pa, steel
+    shear_modulus: 8.1e10      # Pa, steel
+    bearing_stiffness: 3.0e7   # N/m, axial locating bearing [DS]
+    nut_stiffness: 3.0e7       # N/m, preloaded ball nut [FIT]
+    locating_bearing_x: 0.445  # m: motor and locating bearing at the outer end, 80 mm beyond
+                               # the stroke, so the loaded spindle is shortest (stiffest) at
+                               # x = +0.365 (134 Hz) and longest at x = -0.270 (110 Hz)
+    damping_ratio: 0.03        # of critical, screw and nut
+  nut_mass: 1.0                # kg, nut s1
+  mounting_stiffness: 2.0e8    # N/m, nut to carriage
+  mounting_damping: 500.0      # N s/m
+  guide_viscous_friction: 40.0 # N s/m, linear guides (b^T)
+  guide_coulomb_friction: 20.0 # N
+
+arm:
+  moving_mass: 22.0            # kg, hollow-frame arm, carriage and force sensor moving with x
+  moving_com_offset: 0.05      # m, its centre of mass at radius x + 0.05
+  moving_inertia: 2.64         # kg m^2 about its own centre of mass (1.2 m beam)
+  tip_offset: 0.62             # m, the payload at radius x + 0.62 (0.35..0.985 m)
+  stroke_min: -0.270           # m [§2.4]
+  stroke_max: 0.365            # m [§2.4]
+  encoder_length: 1.020        # m, Heidenhain LS 513 [§2.1]
+  encoder_resolution: 0.00001  # m, 0.01 mm [T1]
+  velocity_limit: 1.0          # m/s [T1]
+  acceleration_limit: 5.0      # m/s^2 [T1]
+  max_load: 50.0               # kg [T1]
+
+controller:
+  sample_time: 0.007           # s, minimal sample time of the SBC 186/03 boards [§4.1]
+  pd:                          # eq. 8, volts per unit error [CTL]: chosen on the discrete
+                               # closed loop (7 ms, ZOH) of the simulation model over the
+                               # stroke and 0..50 kg; the turntable-angle feedback is kept
+                               # small, since it acts across the gear train's 18 Hz mode
+                               # (non-collocated) and destabilises it beyond ~500 V/rad
+    kp_rotation_motor: 10.0    # V/rad, motor-angle error
+    kp_turntable: 100.0        # V/rad, turntable-angle error
+    kp_arm: 1800.0             # V/m
+    kd_rotation_motor: 0.01    # V s/rad; the motors' back-EMF already damps strongly
+    kd_turntable: 0.2          # V s/rad
+    kd_arm: 5.0                # V s/m
+  adaptation:                  # MRAC after Seraji [§3.2-3.3, CTL]
+    reference:                 # eq. 20: e'' + 2 xi w e' + w^2 e = 0 per DOF
+      rotation_motor: {damping: 1.0, frequency: 30.0}   # -, rad/s
+      turntable: {damping: 1.0, frequency: 30.0}
+      arm: {damping: 1.0, frequency: 40.0}
+    lyapunov_q:                # Q of P D + D^T P = -Q (symmetric positive definite)
+      - [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      - [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+      - [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+      - [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+      - [0.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+      - [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    gains:                     # eq. 24, one per parameter; 0 freezes it
+      A_R: 0.0                 # lambda
+      A_T: 0.0
+      B1_R: 0.0                # gamma
+      B2_R: 0.0
+      B1_T: 0.0
+      B2_T: 0.0
+      C1_R: 0.0                # beta
+      C2_R: 0.0
+      C_T: 0.0
+      F_R: 0.0                 # delta
+      F_T: 0.0
+      Kp_rotation_motor: 0.0   # alpha
+      Kp_turntable: 0.0
+      Kp_arm: 0.0
+      Kd_rotation_motor: 0.0   # alpha1
+      Kd_turntable: 0.0
+      Kd_arm: 0.0
+    update_every: 1            # samples between parameter updates (the paper also tests 20)
+    scale: 1.0                 # all gains x scale (the paper also tests 1/20)
+    proportional_ratio: 0.0    # s, Seraji's proportional terms (0: off)
+    leakage: 0.0               # 1/s, sigma-modification (0: off)

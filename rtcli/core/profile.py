@@ -240,7 +240,10 @@ def profile_problems(profile: Profile) -> list[tuple[str, str]]:
     arm = profile.arm
     if arm.stroke_min >= arm.stroke_max:
         problems.append(
-            ("arm.stroke_min", f"{arm.stroke_min:g} must be below arm.stroke_max {arm.stroke_max:g}")
+            (
+                "arm.stroke_min",
+                f"{arm.stroke_min:g} must be below arm.stroke_max {arm.stroke_max:g}",
+            )
         )
     stroke = arm.stroke_max - arm.stroke_min
     if stroke > arm.encoder_length:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from collections.abc import Callable, Sequence
@@ -48,10 +49,28 @@ def read_yaml(path: Path) -> Any:
     return parse_yaml(text, str(path))
 
 
+class _SafeLoader(yaml.SafeLoader):
+    """The safe loader, reading floats as YAML 1.2 does: `2.1e11` is a number, not a string."""
+
+
+_SafeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
 def parse_yaml(text: str, source: str) -> Any:
-    """Parse YAML text with the safe loader."""
+    """Parse YAML text with the safe loader (no arbitrary objects, ever)."""
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
@@ -135,7 +154,10 @@ def _build_tuple(tp: Any, data: Any, path: str, problems: list[Problem]) -> tupl
     if len(data) != len(args):
         problems.append((path, f"{_describe(data)}: expected a list of {len(args)} items"))
         return ()
-    return tuple(_build(a, v, f"{path}[{i}]", problems) for i, (a, v) in enumerate(zip(args, data, strict=True)))
+    return tuple(
+        _build(a, v, f"{path}[{i}]", problems)
+        for i, (a, v) in enumerate(zip(args, data, strict=True))
+    )
 
 
 def _build_dataclass(cls: type[Any], data: Any, path: str, problems: list[Problem]) -> Any:

@@ -1,0 +1,268 @@
+"""The 7 ms controller board against the continuous plant: replay, adaptive or not.
+
+Every sample k (t_k = k Ts) the controller reads the encoders (quantized) and tachos
+(noisy), forms e = q_d − q, ė = q̇_d − q̇ for q = [φm, φ, x], computes
+
+    u = u_stored + (θ − θ_stored)·regressor  +  Kp e + Kd ė     (rtcli.core.seraji)
+
+clips it to the amplifier limits and holds it until t_{k+1} (zero-order hold) while the
+plant is integrated across the sample (`rtcli.core.plant.etd2_step`). The adaptive
+loop accumulates the integral laws every sample and changes the parameters every N
+samples. A state beyond a physical bound or a non-finite number stops the run at once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtcli.core.chain import Vector
+from rtcli.core.plant import Plant, StepTables, etd2_step
+from rtcli.core.seraji import (
+    FEEDBACK_GAINS,
+    MODEL_PARAMETERS,
+    AdaptationLaw,
+    clamp_feedback_gains,
+    control_effort,
+    signal_vector,
+)
+
+Array = NDArray[np.float64]
+AXES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Encoder resolutions of [φm, φ, x] (rad, rad, m; 0: exact) and tacho noise of the
+    [rotation, arm] motors (rad/s RMS; 0: none). The arm speed is the arm motor's tacho
+    divided by i^T; the turntable speed is the backward difference of its encoder."""
+
+    resolution: Vector
+    tacho_noise: Vector
+    arm_ratio: float
+
+    def quantize(self, y: Vector) -> Vector:
+        """Encoder readings of exact positions y (3,)."""
+        out = y.copy()
+        nz = self.resolution > 0.0
+        out[nz] = np.round(y[nz] / self.resolution[nz]) * self.resolution[nz]
+        return out
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """What the controller replays, at the sample times t (N,): desired states (N, 3) of
+    [φm, φ, x], the stored voltages (N, 2) and the parameters θ_stored (17,) they were
+    computed with."""
+
+    t: Array
+    q_d: Array
+    dq_d: Array
+    ddq_d: Array
+    u_stored: Array
+    parameters: Array
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Physical bounds; leaving them means the run diverged."""
+
+    x_min: float
+    x_max: float
+    max_error: Vector  # (3,) |e| beyond which the loop is lost, rad, rad, m
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Where and why a run stopped: time (s), axis name, explanation."""
+
+    time: float
+    axis: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Per sample k < `samples` (the run may have stopped early):
+
+    q_true, q_measured, dq_measured, e, de: (K, 3) of [φm, φ, x];
+    u_feedforward, u_feedback, u_command, u_applied: (K, 2) V; saturated: (K, 2) bool;
+    update_times (U,) s and parameter_history (U, 17) at every parameter update (the
+    initial values first); final_parameters (17,); stored_voltage (N, 2): the model part
+    of the final parameters along the whole path, the table the next replay starts from.
+    """
+
+    t: Array
+    q_true: Array
+    q_measured: Array
+    dq_measured: Array
+    e: Array
+    de: Array
+    u_feedforward: Array
+    u_feedback: Array
+    u_command: Array
+    u_applied: Array
+    saturated: NDArray[np.bool_]
+    update_times: Array
+    parameter_history: Array
+    final_parameters: Array
+    stored_voltage: Array
+    divergence: Divergence | None
+
+    @property
+    def samples(self) -> int:
+        """Samples actually run."""
+        return int(self.t.shape[0])
+
+
+def regressor_voltage(schedule: Schedule, delta_model: Vector) -> Array:
+    """(N, 2): the voltage that a change of the 11 model parameters adds along the path."""
+    out = np.zeros((schedule.t.shape[0], 2))
+    delta = np.zeros(17)
+    delta[MODEL_PARAMETERS] = delta_model
+    zeros = np.zeros(3)
+    for k in range(schedule.t.shape[0]):
+        s = signal_vector(schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], zeros, zeros)
+        out[k] = control_effort(delta, s)
+    return out
+
+
+def run(
+    plant: Plant,
+    tables: StepTables,
+    schedule: Schedule,
+    initial_state: Vector,
+    sensors: Sensors,
+    bounds: Bounds,
+    law: AdaptationLaw | None,
+    rng: np.random.Generator,
+    feedforward: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Replay `schedule` on `plant` from `initial_state`; adaptive when `law` is given."""
+    n = plant.n
+    N = schedule.t.shape[0]
+    h = tables.h
+    measured = plant.measured
+    limit = plant.motors.voltage_limit
+    ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else h
+    if not math.isclose(ts, h, rel_tol=1e-9):
+        raise ValueError(f"schedule sampled at {ts} s, plant tables at {h} s")
+
+    theta_stored = schedule.parameters.copy()
+    reference = np.zeros(17)
+    reference[MODEL_PARAMETERS] = theta_stored[MODEL_PARAMETERS]
+    theta = theta_stored.copy()
+    integral = theta.copy()
+
+    out = {k: np.zeros((N, 3)) for k in ("q_true", "q_measured", "dq_measured", "e", "de")}
+    volts = {k: np.zeros((N, 2)) for k in ("ff", "fb", "cmd", "applied")}
+    saturated = np.zeros((N, 2), dtype=bool)
+    update_times = [0.0]
+    history = [theta.copy()]
+    divergence: Divergence | None = None
+
+    z = initial_state.copy()
+    previous_table = sensors.quantize(z[list(measured)])[1]
+    k_done = N
+    for k in range(N):
+        q_now = z[list(measured)]
+        y = sensors.quantize(q_now)
+        speeds = plant.model.input_matrix.T @ z[n : 2 * n]
+        noise = sensors.tacho_noise * rng.standard_normal(2)
+        dy = np.array(
+            [
+                speeds[0] + noise[0],
+                (y[1] - previous_table) / ts if k > 0 else 0.0,
+                (speeds[1] + noise[1]) / sensors.arm_ratio,
+            ]
+        )
+        previous_table = y[1]
+        e = schedule.q_d[k] - y
+        de = schedule.dq_d[k] - dy
+
+        why = _diverged(z, q_now, e, bounds, plant)
+        if why is not None:
+            divergence = Divergence(float(schedule.t[k]), *why)
+            k_done = k
+            break
+
+        signals = signal_vector(schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], e, de)
+        model_part = np.zeros(17)
+        model_part[MODEL_PARAMETERS] = (theta - reference)[MODEL_PARAMETERS]
+        feedback_part = np.zeros(17)
+        feedback_part[FEEDBACK_GAINS] = theta[FEEDBACK_GAINS]
+        u_ff = (
+            (schedule.u_stored[k] + control_effort(model_part, signals))
+            if feedforward
+            else np.zeros(2)
+        )
+        u_fb = control_effort(feedback_part, signals)
+        u_cmd = u_ff + u_fb
+        u = np.clip(u_cmd, -limit, limit)
+
+        out["q_true"][k], out["q_measured"][k], out["dq_measured"][k] = q_now, y, dy
+        out["e"][k], out["de"][k] = e, de
+        volts["ff"][k], volts["fb"][k], volts["cmd"][k], volts["applied"][k] = u_ff, u_fb, u_cmd, u
+        saturated[k] = u != u_cmd
+
+        if law is not None:
+            w = law.gains * law.integrand(e, de, signals)
+            integral += ts * (w - law.leakage * (integral - theta_stored))
+            integral = clamp_feedback_gains(integral)
+            if (k + 1) % law.update_every == 0:
+                theta = clamp_feedback_gains(integral + law.proportional_ratio * w)
+                update_times.append(float(schedule.t[k]) + ts)
+                history.append(theta.copy())
+
+        z = etd2_step(plant, tables, z, u)
+        if progress is not None and (k % 64 == 0 or k == N - 1):
+            progress(k + 1, N)
+
+    final = theta.copy()
+    delta_model = (final - theta_stored)[MODEL_PARAMETERS]
+    stored = schedule.u_stored + regressor_voltage(schedule, delta_model)
+    sl = slice(0, k_done)
+    return RunResult(
+        t=schedule.t[sl].copy(),
+        q_true=out["q_true"][sl],
+        q_measured=out["q_measured"][sl],
+        dq_measured=out["dq_measured"][sl],
+        e=out["e"][sl],
+        de=out["de"][sl],
+        u_feedforward=volts["ff"][sl],
+        u_feedback=volts["fb"][sl],
+        u_command=volts["cmd"][sl],
+        u_applied=volts["applied"][sl],
+        saturated=saturated[sl],
+        update_times=np.array(update_times),
+        parameter_history=np.array(history),
+        final_parameters=final,
+        stored_voltage=stored,
+        divergence=divergence,
+    )
+
+
+def _diverged(
+    z: Vector, q_now: Vector, e: Vector, bounds: Bounds, plant: Plant
+) -> tuple[str, str] | None:
+    """(axis, reason) when the state left its bounds, else None."""
+    if not np.all(np.isfinite(z)):
+        bad = [AXES[i] for i in range(3) if not math.isfinite(float(q_now[i]))]
+        return (bad[0] if bad else "rotation_motor", "the state is no longer a finite number")
+    x = float(q_now[2])
+    if not bounds.x_min <= x <= bounds.x_max:
+        return ("arm", f"arm at {x:+.3f} m, outside [{bounds.x_min:+.3f}, {bounds.x_max:+.3f}] m")
+    for i in (1, 2, 0):
+        if abs(float(e[i])) > float(bounds.max_error[i]):
+            unit = "m" if i == 2 else "rad"
+            return (
+                AXES[i],
+                f"tracking error {float(e[i]):+.3g} {unit} beyond {float(bounds.max_error[i]):g} {unit}",
+            )
+    del plant
+    return None

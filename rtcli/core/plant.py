@@ -1,0 +1,216 @@
+"""The simulated robot: a mechanical model driven by two DC motors through saturating amplifiers.
+
+State z = [q (n), q̇ (n), i (2)] with armature currents i of [rotation motor, arm motor]:
+
+    M(x) q̈ = f(q, q̇) + G Kt i                     (rtcli.core.robot_model)
+    L di/dt = u − R i − Ke Gᵀ q̇                      (DC motor; Gᵀ q̇ are the motor speeds)
+
+The motor voltages u are held constant over each sample (zero-order hold).
+
+Between samples the plant is integrated by second-order exponential time differencing
+(ETD2RK, Cox & Matthews 2002) around its linear part at a tabulated arm position x_j:
+ż = A_j z + b u + g(z), g the exact remainder (Coriolis, centrifugal, Coulomb friction
+and the change of M, K between x_j and x). The linear part, which holds every stiff
+mode, is propagated exactly by e^{A_j h}; only the small remainder is approximated
+(linearly over the sample). The cost does not grow with the stiffness of the gears.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from rtcli.core.chain import Matrix, Vector
+from rtcli.core.profile import DCMotor, Profile
+from rtcli.core.robot_model import (
+    ARM,
+    ROTATION_MOTOR,
+    TURNTABLE,
+    MechanicalModel,
+    ModelMatrices,
+    generalized_forces,
+)
+
+COULOMB_SMOOTHING = 0.2
+"""Velocity scale v_s of the smoothed Coulomb friction tanh(v/v_s), rad/s or m/s on the
+body that rubs: small against the path's speeds, large enough that the explicit remainder
+of ETD2 stays stable at h = 7 ms (F_c/v_s · h / J ≪ 1)."""
+
+GRID_SPACING = 0.002
+"""Spacing of the arm positions at which the plant's exponentials are tabulated, m."""
+
+
+@dataclass(frozen=True)
+class Motors:
+    """Electrical data of [rotation motor, arm motor], each (2,)."""
+
+    resistance: Vector
+    inductance: Vector
+    torque_constant: Vector
+    emf_constant: Vector
+    voltage_limit: Vector
+
+    @staticmethod
+    def of(profile: Profile) -> Motors:
+        """The two motors of a profile."""
+        pair: tuple[DCMotor, DCMotor] = (profile.rotation.motor, profile.translation.motor)
+        return Motors(
+            resistance=np.array([m.resistance for m in pair]),
+            inductance=np.array([m.inductance for m in pair]),
+            torque_constant=np.array([m.torque_constant for m in pair]),
+            emf_constant=np.array([m.emf_constant for m in pair]),
+            voltage_limit=np.array([m.voltage_limit for m in pair]),
+        )
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A mechanical model with its motors; `measured` indexes q at [φm, φ, x]."""
+
+    model: MechanicalModel
+    motors: Motors
+
+    @property
+    def n(self) -> int:
+        """Mechanical DOF."""
+        return self.model.dof
+
+    @property
+    def state_size(self) -> int:
+        """2 n + 2."""
+        return 2 * self.model.dof + 2
+
+    @property
+    def measured(self) -> tuple[int, int, int]:
+        """Indices in q of the rotation motor, the turntable and the arm."""
+        m = self.model
+        return (m.index(ROTATION_MOTOR), m.index(TURNTABLE), m.index(ARM))
+
+
+def state_derivative(plant: Plant, z: Vector, u: Vector, m: ModelMatrices | None = None) -> Vector:
+    """ż for voltages u (2,), with the model's matrices at the current x (exact)."""
+    n = plant.n
+    q, dq, current = z[:n], z[n : 2 * n], z[2 * n :]
+    if m is None:
+        m = plant.model.matrices(float(q[plant.model.x_index]))
+    tau = plant.motors.torque_constant * current
+    ddq = np.linalg.solve(m.mass, generalized_forces(plant.model, m, q, dq, tau, COULOMB_SMOOTHING))
+    speeds = plant.model.input_matrix.T @ dq
+    di = (u - plant.motors.resistance * current - plant.motors.emf_constant * speeds) / (
+        plant.motors.inductance
+    )
+    return np.concatenate([dq, ddq, di])
+
+
+def linear_part(plant: Plant, m: ModelMatrices) -> tuple[Matrix, Matrix]:
+    """(A, B) of ż = A z + B u for the model frozen at M, D, K (no Coriolis, no Coulomb)."""
+    n = plant.n
+    mot = plant.motors
+    minv = np.linalg.inv(m.mass)
+    A = np.zeros((2 * n + 2, 2 * n + 2))
+    A[:n, n : 2 * n] = np.eye(n)
+    A[n : 2 * n, :n] = -minv @ m.stiffness
+    A[n : 2 * n, n : 2 * n] = -minv @ m.damping
+    A[n : 2 * n, 2 * n :] = minv @ plant.model.input_matrix * mot.torque_constant
+    A[2 * n :, n : 2 * n] = (
+        -(mot.emf_constant / mot.inductance)[:, None] * plant.model.input_matrix.T
+    )
+    A[2 * n :, 2 * n :] = np.diag(-mot.resistance / mot.inductance)
+    B = np.zeros((2 * n + 2, 2))
+    B[2 * n :, :] = np.diag(1.0 / mot.inductance)
+    return A, B
+
+
+@dataclass(frozen=True)
+class StepTables:
+    """Exponential propagators of the plant's linear part at arm positions `x_grid` (G,).
+
+    phi: (G, s, s) e^{A h}; phi1: (G, s, s) h φ1(A h); phi2: (G, s, s) h φ2(A h);
+    a: (G, s, s) the A_j themselves (for the remainder); b: (s, 2) the input matrix;
+    matrices: the model's M, D, K at each grid point; h: the step, s.
+    """
+
+    x_grid: NDArray[np.float64]
+    phi: NDArray[np.float64]
+    phi1: NDArray[np.float64]
+    phi2: NDArray[np.float64]
+    a: NDArray[np.float64]
+    b: Matrix
+    matrices: tuple[ModelMatrices, ...]
+    h: float
+
+    def nearest(self, x: float) -> int:
+        """Index of the grid point nearest to x (clamped to the grid)."""
+        j = round((x - float(self.x_grid[0])) / GRID_SPACING)
+        return min(max(j, 0), len(self.x_grid) - 1)
+
+
+def exponential_functions(A: Matrix, h: float) -> tuple[Matrix, Matrix, Matrix]:
+    """e^{Ah}, h φ1(Ah), h φ2(Ah) from one matrix exponential of a 3s × 3s block matrix.
+
+    φ1(Z) = Z⁻¹(e^Z − I), φ2(Z) = Z⁻²(e^Z − I − Z); singular A (rigid-body modes) is fine.
+    """
+    s = A.shape[0]
+    W = np.zeros((3 * s, 3 * s))
+    W[:s, :s] = A * h
+    W[:s, s : 2 * s] = np.eye(s)
+    W[s : 2 * s, 2 * s :] = np.eye(s)
+    E = scipy.linalg.expm(W)
+    return E[:s, :s], h * E[:s, s : 2 * s], h * E[:s, 2 * s :]
+
+
+def step_tables(plant: Plant, x_min: float, x_max: float, h: float) -> StepTables:
+    """Tabulate the propagators over [x_min, x_max] (widened to whole grid steps)."""
+    from threadpoolctl import threadpool_limits
+
+    lo = math.floor(x_min / GRID_SPACING) * GRID_SPACING
+    count = math.ceil((x_max - lo) / GRID_SPACING) + 1
+    x_grid = lo + GRID_SPACING * np.arange(count)
+    s = plant.state_size
+    phi = np.empty((count, s, s))
+    phi1 = np.empty((count, s, s))
+    phi2 = np.empty((count, s, s))
+    a = np.empty((count, s, s))
+    mats = []
+    b = np.zeros((s, 2))
+    # Small dense matrices: BLAS threads only add overhead (and, measured, sometimes 100×).
+    with threadpool_limits(limits=1, user_api="blas"):
+        for j, x in enumerate(x_grid):
+            m = plant.model.matrices(float(x))
+            A, b = linear_part(plant, m)
+            phi[j], phi1[j], phi2[j] = exponential_functions(A, h)
+            a[j] = A
+            mats.append(m)
+    return StepTables(x_grid, phi, phi1, phi2, a, b, tuple(mats), h)
+
+
+def remainder(plant: Plant, tables: StepTables, j: int, z: Vector, u: Vector) -> Vector:
+    """g(z) = ż − A_j z − B u, with M, K at x by first-order Taylor about x_j."""
+    m0 = tables.matrices[j]
+    n = plant.n
+    dx = float(z[plant.model.x_index]) - float(tables.x_grid[j])
+    m = ModelMatrices(
+        mass=m0.mass + dx * m0.mass_dx,
+        mass_dx=m0.mass_dx,
+        damping=m0.damping,
+        stiffness=m0.stiffness + dx * m0.stiffness_dx,
+        stiffness_dx=m0.stiffness_dx,
+    )
+    exact = state_derivative(plant, z, u, m)
+    g = exact - tables.a[j] @ z - tables.b @ u
+    g[:n] = 0.0  # q̇ = q̇ holds exactly in the linear part
+    return g
+
+
+def etd2_step(plant: Plant, tables: StepTables, z: Vector, u: Vector) -> Vector:
+    """Advance the state one sample h with the voltages u held (ETD2RK)."""
+    j = tables.nearest(float(z[plant.model.x_index]))
+    g0 = remainder(plant, tables, j, z, u)
+    forced = tables.b @ u + g0
+    predicted = tables.phi[j] @ z + tables.phi1[j] @ forced
+    g1 = remainder(plant, tables, j, predicted, u)
+    return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)

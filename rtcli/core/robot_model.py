@@ -1,0 +1,280 @@
+"""The robot's lumped-parameter models, all built from one `Profile`.
+
+The extended model (11 DOF, paper §2.4) is assembled from two drive chains,
+q = [φ0 φ1 φ3 φ5 φ7 γ | ψ0 ψ1 ψ2 s1 x]. Two things depend on the arm position x:
+
+* the turntable inertia J2(x) = J_table + J_arm + m_arm (x + c)² + m_load (x + l)²,
+* the ball-screw stiffness k_s(x): the spindle between its locating bearing (at the
+  outer end, `locating_bearing_x`) and the nut shortens as x grows, so the arm's
+  lowest mode rises from ≈110 Hz at x = −0.270 m to ≈134 Hz at x = +0.365 m.
+
+With T = ½ q̇ᵀ M(x) q̇ and V = ½ qᵀ K(x) q, Lagrange's equations give
+
+    M q̈ = G τ − D q̇ − K q − ẋ M'(x) q̇ + ½ (q̇ᵀ M' q̇ − qᵀ K' q) e_x − f_c(q̇),
+
+whose ẋ M' q̇ term is the Coriolis torque ∂J2/∂t φ̇ on the turntable (paper eq. 3) and
+whose ½ q̇ᵀ M' q̇ term is the centrifugal force ½ ∂J2/∂x φ̇² on the arm (eq. 4).
+The same form holds for the Guyan-reduced models (`rtcli.core.guyan`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtcli.core.chain import (
+    Body,
+    Chain,
+    Link,
+    Matrix,
+    Vector,
+    block_diagonal,
+    damping_matrix,
+    link_direction,
+    mass_matrix,
+    rigid_motion,
+    stiffness_matrix,
+)
+from rtcli.core.profile import Profile
+
+EXTENDED_COORDINATES: tuple[str, ...] = (
+    "phi0", "phi1", "phi3", "phi5", "phi7", "gamma",
+    "psi0", "psi1", "psi2", "s1", "x",
+)  # fmt: skip
+ROTATION_COORDINATES = frozenset({"phi0", "phi1", "phi3", "phi5", "phi7", "gamma"})
+ROTATION_MOTOR = "phi0"
+TURNTABLE = "gamma"
+ARM_MOTOR = "psi0"
+ARM = "x"
+
+
+@dataclass(frozen=True)
+class ModelMatrices:
+    """M, D, K of a model at one arm position, with the x-derivatives M' and K' (n, n)."""
+
+    mass: Matrix
+    mass_dx: Matrix
+    damping: Matrix
+    stiffness: Matrix
+    stiffness_dx: Matrix
+
+
+@dataclass(frozen=True)
+class MechanicalModel:
+    """A lumped-parameter model in the Lagrangian form of this module's docstring.
+
+    input_matrix G (n, 2): generalised force per unit torque of [rotation motor, arm motor];
+    its transpose maps q̇ to the two motor speeds.
+    friction_directions (f, n) and friction_levels (f,): Coulomb friction f_c =
+    Σ_j level_j sign(d_j · q̇) d_j, one row per body that rubs on the frame.
+    """
+
+    name: str
+    coordinates: tuple[str, ...]
+    input_matrix: Matrix
+    friction_directions: Matrix
+    friction_levels: Vector
+    matrices: Callable[[float], ModelMatrices]
+
+    @property
+    def dof(self) -> int:
+        """Number of coordinates n."""
+        return len(self.coordinates)
+
+    @property
+    def x_index(self) -> int:
+        """Index of the arm position x in q."""
+        return self.coordinates.index(ARM)
+
+    def index(self, name: str) -> int:
+        """Index of a named coordinate."""
+        return self.coordinates.index(name)
+
+    def is_rotational(self) -> NDArray[np.bool_]:
+        """(n,) True for coordinates of the rotation axis."""
+        return np.array([c in ROTATION_COORDINATES for c in self.coordinates], dtype=bool)
+
+
+def turntable_inertia(profile: Profile, x: float, load: float) -> float:
+    """J2(x): inertia about the turntable axis of the table, the arm and the payload, kg m²."""
+    arm = profile.arm
+    fixed = profile.rotation.stages[-1].output_inertia + arm.moving_inertia
+    return (
+        fixed
+        + arm.moving_mass * (x + arm.moving_com_offset) ** 2
+        + load * (x + arm.tip_offset) ** 2
+    )
+
+
+def turntable_inertia_dx(profile: Profile, x: float, load: float) -> float:
+    """∂J2/∂x, kg m."""
+    arm = profile.arm
+    return 2.0 * arm.moving_mass * (x + arm.moving_com_offset) + 2.0 * load * (x + arm.tip_offset)
+
+
+def spindle_compliance_per_length(profile: Profile) -> float:
+    """Axial plus torsional compliance of one metre of spindle, referred to the nut, m/N per m."""
+    s = profile.translation.spindle
+    area = math.pi * s.root_diameter**2 / 4.0
+    polar = math.pi * s.root_diameter**4 / 32.0
+    return 1.0 / (s.young_modulus * area) + 1.0 / (s.shear_modulus * polar * s.ratio**2)
+
+
+def spindle_stiffness(profile: Profile, x: float) -> float:
+    """k_s(x): bearing, loaded spindle length and nut in series, N/m."""
+    s = profile.translation.spindle
+    length = s.locating_bearing_x - x
+    compliance = (
+        1.0 / s.bearing_stiffness
+        + 1.0 / s.nut_stiffness
+        + length * spindle_compliance_per_length(profile)
+    )
+    return 1.0 / compliance
+
+
+def spindle_stiffness_dx(profile: Profile, x: float) -> float:
+    """∂k_s/∂x = k_s² · compliance per length, N/m²."""
+    return spindle_stiffness(profile, x) ** 2 * spindle_compliance_per_length(profile)
+
+
+def rotation_chain(profile: Profile, x: float, load: float) -> Chain:
+    """Motor φ0, pinion φ1, shafts φ3 φ5 φ7, turntable γ with inertia J2(x)."""
+    rot = profile.rotation
+    motor = rot.motor
+    stages = rot.stages
+    names = ("phi1", "phi3", "phi5", "phi7")
+    bodies = [
+        Body("phi0", motor.rotor_inertia, motor.viscous_friction, motor.coulomb_friction),
+        Body(names[0], rot.pinion_inertia),
+    ]
+    bodies += [Body(names[k + 1], stages[k].output_inertia) for k in range(len(stages) - 1)]
+    bodies.append(
+        Body(
+            "gamma",
+            turntable_inertia(profile, x, load),
+            rot.table_viscous_friction,
+            rot.table_coulomb_friction,
+        )
+    )
+    links = [Link(rot.coupling_stiffness, rot.coupling_damping, 1.0)]
+    links += [Link(s.stiffness, s.damping, s.ratio) for s in stages]
+    return Chain(tuple(bodies), tuple(links))
+
+
+def translation_chain(profile: Profile, x: float, load: float) -> Chain:
+    """Motor ψ0, tacho/coupling hub ψ1, spindle ψ2, nut s1, carriage x with arm and payload."""
+    tr = profile.translation
+    motor = tr.motor
+    spindle = tr.spindle
+    carriage_mass = profile.arm.moving_mass + load
+    k_s = spindle_stiffness(profile, x)
+    # Damping of the screw: a fixed fraction of critical for the bare carriage at mid-stroke.
+    c_s = (
+        2.0
+        * spindle.damping_ratio
+        * math.sqrt(spindle_stiffness(profile, 0.0) * profile.arm.moving_mass)
+    )
+    bodies = (
+        Body("psi0", motor.rotor_inertia, motor.viscous_friction, motor.coulomb_friction),
+        Body("psi1", tr.tacho_inertia),
+        Body("psi2", spindle.inertia),
+        Body("s1", tr.nut_mass),
+        Body("x", carriage_mass, tr.guide_viscous_friction, tr.guide_coulomb_friction),
+    )
+    links = (
+        Link(tr.shaft_stiffness, tr.shaft_damping, 1.0),
+        Link(tr.coupling_stiffness, tr.coupling_damping, 1.0),
+        Link(k_s, c_s, spindle.ratio),
+        Link(tr.mounting_stiffness, tr.mounting_damping, 1.0),
+    )
+    return Chain(bodies, links)
+
+
+def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
+    """The 11-DOF model with the payload `load` (kg) at the arm's tip."""
+    rot0 = rotation_chain(profile, 0.0, load)
+    tr0 = translation_chain(profile, 0.0, load)
+    n_rot = len(rot0.bodies)
+    n = n_rot + len(tr0.bodies)
+    gamma = EXTENDED_COORDINATES.index(TURNTABLE)
+    spindle_link = np.zeros(n)
+    spindle_link[n_rot:] = link_direction(tr0, 2)
+    spindle_pattern = np.outer(spindle_link, spindle_link)
+    damping = block_diagonal(damping_matrix(rot0), damping_matrix(tr0))
+    # Only J2(x) and k_s(x) vary with x: M and K at x are those at 0 plus two rank-one terms.
+    mass0 = block_diagonal(mass_matrix(rot0), mass_matrix(tr0))
+    stiffness0 = block_diagonal(stiffness_matrix(rot0), stiffness_matrix(tr0))
+    j2_0 = turntable_inertia(profile, 0.0, load)
+    k_s0 = spindle_stiffness(profile, 0.0)
+
+    def matrices(x: float) -> ModelMatrices:
+        mass = mass0.copy()
+        mass[gamma, gamma] += turntable_inertia(profile, x, load) - j2_0
+        mass_dx = np.zeros((n, n))
+        mass_dx[gamma, gamma] = turntable_inertia_dx(profile, x, load)
+        return ModelMatrices(
+            mass=mass,
+            mass_dx=mass_dx,
+            damping=damping,
+            stiffness=stiffness0 + (spindle_stiffness(profile, x) - k_s0) * spindle_pattern,
+            stiffness_dx=spindle_stiffness_dx(profile, x) * spindle_pattern,
+        )
+
+    bodies = rot0.bodies + tr0.bodies
+    rubbing = [i for i, b in enumerate(bodies) if b.coulomb_friction > 0.0]
+    input_matrix = np.zeros((n, 2))
+    input_matrix[EXTENDED_COORDINATES.index(ROTATION_MOTOR), 0] = 1.0
+    input_matrix[EXTENDED_COORDINATES.index(ARM_MOTOR), 1] = 1.0
+    return MechanicalModel(
+        name="extended",
+        coordinates=EXTENDED_COORDINATES,
+        input_matrix=input_matrix,
+        friction_directions=np.eye(n)[rubbing],
+        friction_levels=np.array([bodies[i].coulomb_friction for i in rubbing]),
+        matrices=matrices,
+    )
+
+
+def generalized_forces(
+    model: MechanicalModel,
+    m: ModelMatrices,
+    q: Vector,
+    dq: Vector,
+    tau: Vector,
+    coulomb_velocity: float = 0.0,
+) -> Vector:
+    """Right-hand side of M q̈ = f: motor torques τ (2,), springs, dampers, Coriolis,
+    centrifugal, the stiffness gradient and Coulomb friction.
+
+    coulomb_velocity: speed below which sign() is smoothed by tanh(v / v_s) (0: exact sign).
+    """
+    xi = model.x_index
+    dx = dq[xi]
+    f = model.input_matrix @ tau - m.damping @ dq - m.stiffness @ q - dx * (m.mass_dx @ dq)
+    f[xi] += 0.5 * (dq @ m.mass_dx @ dq - q @ m.stiffness_dx @ q)
+    if model.friction_levels.size:
+        v = model.friction_directions @ dq
+        s = np.tanh(v / coulomb_velocity) if coulomb_velocity > 0.0 else np.sign(v)
+        f -= model.friction_directions.T @ (model.friction_levels * s)
+    return np.asarray(f, dtype=np.float64)
+
+
+def mechanical_energy(m: ModelMatrices, q: Vector, dq: Vector) -> float:
+    """E = ½ q̇ᵀ M q̇ + ½ qᵀ K q, J."""
+    return float(0.5 * dq @ m.mass @ dq + 0.5 * q @ m.stiffness @ q)
+
+
+def rigid_positions(
+    profile: Profile, coordinates: tuple[str, ...], turntable: float, arm: float
+) -> Vector:
+    """q (n,) with every spring relaxed: the turntable at `turntable` rad, the carriage at `arm` m."""
+    rot = rigid_motion(rotation_chain(profile, 0.0, 0.0))
+    tr = rigid_motion(translation_chain(profile, 0.0, 0.0))
+    factor = dict(
+        zip(EXTENDED_COORDINATES, np.concatenate([rot * turntable, tr * arm]), strict=True)
+    )
+    return np.array([factor[c] for c in coordinates])
