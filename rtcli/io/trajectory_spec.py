@@ -1,0 +1,85 @@
+"""Skew-sine trajectory specs: YAML in, `rtcli.core.skew_sine.SkewSineSpec` and path out.
+
+As strict as the profile loader: unknown or missing keys, wrong types, NaN/inf and
+non-physical values are all reported at once, each as ``FILE: key.path: message``; a spec
+that breaks the profile's design limits is refused with every violation, each line
+prefixed by the file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.profile import Profile
+from rtcli.core.skew_sine import (
+    PathLimitViolation,
+    SkewSinePath,
+    SkewSineSpec,
+    build_path_for_profile,
+    sample,
+    spec_problems,
+)
+from rtcli.core.trajectory import Trajectory
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml
+
+
+@dataclass(frozen=True)
+class LoadedSpec:
+    """A validated spec, its resolved path, and the text it came from (to attach to outputs)."""
+
+    spec: SkewSineSpec
+    path: SkewSinePath
+    source: str
+    text: str
+
+    @property
+    def digest(self) -> str:
+        """sha256 of the YAML text, 'sha256:<hex>'."""
+        return "sha256:" + hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+
+def parse_spec(text: str, source: str) -> SkewSineSpec:
+    """Validate spec YAML text (structure only, no limits); raises ProfileError listing every
+    problem."""
+    return load_dataclass(SkewSineSpec, parse_yaml(text, source), source, spec_problems)
+
+
+def _read(file: Path) -> str:
+    try:
+        return file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InvalidInputError(f"{file}: no such trajectory spec") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{file}: cannot read: {exc}") from None
+
+
+def load_spec(file: Path) -> SkewSineSpec:
+    """Load and validate a spec file (structure only, no limits)."""
+    return parse_spec(_read(file), str(file))
+
+
+def path_from_text(text: str, source: str, profile: Profile) -> LoadedSpec:
+    """Validate spec text against its schema and the limits of `profile`, resolve its path."""
+    spec = parse_spec(text, source)
+    try:
+        path = build_path_for_profile(spec, profile)
+    except PathLimitViolation as exc:
+        raise PathLimitViolation(exc.violations, exc.limits, source) from None
+    return LoadedSpec(spec, path, source, text)
+
+
+def load_skew_sine(file: Path, profile: Profile) -> LoadedSpec:
+    """Load a spec file and resolve it into a path within the limits of `profile`.
+
+    Raises ProfileError (bad file), PathLimitViolation (limits), InvalidInputError.
+    """
+    return path_from_text(_read(file), str(file), profile)
+
+
+def skew_sine_trajectory(file: Path, profile: Profile, dt: float | None = None) -> Trajectory:
+    """The spec file's path sampled uniformly at dt (default: the spec's or the profile's
+    sample time), last sample at the end."""
+    return sample(load_skew_sine(file, profile).path, dt)
