@@ -24,7 +24,7 @@ def show(contents: McapContents, console: Console) -> None:
     from rich.table import Table
 
     topics = Table(title=f"{contents.path}  (profile {contents.profile}, {contents.library})")
-    for column in ("topic", "type", "messages", "first [s]", "last [s]"):
+    for column in ("topic", "type", "messages", "first (s)", "last (s)"):
         topics.add_column(
             column, justify="right" if column[0] in "mfl" else "left", overflow="fold"
         )
@@ -50,7 +50,7 @@ def show(contents: McapContents, console: Console) -> None:
             console.print(f"  {name}: {text}", markup=False, highlight=False)
     if contents.attachments:
         attachments = Table(title="attachments")
-        for column in ("name", "media type", "size [B]"):
+        for column in ("name", "media type", "size (B)"):
             attachments.add_column(
                 column, justify="right" if column[0] == "s" else "left", overflow="fold"
             )
