@@ -21,17 +21,19 @@ def _seconds(t_ns: int | None) -> str:
 
 def show(contents: McapContents, console: Console) -> None:
     """Print the tables for one file."""
+    from rich.markup import escape
     from rich.table import Table
 
-    topics = Table(title=f"{contents.path}  (profile {contents.profile}, {contents.library})")
+    title = f"{contents.path}  (profile {contents.profile}, {contents.library})"
+    topics = Table(title=escape(title))
     for column in ("topic", "type", "messages", "first (s)", "last (s)"):
         topics.add_column(
             column, justify="right" if column[0] in "mfl" else "left", overflow="fold"
         )
     for info in contents.topics:
         topics.add_row(
-            info.topic,
-            info.type_name,
+            escape(info.topic),
+            escape(info.type_name),
             str(info.count),
             _seconds(info.start_ns),
             _seconds(info.end_ns),
@@ -55,7 +57,9 @@ def show(contents: McapContents, console: Console) -> None:
                 column, justify="right" if column[0] == "s" else "left", overflow="fold"
             )
         for attachment in contents.attachments.values():
-            attachments.add_row(attachment.name, attachment.media_type, str(len(attachment.data)))
+            attachments.add_row(
+                escape(attachment.name), escape(attachment.media_type), str(len(attachment.data))
+            )
         console.print(attachments)
 
 
