@@ -8,8 +8,10 @@ the slaves carry little inertia (paper §2.4: "the lowest eigenfrequency ... sho
 be present in the reduced model").
 
 Where K depends on x (the spindle), T does too; the reduced model is then again a
-Lagrangian system in M_r(x), K_r(x), whose x-derivatives are taken by central
-differences of the condensed matrices.
+Lagrangian system in M_r(x), K_r(x). Their x-derivatives are exact: differentiating
+K_ss T_s + K_sm = 0 gives T' = [0; −K_ss⁻¹ (K' T)_s], and since K T vanishes on the
+slave rows while T' vanishes on the master rows, K_r' = Tᵀ K' T and
+M_r' = Tᵀ M' T + T'ᵀ M T + Tᵀ M T'.
 """
 
 from __future__ import annotations
@@ -20,10 +22,6 @@ import numpy as np
 
 from rtcli.core.chain import Matrix
 from rtcli.core.robot_model import MechanicalModel, ModelMatrices
-
-DX_STEP = 1e-6
-"""Step of the central differences for M_r'(x) and K_r'(x), m."""
-
 
 def condensation_matrix(stiffness: Matrix, masters: Sequence[int]) -> Matrix:
     """T (n, m) with q = T q_m for the static response of the slaves to the masters."""
@@ -41,28 +39,27 @@ def condensation_matrix(stiffness: Matrix, masters: Sequence[int]) -> Matrix:
 def reduce_model(model: MechanicalModel, masters: Sequence[str], name: str) -> MechanicalModel:
     """The Guyan-reduced model on the named master coordinates (in the given order)."""
     idx = [model.index(c) for c in masters]
-
-    def condensed(x: float) -> tuple[Matrix, ModelMatrices]:
-        full = model.matrices(x)
-        return condensation_matrix(full.stiffness, idx), full
+    slaves = [i for i in range(model.dof) if i not in idx]
 
     def matrices(x: float) -> ModelMatrices:
-        T, full = condensed(x)
-        T_hi, full_hi = condensed(x + DX_STEP)
-        T_lo, full_lo = condensed(x - DX_STEP)
-        mass_hi = T_hi.T @ full_hi.mass @ T_hi
-        mass_lo = T_lo.T @ full_lo.mass @ T_lo
-        stiff_hi = T_hi.T @ full_hi.stiffness @ T_hi
-        stiff_lo = T_lo.T @ full_lo.stiffness @ T_lo
+        full = model.matrices(x)
+        T = condensation_matrix(full.stiffness, idx)
+        dT = np.zeros_like(T)
+        if slaves:
+            k_ss = full.stiffness[np.ix_(slaves, slaves)]
+            dT[slaves, :] = -np.linalg.solve(k_ss, (full.stiffness_dx @ T)[slaves, :])
+        mass_t = full.mass @ T
         return ModelMatrices(
-            mass=T.T @ full.mass @ T,
-            mass_dx=(mass_hi - mass_lo) / (2.0 * DX_STEP),
+            mass=T.T @ mass_t,
+            mass_dx=T.T @ full.mass_dx @ T + dT.T @ mass_t + mass_t.T @ dT,
             damping=T.T @ full.damping @ T,
             stiffness=T.T @ full.stiffness @ T,
-            stiffness_dx=(stiff_hi - stiff_lo) / (2.0 * DX_STEP),
+            stiffness_dx=T.T @ full.stiffness_dx @ T,
         )
 
-    T0, _ = condensed(0.0)
+    # The motors and the bodies that rub are masters or rigidly tied to one (the control
+    # model's arm motor turns i^T per metre of x), so these rows of T do not vary with x.
+    T0 = condensation_matrix(model.matrices(0.0).stiffness, idx)
     return MechanicalModel(
         name=name,
         coordinates=tuple(masters),

@@ -1,0 +1,20 @@
+"""The 5-DOF simulation model (R3 T2) of the paper's simulations (§4.1).
+
+Masters: the rotation motor φ0, the last gear shaft φ7 and the turntable γ; the arm
+motor ψ0 and the carriage x. It keeps the extended model's lowest rotational and
+translational modes (and the second rotational one within a few per cent), so it is the
+"robot" of the paper's simulation runs; `rtcli replay --plant extended` uses all 11 DOF.
+"""
+
+from __future__ import annotations
+
+from rtcli.core.guyan import reduce_model
+from rtcli.core.profile import Profile
+from rtcli.core.robot_model import MechanicalModel, extended_model
+
+SIMULATION_MASTERS: tuple[str, ...] = ("phi0", "phi7", "gamma", "psi0", "x")
+
+
+def simulation_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
+    """The extended model with payload `load` (kg) condensed onto the five masters."""
+    return reduce_model(extended_model(profile, load), SIMULATION_MASTERS, "simulation")
