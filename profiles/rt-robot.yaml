@@ -115,23 +115,23 @@ controller:
       - [0.0, 0.0, 0.0, 0.0, 1.0, 0.0]
       - [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     gains:                     # eq. 24, one per parameter; 0 freezes it
-      A_R: 0.0                 # lambda
-      A_T: 0.0
-      B1_R: 0.0                # gamma
-      B2_R: 0.0
-      B1_T: 0.0
-      B2_T: 0.0
-      C1_R: 0.0                # beta
-      C2_R: 0.0
-      C_T: 0.0
-      F_R: 0.0                 # delta
-      F_T: 0.0
-      Kp_rotation_motor: 0.0   # alpha
-      Kp_turntable: 0.0
-      Kp_arm: 0.0
-      Kd_rotation_motor: 0.0   # alpha1
-      Kd_turntable: 0.0
-      Kd_arm: 0.0
+      a_r: 0.0                 # lambda
+      a_t: 0.0
+      b1_r: 0.0                # gamma
+      b2_r: 0.0
+      b1_t: 0.0
+      b2_t: 0.0
+      c1_r: 0.0                # beta
+      c2_r: 0.0
+      c_t: 0.0
+      f_r: 0.0                 # delta
+      f_t: 0.0
+      kp_rotation_motor: 0.0   # alpha
+      kp_turntable: 0.0
+      kp_arm: 0.0
+      kd_rotation_motor: 0.0   # alpha1
+      kd_turntable: 0.0
+      kd_arm: 0.0
     update_every: 1            # samples between parameter updates (the paper also tests 20)
     scale: 1.0                 # all gains x scale (the paper also tests 1/20)
     proportional_ratio: 0.0    # s, Seraji's proportional terms (0: off)

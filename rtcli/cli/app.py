@@ -11,7 +11,14 @@ import sys
 import typer
 
 from rtcli import __version__
-
+from rtcli.cli import (
+    feedforward_cmd,
+    inspect_cmd,
+    model_cmd,
+    profile_cmd,
+    replay_cmd,
+    trajectory_cmd,
+)
 
 app = typer.Typer(
     name="rtcli",
@@ -40,7 +47,12 @@ def _root(
     """rtcli: teach, replay, adapt, report."""
 
 
-
+app.add_typer(profile_cmd.app, name="profile")
+app.add_typer(model_cmd.app, name="model")
+app.add_typer(trajectory_cmd.app, name="trajectory")
+app.command("inspect")(inspect_cmd.inspect)
+app.command("feedforward")(feedforward_cmd.feedforward)
+app.command("replay")(replay_cmd.replay)
 
 
 def main() -> None:

@@ -1,1 +1,3 @@
-"""Numbers only: profile types, mechanics, trajectories, control, statistics. No files, no printing."""
+"""Numbers only: profile types, mechanics, trajectories, control, statistics.
+
+No files, no printing."""

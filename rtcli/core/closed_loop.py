@@ -185,7 +185,7 @@ def run(
         e = schedule.q_d[k] - y
         de = schedule.dq_d[k] - dy
 
-        why = _diverged(z, q_now, e, bounds, plant)
+        why = _diverged(z, q_now, e, bounds)
         if why is not None:
             divergence = Divergence(float(schedule.t[k]), *why)
             k_done = k
@@ -247,9 +247,7 @@ def run(
     )
 
 
-def _diverged(
-    z: Vector, q_now: Vector, e: Vector, bounds: Bounds, plant: Plant
-) -> tuple[str, str] | None:
+def _diverged(z: Vector, q_now: Vector, e: Vector, bounds: Bounds) -> tuple[str, str] | None:
     """(axis, reason) when the state left its bounds, else None."""
     if not np.all(np.isfinite(z)):
         bad = [AXES[i] for i in range(3) if not math.isfinite(float(q_now[i]))]
@@ -260,9 +258,6 @@ def _diverged(
     for i in (1, 2, 0):
         if abs(float(e[i])) > float(bounds.max_error[i]):
             unit = "m" if i == 2 else "rad"
-            return (
-                AXES[i],
-                f"tracking error {float(e[i]):+.3g} {unit} beyond {float(bounds.max_error[i]):g} {unit}",
-            )
-    del plant
+            limit = float(bounds.max_error[i])
+            return (AXES[i], f"tracking error {float(e[i]):+.3g} {unit} beyond {limit:g} {unit}")
     return None

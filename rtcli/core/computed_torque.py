@@ -142,14 +142,14 @@ def model_parameters(
     k_r, k_t = motors.resistance / motors.torque_constant
     ke_r, ke_t = motors.emf_constant * emf_factor
     values = {
-        "A_R": k_r * m.mass[im, im],
-        "B1_R": k_r * m.damping[im, im] + ke_r,
-        "B2_R": k_r * m.damping[im, it],
-        "C1_R": k_r * m.stiffness[im, im],
-        "C2_R": k_r * m.stiffness[im, it],
-        "A_T": k_t * m.mass[ix, ix] / g,
-        "B1_T": k_t * m.damping[ix, ix] / g + ke_t * g,
-        "C_T": k_t * m.stiffness[ix, ix] / g,
+        "a_r": k_r * m.mass[im, im],
+        "b1_r": k_r * m.damping[im, im] + ke_r,
+        "b2_r": k_r * m.damping[im, it],
+        "c1_r": k_r * m.stiffness[im, im],
+        "c2_r": k_r * m.stiffness[im, it],
+        "a_t": k_t * m.mass[ix, ix] / g,
+        "b1_t": k_t * m.damping[ix, ix] / g + ke_t * g,
+        "c_t": k_t * m.stiffness[ix, ix] / g,
     }
     return np.array([values.get(name, 0.0) for name in PARAMETER_NAMES])
 

@@ -23,6 +23,7 @@ import numpy as np
 from rtcli.core.chain import Matrix
 from rtcli.core.robot_model import MechanicalModel, ModelMatrices
 
+
 def condensation_matrix(stiffness: Matrix, masters: Sequence[int]) -> Matrix:
     """T (n, m) with q = T q_m for the static response of the slaves to the masters."""
     n = stiffness.shape[0]
@@ -49,11 +50,14 @@ def reduce_model(model: MechanicalModel, masters: Sequence[str], name: str) -> M
             k_ss = full.stiffness[np.ix_(slaves, slaves)]
             dT[slaves, :] = -np.linalg.solve(k_ss, (full.stiffness_dx @ T)[slaves, :])
         mass_t = full.mass @ T
+        stiffness = T.T @ full.stiffness @ T
+        # Round-off of a rigid master (the control model's arm) to an exact zero.
+        stiffness[np.abs(stiffness) < 1e-12 * np.abs(stiffness).max()] = 0.0
         return ModelMatrices(
             mass=T.T @ mass_t,
             mass_dx=T.T @ full.mass_dx @ T + dT.T @ mass_t + mass_t.T @ dT,
             damping=T.T @ full.damping @ T,
-            stiffness=T.T @ full.stiffness @ T,
+            stiffness=stiffness,
             stiffness_dx=T.T @ full.stiffness_dx @ T,
         )
 

@@ -169,7 +169,7 @@ def step_tables(plant: Plant, x_min: float, x_max: float, h: float) -> StepTable
 
     lo = math.floor(x_min / GRID_SPACING) * GRID_SPACING
     count = math.ceil((x_max - lo) / GRID_SPACING) + 1
-    x_grid = lo + GRID_SPACING * np.arange(count)
+    x_grid = np.asarray(lo + GRID_SPACING * np.arange(count), dtype=np.float64)
     s = plant.state_size
     phi = np.empty((count, s, s))
     phi1 = np.empty((count, s, s))
@@ -203,7 +203,7 @@ def remainder(plant: Plant, tables: StepTables, j: int, z: Vector, u: Vector) ->
     exact = state_derivative(plant, z, u, m)
     g = exact - tables.a[j] @ z - tables.b @ u
     g[:n] = 0.0  # q̇ = q̇ holds exactly in the linear part
-    return g
+    return np.asarray(g, dtype=np.float64)
 
 
 def etd2_step(plant: Plant, tables: StepTables, z: Vector, u: Vector) -> Vector:

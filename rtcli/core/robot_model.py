@@ -271,7 +271,7 @@ def mechanical_energy(m: ModelMatrices, q: Vector, dq: Vector) -> float:
 def rigid_positions(
     profile: Profile, coordinates: tuple[str, ...], turntable: float, arm: float
 ) -> Vector:
-    """q (n,) with every spring relaxed: the turntable at `turntable` rad, the carriage at `arm` m."""
+    """q (n,) with every spring relaxed: turntable at `turntable` rad, carriage at `arm` m."""
     rot = rigid_motion(rotation_chain(profile, 0.0, 0.0))
     tr = rigid_motion(translation_chain(profile, 0.0, 0.0))
     factor = dict(

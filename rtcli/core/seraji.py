@@ -53,9 +53,9 @@ from rtcli.core.chain import Matrix, Vector
 from rtcli.core.profile import Adaptation, ReferenceModel
 
 PARAMETER_NAMES: tuple[str, ...] = (
-    "A_R", "A_T", "B1_R", "B2_R", "B1_T", "B2_T", "C1_R", "C2_R", "C_T", "F_R", "F_T",
-    "Kp_rotation_motor", "Kp_turntable", "Kp_arm",
-    "Kd_rotation_motor", "Kd_turntable", "Kd_arm",
+    "a_r", "a_t", "b1_r", "b2_r", "b1_t", "b2_t", "c1_r", "c2_r", "c_t", "f_r", "f_t",
+    "kp_rotation_motor", "kp_turntable", "kp_arm",
+    "kd_rotation_motor", "kd_turntable", "kd_arm",
 )  # fmt: skip
 MODEL_PARAMETERS = slice(0, 11)
 FEEDBACK_GAINS = slice(11, 17)
@@ -63,12 +63,12 @@ FEEDBACK_GAINS = slice(11, 17)
 # (actuator, regressor signal) of each parameter; signals index the vector
 # [φm_d, φ_d, x_d, φ̇m_d, φ̇_d, ẋ_d, φ̈m_d, φ̈_d, ẍ_d, 1, e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x].
 _SIGNAL = {
-    "A_R": (0, 6), "A_T": (1, 8),
-    "B1_R": (0, 3), "B2_R": (0, 4), "B1_T": (1, 5), "B2_T": (1, 4),
-    "C1_R": (0, 0), "C2_R": (0, 1), "C_T": (1, 2),
-    "F_R": (0, 9), "F_T": (1, 9),
-    "Kp_rotation_motor": (0, 10), "Kp_turntable": (0, 11), "Kp_arm": (1, 12),
-    "Kd_rotation_motor": (0, 13), "Kd_turntable": (0, 14), "Kd_arm": (1, 15),
+    "a_r": (0, 6), "a_t": (1, 8),
+    "b1_r": (0, 3), "b2_r": (0, 4), "b1_t": (1, 5), "b2_t": (1, 4),
+    "c1_r": (0, 0), "c2_r": (0, 1), "c_t": (1, 2),
+    "f_r": (0, 9), "f_t": (1, 9),
+    "kp_rotation_motor": (0, 10), "kp_turntable": (0, 11), "kp_arm": (1, 12),
+    "kd_rotation_motor": (0, 13), "kd_turntable": (0, 14), "kd_arm": (1, 15),
 }  # fmt: skip
 ACTUATOR = np.array([_SIGNAL[p][0] for p in PARAMETER_NAMES])
 """(17,) actuator (0 rotation motor, 1 arm motor) each parameter acts on."""
@@ -85,7 +85,9 @@ def signal_vector(
 
 def control_effort(theta: Vector, signals: Vector) -> Vector:
     """u (2,) = Σ θ_p · signal_p on each parameter's actuator (the structure of eqs. 13, 15)."""
-    return np.bincount(ACTUATOR, weights=theta * signals[SIGNAL], minlength=2)
+    return np.asarray(
+        np.bincount(ACTUATOR, weights=theta * signals[SIGNAL], minlength=2), dtype=np.float64
+    )
 
 
 def reference_matrix(reference: ReferenceModel) -> Matrix:

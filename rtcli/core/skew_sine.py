@@ -510,4 +510,6 @@ def sample(path: SkewSinePath, dt: float | None = None) -> Trajectory:
     """The path as a `Trajectory` sampled uniformly at dt (default Ts), end included;
     `segments` are the motion segments (dwells and rests excluded)."""
     s = sample_path(path, dt)
-    return Trajectory(t=s.t, q=s.q, dq=s.dq, ddq=s.ddq, segments=path.segments.copy())
+    return Trajectory(
+        t=s.t, q=s.q, dq=s.dq, ddq=s.ddq, segments=path.segments.copy(), waves=path.waves.copy()
+    )

@@ -20,7 +20,8 @@ class Trajectory:
 
     t: (N,) s, strictly increasing, t[0] = 0.
     q, dq, ddq: (N, 2) positions, velocities, accelerations of [turntable (rad), arm (m)].
-    segments: (S, 2) start and end time of each wave segment, s (for per-wave statistics).
+    segments: (S, 2) start and end time of each motion segment, dwells excluded, s.
+    waves: (W, 2) start and end time of each wave (out and back), s; per-wave statistics.
     """
 
     t: NDArray[np.float64]
@@ -28,6 +29,7 @@ class Trajectory:
     dq: NDArray[np.float64]
     ddq: NDArray[np.float64]
     segments: NDArray[np.float64]
+    waves: NDArray[np.float64]
 
     @property
     def duration(self) -> float:

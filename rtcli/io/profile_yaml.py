@@ -28,12 +28,18 @@ class LoadedProfile:
         return "sha256:" + hashlib.sha256(self.text.encode("utf-8")).hexdigest()
 
 
-def default_profile_path() -> Path:
-    """The robot of the paper: shipped inside the wheel, or `profiles/` in a source checkout."""
-    packaged = resources.files("rtcli") / "data" / DEFAULT_PROFILE_NAME
+def shipped_file(folder: str, name: str) -> Path:
+    """A file of `profiles/` or `trajectories/`: inside the wheel (rtcli/data/…) when
+    installed, in the source checkout otherwise."""
+    packaged = resources.files("rtcli") / "data" / folder / name
     if packaged.is_file():
         return Path(str(packaged))
-    return Path(__file__).resolve().parents[2] / "profiles" / DEFAULT_PROFILE_NAME
+    return Path(__file__).resolve().parents[2] / folder / name
+
+
+def default_profile_path() -> Path:
+    """The robot of the paper, profiles/rt-robot.yaml."""
+    return shipped_file("profiles", DEFAULT_PROFILE_NAME)
 
 
 def parse_profile(text: str, source: str) -> Profile:

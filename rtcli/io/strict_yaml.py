@@ -1,4 +1,4 @@
-"""Strict YAML → frozen dataclass loading, shared by profiles, trajectory specs and operator scripts.
+"""Strict YAML → frozen dataclasses, for profiles, trajectory specs and operator scripts.
 
 YAML is parsed with the safe loader only. The mapping is then checked against the
 dataclass tree: unknown keys, missing keys, wrong types, NaN/inf and values outside the
@@ -70,7 +70,7 @@ _SafeLoader.add_implicit_resolver(
 def parse_yaml(text: str, source: str) -> Any:
     """Parse YAML text with the safe loader (no arbitrary objects, ever)."""
     try:
-        return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_SafeLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
@@ -91,7 +91,7 @@ def load_dataclass(
         problems.extend(extra_checks(obj))
     if problems:
         raise ProfileError(source, problems)
-    return obj
+    return typing.cast(T, obj)
 
 
 def _describe(value: Any) -> str:

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from rtcli.core.computed_torque import CONTROL_MASTERS, control_model
-from rtcli.core.guyan import condensation_matrix, reduce_model
+from rtcli.core.guyan import condensation_matrix
 from rtcli.core.modal import lowest_flexible_frequency, modes
 from rtcli.core.robot_model import (
     EXTENDED_COORDINATES,
@@ -129,9 +129,7 @@ def test_guyan_is_exact_for_a_static_load() -> None:
                 free_r = [reduced.index("gamma")]
                 k_r = m_red.stiffness[np.ix_(free_r, free_r)]
                 q_r[free_r] = np.linalg.solve(k_r, load_r[free_r])
-                assert q_r[reduced.index("gamma")] == pytest.approx(
-                    q[ext.index("gamma")], rel=1e-9
-                )
+                assert q_r[reduced.index("gamma")] == pytest.approx(q[ext.index("gamma")], rel=1e-9)
             else:
                 q_r[free_r] = np.linalg.solve(k_r, load_r[free_r])
                 for name in ("gamma", "x"):
@@ -204,8 +202,6 @@ def test_power_balance_with_damping_and_input() -> None:
     sol = solve_ivp(rhs, (0.0, 0.3), y0, method="DOP853", rtol=1e-11, atol=1e-12)
     y_end = sol.y[:, -1]
     e0 = mechanical_energy(model.matrices(float(y0[model.x_index])), y0[:n], y0[n : 2 * n])
-    e1 = mechanical_energy(
-        model.matrices(float(y_end[model.x_index])), y_end[:n], y_end[n : 2 * n]
-    )
+    e1 = mechanical_energy(model.matrices(float(y_end[model.x_index])), y_end[:n], y_end[n : 2 * n])
     assert e1 - e0 == pytest.approx(y_end[-1], rel=1e-7)
     assert abs(y_end[-1]) > 1.0  # the balance is not trivially 0 = 0

@@ -1,0 +1,67 @@
+"""Options and helpers shared by the commands: profile, output, provenance, progress."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from rtcli.io.profile_yaml import LoadedProfile, load_profile
+
+PROFILE_HELP = "Robot profile YAML (default: the robot of the paper, profiles/rt-robot.yaml)."
+FORCE_HELP = "Overwrite OUT if it exists."
+
+ProfileOption = typer.Option(None, "--profile", "-p", help=PROFILE_HELP, show_default=False)
+ForceOption = typer.Option(False, "--force", "-f", help=FORCE_HELP)
+OutputOption = typer.Option(..., "--output", "-o", help="The MCAP file to write.")
+QuietOption = typer.Option(False, "--quiet", "-q", help="No progress bar.")
+
+
+def profile_from(path: Path | None) -> LoadedProfile:
+    """The profile at `path`, or the default profile."""
+    return load_profile(path)
+
+
+def options_of(ctx: typer.Context) -> dict[str, str]:
+    """The command's parameters as strings, for the output's metadata (no wall-clock, no host)."""
+    return {k: _text(v) for k, v in sorted(ctx.params.items())}
+
+
+def command_of(ctx: typer.Context) -> str:
+    """`rtcli replay` and the like."""
+    return ctx.command_path
+
+
+def _text(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, list | tuple):
+        return " ".join(_text(v) for v in value)
+    return str(value)
+
+
+@contextmanager
+def progress_bar(label: str, quiet: bool) -> Iterator[Callable[[int, int], None] | None]:
+    """A rich progress bar when stdout is a terminal and not `quiet`; else None."""
+    if quiet or not sys.stdout.isatty():
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn(label),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeRemainingColumn(),
+        transient=True,
+    ) as bar:
+        task = bar.add_task(label, total=1)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update

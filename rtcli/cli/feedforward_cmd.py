@@ -1,0 +1,47 @@
+"""`rtcli feedforward`: stored motor voltages from a path, by computed torque."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.errors import user_errors
+
+
+def feedforward(
+    ctx: typer.Context,
+    trajectory: Path = typer.Argument(
+        ...,
+        help="A file with /trajectory (from `trajectory skew-sine` or `teach`).",
+        show_default=False,
+    ),
+    output: Path = OutputOption,
+    profile: Path | None = ProfileOption,
+    model_error: float = typer.Option(
+        0.0, "--model-error", help="Control-model parameters × (1 + F); -0.3: 30 % low."
+    ),
+    model_load: float = typer.Option(0.0, "--model-load", help="Payload the model assumes, kg."),
+    force: bool = ForceOption,
+) -> None:
+    """Computed-torque feedforward of the 3-DOF control model, as motor voltages.
+
+    Example: rtcli feedforward path.mcap -o voltages.mcap --model-error -0.3
+    """
+    with user_errors():
+        from rtcli.cli.pipeline import source_from_trajectory_file, write_voltages_file
+        from rtcli.io.mcap_file import read_mcap
+        from rtcli.io.robot_files import Provenance
+
+        source = source_from_trajectory_file(
+            read_mcap(trajectory), profile, model_error, model_load
+        )
+        provenance = Provenance("voltages", command_of(ctx), options_of(ctx), None, source.profile)
+        write_voltages_file(output, force, source, provenance)
+        u = source.stored.u_stored
+        typer.echo(
+            f"{output}: {u.shape[0]} samples; peak voltage "
+            f"rotation motor {abs(u[:, 0]).max():.1f} V, "
+            f"arm motor {abs(u[:, 1]).max():.1f} V"
+        )

@@ -1,0 +1,149 @@
+"""A replay as the user asks for it: which plant, which load, adaptive or not.
+
+This module assembles the pieces — the plant model with its payload, the exponential
+step tables over the path's stretch of stroke, the sensors, the adaptation law — and
+runs the closed loop (`rtcli.core.closed_loop.run`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
+from rtcli.core.computed_torque import Feedforward
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.plant import Motors, Plant, step_tables
+from rtcli.core.profile import Profile
+from rtcli.core.robot_model import extended_model, rigid_positions
+from rtcli.core.seraji import FEEDBACK_GAINS, adaptation_law
+from rtcli.core.simulation_model import simulation_model
+
+PLANTS = ("simulation", "extended")
+STROKE_OVERRUN = 0.05
+"""How far beyond the stroke the carriage may go before the run counts as diverged, m."""
+MAX_ERROR = np.array([100.0, 0.5, 0.2])
+"""|e| beyond which a run counts as diverged: rotation motor, turntable (rad), arm (m)."""
+
+
+@dataclass(frozen=True)
+class ReplaySettings:
+    """What `rtcli replay` was asked: the real payload (kg), the plant, with or without the
+    stored feedforward, adaptive or not (with the N and scale overrides), the noise seed,
+    and whether the sensors are ideal (no quantization, no tacho noise)."""
+
+    load: float = 0.0
+    plant: str = "simulation"
+    feedforward: bool = True
+    adaptive: bool = False
+    update_every: int | None = None
+    adaptation_scale: float | None = None
+    seed: int = 0
+    ideal_sensors: bool = False
+
+
+def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
+    """θ0 (17,): the control model's parameters and the profile's PD gains."""
+    pd = profile.controller.pd
+    theta = feedforward.parameters.copy()
+    theta[FEEDBACK_GAINS] = [
+        pd.kp_rotation_motor,
+        pd.kp_turntable,
+        pd.kp_arm,
+        pd.kd_rotation_motor,
+        pd.kd_turntable,
+        pd.kd_arm,
+    ]
+    return theta
+
+
+def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
+    """The encoders and tachos of the profile (or ideal ones)."""
+    if ideal:
+        return Sensors(np.zeros(3), np.zeros(2), profile.translation.spindle.ratio)
+    return Sensors(
+        resolution=np.array(
+            [
+                profile.rotation.motor.encoder_resolution,
+                profile.rotation.encoder_resolution,
+                profile.arm.encoder_resolution,
+            ]
+        ),
+        tacho_noise=np.array(
+            [profile.rotation.motor.tacho_noise, profile.translation.motor.tacho_noise]
+        ),
+        arm_ratio=profile.translation.spindle.ratio,
+    )
+
+
+def plant_of(profile: Profile, kind: str, load: float) -> Plant:
+    """The 5-DOF simulation model or the 11-DOF extended model with payload `load`."""
+    if kind == "simulation":
+        model = simulation_model(profile, load)
+    elif kind == "extended":
+        model = extended_model(profile, load)
+    else:
+        raise InvalidInputError(f"unknown plant {kind!r}; expected one of: {', '.join(PLANTS)}")
+    return Plant(model, Motors.of(profile))
+
+
+def check_settings(profile: Profile, settings: ReplaySettings) -> None:
+    """Refuse a load beyond the arm's rating, N < 1, a non-positive scale."""
+    if not 0.0 <= settings.load <= profile.arm.max_load:
+        raise InvalidInputError(
+            f"--load {settings.load:g} kg: expected 0 to {profile.arm.max_load:g} kg "
+            "(the arm's maximum load)"
+        )
+    if settings.update_every is not None and settings.update_every < 1:
+        raise InvalidInputError(f"--update-every {settings.update_every}: expected an integer >= 1")
+    if settings.adaptation_scale is not None and not settings.adaptation_scale > 0.0:
+        raise InvalidInputError(f"--adaptation-scale {settings.adaptation_scale:g}: expected > 0")
+
+
+def replay(
+    profile: Profile,
+    schedule: Schedule,
+    settings: ReplaySettings,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Run the schedule on the chosen plant, starting at rest on the path's first point."""
+    check_settings(profile, settings)
+    ts = profile.controller.sample_time
+    if schedule.t.shape[0] > 1 and not np.isclose(schedule.t[1] - schedule.t[0], ts, rtol=1e-9):
+        raise InvalidInputError(
+            f"the path is sampled every {schedule.t[1] - schedule.t[0]:g} s, "
+            f"the profile's controller every {ts:g} s"
+        )
+    plant = plant_of(profile, settings.plant, settings.load)
+    x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
+    x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
+    tables = step_tables(plant, x_lo, x_hi, ts)
+    z0 = np.zeros(plant.state_size)
+    z0[: plant.n] = rigid_positions(
+        profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
+    )
+    law = None
+    if settings.adaptive:
+        law = adaptation_law(
+            profile.controller.adaptation,
+            profile.rotation.gear_ratio,
+            scale=settings.adaptation_scale,
+            update_every=settings.update_every,
+        )
+    bounds = Bounds(
+        profile.arm.stroke_min - STROKE_OVERRUN, profile.arm.stroke_max + STROKE_OVERRUN, MAX_ERROR
+    )
+    return run(
+        plant,
+        tables,
+        schedule,
+        z0,
+        sensors_of(profile, settings.ideal_sensors),
+        bounds,
+        law,
+        np.random.default_rng(settings.seed),
+        feedforward=settings.feedforward,
+        progress=progress,
+    )
