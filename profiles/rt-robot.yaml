@@ -107,25 +107,34 @@ controller:
       rotation_motor: {damping: 1.0, frequency: 30.0}   # -, rad/s
       turntable: {damping: 1.0, frequency: 30.0}
       arm: {damping: 1.0, frequency: 40.0}
-    lyapunov_q:                # Q of P D + D^T P = -Q (symmetric positive definite)
+    lyapunov_q:                # Q of P D + D^T P = -Q (symmetric positive definite). The
+                               # velocity weights are 1/w_i^2 of the position weights, so that
+                               # R = P2 e + P3 e' = p2 (e + e'/(xi w)): a position error seen
+                               # through the reference model's time constant
       - [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
       - [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
       - [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
-      - [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
-      - [0.0, 0.0, 0.0, 0.0, 1.0, 0.0]
-      - [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-    gains:                     # eq. 24, one per parameter; 0 freezes it
-      a_r: 0.0                 # lambda
-      a_t: 0.0
+      - [0.0, 0.0, 0.0, 0.0011111111111111111, 0.0, 0.0]
+      - [0.0, 0.0, 0.0, 0.0, 0.0011111111111111111, 0.0]
+      - [0.0, 0.0, 0.0, 0.0, 0.0, 0.000625]
+    gains:                     # eq. 24, one per parameter (units: parameter / (R · signal · s));
+                               # 0 freezes it. Chosen on the four-wave path, simulation plant:
+                               # the load changes a_r (turntable inertia) and a_t, b2_t (arm
+                               # mass, its centrifugal force); f_r, f_t track the Coulomb
+                               # friction the control model does not know. About 3x (f_r, a_r)
+                               # to 10x (f_t) below the gains at which the adaptation itself
+                               # goes unstable.
+      a_r: 3.0                 # lambda
+      a_t: 1.0e8
       b1_r: 0.0                # gamma
       b2_r: 0.0
       b1_t: 0.0
-      b2_t: 0.0
+      b2_t: 1.0e8
       c1_r: 0.0                # beta
       c2_r: 0.0
       c_t: 0.0
-      f_r: 0.0                 # delta
-      f_t: 0.0
+      f_r: 5.0e4               # delta
+      f_t: 1.0e8
       kp_rotation_motor: 0.0   # alpha
       kp_turntable: 0.0
       kp_arm: 0.0
@@ -133,6 +142,8 @@ controller:
       kd_turntable: 0.0
       kd_arm: 0.0
     update_every: 1            # samples between parameter updates (the paper also tests 20)
+    turntable_weight: 1.0      # share of the turntable's error in the rotation motor's
+                               # adaptation signal (1 - w: the motor encoder's); see seraji.py
     scale: 1.0                 # all gains x scale (the paper also tests 1/20)
     proportional_ratio: 0.0    # s, Seraji's proportional terms (0: off)
     leakage: 0.0               # 1/s, sigma-modification (0: off)

@@ -37,13 +37,12 @@ AXES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")
 
 @dataclass(frozen=True)
 class Sensors:
-    """Encoder resolutions of [φm, φ, x] (rad, rad, m; 0: exact) and tacho noise of the
-    [rotation, arm] motors (rad/s RMS; 0: none). The arm speed is the arm motor's tacho
-    divided by i^T; the turntable speed is the backward difference of its encoder."""
+    """Encoder resolutions of [φm, φ, x] (rad, rad, m; 0: exact) and the tacho noise of
+    [rotation motor, arm motor] (rad/s RMS; 0: none). The controller reads the rotation
+    motor's tacho; the turntable's and the arm's rates come from their encoders."""
 
     resolution: Vector
     tacho_noise: Vector
-    arm_ratio: float
 
     def quantize(self, y: Vector) -> Vector:
         """Encoder readings of exact positions y (3,)."""
@@ -167,23 +166,23 @@ def run(
     divergence: Divergence | None = None
 
     z = initial_state.copy()
-    previous_table = sensors.quantize(z[list(measured)])[1]
+    previous_e = np.zeros(3)
     k_done = N
     for k in range(N):
         q_now = z[list(measured)]
         y = sensors.quantize(q_now)
-        speeds = plant.model.input_matrix.T @ z[n : 2 * n]
-        noise = sensors.tacho_noise * rng.standard_normal(2)
-        dy = np.array(
-            [
-                speeds[0] + noise[0],
-                (y[1] - previous_table) / ts if k > 0 else 0.0,
-                (speeds[1] + noise[1]) / sensors.arm_ratio,
-            ]
-        )
-        previous_table = y[1]
         e = schedule.q_d[k] - y
-        de = schedule.dq_d[k] - dy
+        # Error rates: the rotation motor's from its tacho. The turntable has no tacho, and
+        # the arm motor's tacho sees the motor, not the carriage (the ball screw's
+        # compliance lies between): their rates are the backward differences of their
+        # encoder errors. Differencing the encoder alone would lag q̇_d by half a sample,
+        # a bias ∝ q̈_d that the adaptation would integrate.
+        motor_speed = float(plant.model.input_matrix[:, 0] @ z[n : 2 * n])
+        motor_speed += float(sensors.tacho_noise[0] * rng.standard_normal())
+        de = (e - previous_e) / ts if k > 0 else np.zeros(3)
+        de[0] = schedule.dq_d[k][0] - motor_speed
+        dy = schedule.dq_d[k] - de
+        previous_e = e
 
         why = _diverged(z, q_now, e, bounds)
         if why is not None:

@@ -21,6 +21,7 @@ the model assumes.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -64,9 +65,17 @@ def scaled_model(model: MechanicalModel, factor: float) -> MechanicalModel:
     )
 
 
-def control_model(profile: Profile, load: float = 0.0, model_error: float = 0.0) -> MechanicalModel:
-    """The 3-DOF control model [φm, φ, x]: the extended model condensed onto its masters."""
+def control_model(
+    profile: Profile, load: float = 0.0, model_error: float = 0.0, coulomb: bool = False
+) -> MechanicalModel:
+    """The 3-DOF control model [φm, φ, x]: the extended model condensed onto its masters.
+
+    It knows the viscous friction but not, by default, the Coulomb friction: that is what
+    the real robot holds beyond its control model (DESIGN.md), and what F adapts to.
+    """
     reduced = reduce_model(extended_model(profile, load), CONTROL_MASTERS, "control")
+    if not coulomb:
+        reduced = dataclasses.replace(reduced, friction_levels=0.0 * reduced.friction_levels)
     return scaled_model(reduced, 1.0 + model_error) if model_error else reduced
 
 

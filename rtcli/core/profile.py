@@ -209,6 +209,7 @@ class Adaptation:
     lyapunov_q: tuple[tuple[float, ...], ...]
     gains: AdaptationGains
     update_every: int = 1
+    turntable_weight: float = quantity("1", Bounds(ge=0.0, le=1.0), default=0.5)
     scale: float = quantity("1", default=1.0)
     proportional_ratio: float = quantity("s", NON_NEGATIVE, default=0.0)
     leakage: float = quantity("1/s", NON_NEGATIVE, default=0.0)

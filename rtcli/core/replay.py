@@ -62,7 +62,7 @@ def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray
 def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
     """The encoders and tachos of the profile (or ideal ones)."""
     if ideal:
-        return Sensors(np.zeros(3), np.zeros(2), profile.translation.spindle.ratio)
+        return Sensors(np.zeros(3), np.zeros(2))
     return Sensors(
         resolution=np.array(
             [
@@ -74,7 +74,6 @@ def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
         tacho_noise=np.array(
             [profile.rotation.motor.tacho_noise, profile.translation.motor.tacho_noise]
         ),
-        arm_ratio=profile.translation.spindle.ratio,
     )
 
 

@@ -13,6 +13,7 @@ motor, actuator 1 the arm motor.
 
     A = [[A_R, 0, 0], [0, 0, A_T]]
     B = [[B1_R, B2_R, 0], [0, B2_T, B1_T]]       B2_R multiplies φ̇ (eq. 10 writes φ: typo)
+                                                  B2_T multiplies φ̇_d² (see below)
     C = [[C1_R, C2_R, 0], [0, 0, C_T]]
     F = [F_R, F_T]
     Kp = [[Kp_rotation_motor, Kp_turntable, 0], [0, 0, Kp_arm]], Kd alike.
@@ -29,10 +30,18 @@ Reference model (eqs. 20–22): ë_i + 2ξ_i ω_i ė_i + ω_i² e_i = 0, z = (e,
 adaptation signal is R = P2 e + P3 ė (3,).
 
 Mapping R to the two actuators (the paper leaves it open): the arm motor takes R_x; the
-rotation motor takes R_rot = ½ (R_φm + i^R R_φ), the mean of the two estimates of the
-motor-side error (the motor encoder's and the turntable encoder's, referred to the motor).
-In the rigid limit it is a positive multiple of the gradient direction R_φm + R_φ / i^R,
-so the Lyapunov argument keeps its sign, and it weights the precise table encoder equally.
+rotation motor takes R_rot = (1 − w) R_φm + w i^R R_φ, a blend of the two estimates of
+the motor-side error, the motor encoder's and the turntable encoder's referred to the
+motor (w = `turntable_weight`, 1 in the default profile). The turntable's error is the
+one that matters, and the stored motor path φm_d was computed with the model's load:
+with a heavier payload the motor must lead φm_d by the extra windup, so R_φm is biased
+and w < 1 settles the adaptation at a fraction (1 − w) of the turntable's load error.
+
+B2_T (the paper's garbled eq. 11) multiplies φ̇_d²: B(t) is time-dependent in eq. 13,
+and the arm's row of B carries the centrifugal coupling −½ ∂J2/∂x φ̇ · φ̇, so B2_T(t) =
+b2_t φ̇_d. The stored table holds the model's centrifugal force; b2_t adapts the rest
+(an unknown payload's m_L r φ̇²). Its model value is therefore 0, as are C_T (the
+control model's arm has no spring) and F (the friction the model does not know).
 
 Integral laws (eq. 24), each parameter with its own gain:
 F += δ ∫R_u, C += β ∫R_u q_dᵀ, B += γ ∫R_u q̇_dᵀ, A += λ ∫R_u q̈_dᵀ, Kp += α ∫R_u eᵀ,
@@ -61,10 +70,10 @@ MODEL_PARAMETERS = slice(0, 11)
 FEEDBACK_GAINS = slice(11, 17)
 
 # (actuator, regressor signal) of each parameter; signals index the vector
-# [φm_d, φ_d, x_d, φ̇m_d, φ̇_d, ẋ_d, φ̈m_d, φ̈_d, ẍ_d, 1, e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x].
+# [φm_d, φ_d, x_d, φ̇m_d, φ̇_d, ẋ_d, φ̈m_d, φ̈_d, ẍ_d, 1, e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x, φ̇_d²].
 _SIGNAL = {
     "a_r": (0, 6), "a_t": (1, 8),
-    "b1_r": (0, 3), "b2_r": (0, 4), "b1_t": (1, 5), "b2_t": (1, 4),
+    "b1_r": (0, 3), "b2_r": (0, 4), "b1_t": (1, 5), "b2_t": (1, 16),
     "c1_r": (0, 0), "c2_r": (0, 1), "c_t": (1, 2),
     "f_r": (0, 9), "f_t": (1, 9),
     "kp_rotation_motor": (0, 10), "kp_turntable": (0, 11), "kp_arm": (1, 12),
@@ -79,8 +88,8 @@ SIGNAL = np.array([_SIGNAL[p][1] for p in PARAMETER_NAMES])
 def signal_vector(
     q_d: Vector, dq_d: Vector, ddq_d: Vector, e: Vector, de: Vector
 ) -> NDArray[np.float64]:
-    """The 16 signals that the 17 parameters multiply, from 3-vectors of the control DOFs."""
-    return np.concatenate([q_d, dq_d, ddq_d, [1.0], e, de])
+    """The 17 signals that the 17 parameters multiply, from 3-vectors of the control DOFs."""
+    return np.concatenate([q_d, dq_d, ddq_d, [1.0], e, de, [dq_d[1] ** 2]])
 
 
 def control_effort(theta: Vector, signals: Vector) -> Vector:
@@ -142,7 +151,8 @@ def adaptation_law(
     P = lyapunov_p(adaptation.reference, np.array(adaptation.lyapunov_q, dtype=float))
     s = adaptation.scale if scale is None else scale
     n = adaptation.update_every if update_every is None else update_every
-    actuator_map = np.array([[0.5, 0.5 * gear_ratio, 0.0], [0.0, 0.0, 1.0]])
+    w = adaptation.turntable_weight
+    actuator_map = np.array([[1.0 - w, w * gear_ratio, 0.0], [0.0, 0.0, 1.0]])
     return AdaptationLaw(
         p2=P[3:, :3],
         p3=P[3:, 3:],
