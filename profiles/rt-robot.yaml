@@ -120,22 +120,24 @@ controller:
     gains:                     # eq. 24, one per parameter (units: parameter / (R · signal · s));
                                # 0 freezes it. Chosen on the four-wave path, simulation plant:
                                # the load changes a_r (turntable inertia) and a_t, b2_t (arm
-                               # mass, its centrifugal force); f_r, f_t track the Coulomb
-                               # friction the control model does not know. About 3x (f_r, a_r)
-                               # to 10x (f_t) below the gains at which the adaptation itself
-                               # goes unstable.
+                               # mass, its centrifugal force); b1_r, b1_t carry the back-EMF,
+                               # the largest voltage, when the model is off; f_r, f_t track the
+                               # Coulomb friction the control model does not know; kp_rotation_
+                               # motor grows only under large errors (e^2), and so stiffens a
+                               # loop that oscillates. About 3x (a_r, f_r) to 10x (f_t, b1_t)
+                               # below the gains at which the adaptation itself goes unstable.
       a_r: 3.0                 # lambda
       a_t: 1.0e8
-      b1_r: 0.0                # gamma
+      b1_r: 3.0                # gamma
       b2_r: 0.0
-      b1_t: 0.0
+      b1_t: 1.0e9
       b2_t: 1.0e8
       c1_r: 0.0                # beta
       c2_r: 0.0
       c_t: 0.0
       f_r: 5.0e4               # delta
       f_t: 1.0e8
-      kp_rotation_motor: 0.0   # alpha
+      kp_rotation_motor: 1.0e4 # alpha
       kp_turntable: 0.0
       kp_arm: 0.0
       kd_rotation_motor: 0.0   # alpha1

@@ -21,12 +21,14 @@ Vector = NDArray[np.float64]
 @dataclass(frozen=True)
 class Body:
     """A rigid body: inertia (kg m² or kg), viscous (N m s/rad or N s/m) and Coulomb
-    (N m or N) friction against the frame."""
+    (N m or N) friction against the frame; the Coulomb force is smoothed as
+    tanh(v / coulomb_velocity) (rad/s or m/s; 0: an exact sign)."""
 
     name: str
     inertia: float
     viscous_friction: float = 0.0
     coulomb_friction: float = 0.0
+    coulomb_velocity: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.chain import Vector
-from rtcli.core.plant import Plant, StepTables, etd2_step
+from rtcli.core.plant import Plant
 from rtcli.core.seraji import (
     FEEDBACK_GAINS,
     MODEL_PARAMETERS,
@@ -130,9 +130,13 @@ def regressor_voltage(schedule: Schedule, delta_model: Vector) -> Array:
     return out
 
 
+Step = Callable[[Vector, Vector], Vector]
+"""Advance the plant's state one sample with the voltages held: (z, u) → z⁺."""
+
+
 def run(
     plant: Plant,
-    tables: StepTables,
+    step: Step,
     schedule: Schedule,
     initial_state: Vector,
     sensors: Sensors,
@@ -142,15 +146,16 @@ def run(
     feedforward: bool = True,
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
-    """Replay `schedule` on `plant` from `initial_state`; adaptive when `law` is given."""
+    """Replay `schedule` on `plant` from `initial_state`; adaptive when `law` is given.
+
+    `step` integrates the plant across one sample of the schedule (`etd2_step` with its
+    tables, or `reference_step`).
+    """
     n = plant.n
     N = schedule.t.shape[0]
-    h = tables.h
     measured = plant.measured
     limit = plant.motors.voltage_limit
-    ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else h
-    if not math.isclose(ts, h, rel_tol=1e-9):
-        raise ValueError(f"schedule sampled at {ts} s, plant tables at {h} s")
+    ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
 
     theta_stored = schedule.parameters.copy()
     reference = np.zeros(17)
@@ -218,7 +223,7 @@ def run(
                 update_times.append(float(schedule.t[k]) + ts)
                 history.append(theta.copy())
 
-        z = etd2_step(plant, tables, z, u)
+        z = step(z, u)
         if progress is not None and (k % 64 == 0 or k == N - 1):
             progress(k + 1, N)
 

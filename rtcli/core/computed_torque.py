@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from rtcli.core.chain import Matrix
 from rtcli.core.errors import LimitViolation
 from rtcli.core.guyan import reduce_model
-from rtcli.core.plant import COULOMB_SMOOTHING, Motors
+from rtcli.core.plant import Motors
 from rtcli.core.profile import Profile
 from rtcli.core.robot_model import (
     ARM,
@@ -40,6 +40,7 @@ from rtcli.core.robot_model import (
     ModelMatrices,
     extended_model,
     generalized_forces,
+    slip,
 )
 from rtcli.core.seraji import PARAMETER_NAMES
 from rtcli.core.trajectory import Trajectory
@@ -61,6 +62,7 @@ def scaled_model(model: MechanicalModel, factor: float) -> MechanicalModel:
         input_matrix=model.input_matrix,
         friction_directions=model.friction_directions,
         friction_levels=model.friction_levels * factor,
+        friction_velocities=model.friction_velocities,
         matrices=matrices,
     )
 
@@ -119,8 +121,7 @@ def motor_angle(
         m = model.matrices(float(trajectory.q[k, 1]))
         dq_rigid = np.zeros(3)
         dq_rigid[[im, it, ix]] = (c * dphi[k], dphi[k], dx[k])
-        slip = np.tanh(directions @ dq_rigid / COULOMB_SMOOTHING)
-        coulomb = float((levels * slip) @ directions[:, it])
+        coulomb = float((levels * slip(model, dq_rigid)) @ directions[:, it])
         rhs[k] = (
             -(m.mass[it, im] * c + m.mass[it, it]) * ddphi[k]
             - (m.damping[it, im] * c + m.damping[it, it] + dx[k] * m.mass_dx[it, it]) * dphi[k]
@@ -195,9 +196,7 @@ def computed_torque(
     for k in range(n_samples):
         m = model.matrices(float(q_d[k, ix]))
         # M q̈ = f(q, q̇) + G τ  ⇒  G τ = M q̈ − f(q, q̇) with τ = 0 in f.
-        needed = m.mass @ ddq_d[k] - generalized_forces(
-            model, m, q_d[k], dq_d[k], np.zeros(2), COULOMB_SMOOTHING
-        )
+        needed = m.mass @ ddq_d[k] - generalized_forces(model, m, q_d[k], dq_d[k], np.zeros(2))
         torque[k] = np.linalg.lstsq(G, needed, rcond=None)[0]
     emf_factor = 1.0 + model_error
     current = torque / motors.torque_constant

@@ -70,5 +70,6 @@ def reduce_model(model: MechanicalModel, masters: Sequence[str], name: str) -> M
         input_matrix=T0.T @ model.input_matrix,
         friction_directions=model.friction_directions @ T0,
         friction_levels=model.friction_levels,
+        friction_velocities=model.friction_velocities,
         matrices=matrices,
     )

@@ -18,6 +18,7 @@ mode, is propagated exactly by e^{A_j h}; only the small remainder is approximat
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,11 +35,6 @@ from rtcli.core.robot_model import (
     ModelMatrices,
     generalized_forces,
 )
-
-COULOMB_SMOOTHING = 0.2
-"""Velocity scale v_s of the smoothed Coulomb friction tanh(v/v_s), rad/s or m/s on the
-body that rubs: small against the path's speeds, large enough that the explicit remainder
-of ETD2 stays stable at h = 7 ms (F_c/v_s · h / J ≪ 1)."""
 
 GRID_SPACING = 0.002
 """Spacing of the arm positions at which the plant's exponentials are tabulated, m."""
@@ -98,7 +94,7 @@ def state_derivative(plant: Plant, z: Vector, u: Vector, m: ModelMatrices | None
     if m is None:
         m = plant.model.matrices(float(q[plant.model.x_index]))
     tau = plant.motors.torque_constant * current
-    ddq = np.linalg.solve(m.mass, generalized_forces(plant.model, m, q, dq, tau, COULOMB_SMOOTHING))
+    ddq = np.linalg.solve(m.mass, generalized_forces(plant.model, m, q, dq, tau))
     speeds = plant.model.input_matrix.T @ dq
     di = (u - plant.motors.resistance * current - plant.motors.emf_constant * speeds) / (
         plant.motors.inductance
@@ -214,3 +210,33 @@ def etd2_step(plant: Plant, tables: StepTables, z: Vector, u: Vector) -> Vector:
     predicted = tables.phi[j] @ z + tables.phi1[j] @ forced
     g1 = remainder(plant, tables, j, predicted, u)
     return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)
+
+
+def reference_step(
+    plant: Plant, h: float, rtol: float = 1e-10, atol: float = 1e-10
+) -> Callable[[Vector, Vector], Vector]:
+    """A step that integrates the exact continuous plant across [0, h] with solve_ivp's
+    DOP853, restarted at every sample: the accuracy reference for `etd2_step`. Slow."""
+    from scipy.integrate import solve_ivp
+
+    def step(z: Vector, u: Vector) -> Vector:
+        sol = solve_ivp(
+            lambda _t, y: state_derivative(plant, y, u),
+            (0.0, h),
+            z,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+        )
+        return np.asarray(sol.y[:, -1], dtype=np.float64)
+
+    return step
+
+
+def exponential_step(plant: Plant, tables: StepTables) -> Callable[[Vector, Vector], Vector]:
+    """`etd2_step` bound to its plant and tables."""
+
+    def step(z: Vector, u: Vector) -> Vector:
+        return etd2_step(plant, tables, z, u)
+
+    return step

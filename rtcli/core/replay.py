@@ -15,7 +15,7 @@ import numpy as np
 from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
 from rtcli.core.computed_torque import Feedforward
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.plant import Motors, Plant, step_tables
+from rtcli.core.plant import Motors, Plant, exponential_step, reference_step, step_tables
 from rtcli.core.profile import Profile
 from rtcli.core.robot_model import extended_model, rigid_positions
 from rtcli.core.seraji import FEEDBACK_GAINS, adaptation_law
@@ -32,7 +32,8 @@ MAX_ERROR = np.array([100.0, 0.5, 0.2])
 class ReplaySettings:
     """What `rtcli replay` was asked: the real payload (kg), the plant, with or without the
     stored feedforward, adaptive or not (with the N and scale overrides), the noise seed,
-    and whether the sensors are ideal (no quantization, no tacho noise)."""
+    whether the sensors are ideal (no quantization, no tacho noise), and whether the plant
+    is integrated by the slow solve_ivp reference instead of the exponential integrator."""
 
     load: float = 0.0
     plant: str = "simulation"
@@ -42,6 +43,7 @@ class ReplaySettings:
     adaptation_scale: float | None = None
     seed: int = 0
     ideal_sensors: bool = False
+    reference_integrator: bool = False
 
 
 def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
@@ -118,7 +120,10 @@ def replay(
     plant = plant_of(profile, settings.plant, settings.load)
     x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
     x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
-    tables = step_tables(plant, x_lo, x_hi, ts)
+    if settings.reference_integrator:
+        step = reference_step(plant, ts)
+    else:
+        step = exponential_step(plant, step_tables(plant, x_lo, x_hi, ts))
     z0 = np.zeros(plant.state_size)
     z0[: plant.n] = rigid_positions(
         profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
@@ -136,7 +141,7 @@ def replay(
     )
     return run(
         plant,
-        tables,
+        step,
         schedule,
         z0,
         sensors_of(profile, settings.ideal_sensors),

@@ -50,6 +50,10 @@ ROTATION_MOTOR = "phi0"
 TURNTABLE = "gamma"
 ARM_MOTOR = "psi0"
 ARM = "x"
+STRIBECK_FRACTION = 0.01
+"""Coulomb friction is smoothed over 1 % of each body's top speed (tanh(v / v_s)): a
+physical, rate-dependent friction near standstill, and small enough against the path's
+speeds; it also keeps the explicit part of the ETD2 step stable (F_c/v_s · h / J ≪ 1)."""
 
 
 @dataclass(frozen=True)
@@ -69,8 +73,9 @@ class MechanicalModel:
 
     input_matrix G (n, 2): generalised force per unit torque of [rotation motor, arm motor];
     its transpose maps q̇ to the two motor speeds.
-    friction_directions (f, n) and friction_levels (f,): Coulomb friction f_c =
-    Σ_j level_j sign(d_j · q̇) d_j, one row per body that rubs on the frame.
+    friction_directions (f, n), friction_levels (f,) and friction_velocities (f,): Coulomb
+    friction f_c = Σ_j level_j tanh(d_j · q̇ / v_j) d_j, one row per body that rubs on the
+    frame (v_j = 0: an exact sign).
     """
 
     name: str
@@ -78,6 +83,7 @@ class MechanicalModel:
     input_matrix: Matrix
     friction_directions: Matrix
     friction_levels: Vector
+    friction_velocities: Vector
     matrices: Callable[[float], ModelMatrices]
 
     @property
@@ -147,8 +153,15 @@ def rotation_chain(profile: Profile, x: float, load: float) -> Chain:
     motor = rot.motor
     stages = rot.stages
     names = ("phi1", "phi3", "phi5", "phi7")
+    motor_speed = rot.velocity_limit * rot.gear_ratio
     bodies = [
-        Body("phi0", motor.rotor_inertia, motor.viscous_friction, motor.coulomb_friction),
+        Body(
+            "phi0",
+            motor.rotor_inertia,
+            motor.viscous_friction,
+            motor.coulomb_friction,
+            STRIBECK_FRACTION * motor_speed,
+        ),
         Body(names[0], rot.pinion_inertia),
     ]
     bodies += [Body(names[k + 1], stages[k].output_inertia) for k in range(len(stages) - 1)]
@@ -158,6 +171,7 @@ def rotation_chain(profile: Profile, x: float, load: float) -> Chain:
             turntable_inertia(profile, x, load),
             rot.table_viscous_friction,
             rot.table_coulomb_friction,
+            STRIBECK_FRACTION * rot.velocity_limit,
         )
     )
     links = [Link(rot.coupling_stiffness, rot.coupling_damping, 1.0)]
@@ -178,12 +192,25 @@ def translation_chain(profile: Profile, x: float, load: float) -> Chain:
         * spindle.damping_ratio
         * math.sqrt(spindle_stiffness(profile, 0.0) * profile.arm.moving_mass)
     )
+    speed = profile.arm.velocity_limit
     bodies = (
-        Body("psi0", motor.rotor_inertia, motor.viscous_friction, motor.coulomb_friction),
+        Body(
+            "psi0",
+            motor.rotor_inertia,
+            motor.viscous_friction,
+            motor.coulomb_friction,
+            STRIBECK_FRACTION * speed * spindle.ratio,
+        ),
         Body("psi1", tr.tacho_inertia),
         Body("psi2", spindle.inertia),
         Body("s1", tr.nut_mass),
-        Body("x", carriage_mass, tr.guide_viscous_friction, tr.guide_coulomb_friction),
+        Body(
+            "x",
+            carriage_mass,
+            tr.guide_viscous_friction,
+            tr.guide_coulomb_friction,
+            STRIBECK_FRACTION * speed,
+        ),
     )
     links = (
         Link(tr.shaft_stiffness, tr.shaft_damping, 1.0),
@@ -235,6 +262,7 @@ def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
         input_matrix=input_matrix,
         friction_directions=np.eye(n)[rubbing],
         friction_levels=np.array([bodies[i].coulomb_friction for i in rubbing]),
+        friction_velocities=np.array([bodies[i].coulomb_velocity for i in rubbing]),
         matrices=matrices,
     )
 
@@ -245,22 +273,26 @@ def generalized_forces(
     q: Vector,
     dq: Vector,
     tau: Vector,
-    coulomb_velocity: float = 0.0,
 ) -> Vector:
     """Right-hand side of M q̈ = f: motor torques τ (2,), springs, dampers, Coriolis,
     centrifugal, the stiffness gradient and Coulomb friction.
-
-    coulomb_velocity: speed below which sign() is smoothed by tanh(v / v_s) (0: exact sign).
     """
     xi = model.x_index
     dx = dq[xi]
     f = model.input_matrix @ tau - m.damping @ dq - m.stiffness @ q - dx * (m.mass_dx @ dq)
     f[xi] += 0.5 * (dq @ m.mass_dx @ dq - q @ m.stiffness_dx @ q)
     if model.friction_levels.size:
-        v = model.friction_directions @ dq
-        s = np.tanh(v / coulomb_velocity) if coulomb_velocity > 0.0 else np.sign(v)
-        f -= model.friction_directions.T @ (model.friction_levels * s)
+        f -= model.friction_directions.T @ (model.friction_levels * slip(model, dq))
     return np.asarray(f, dtype=np.float64)
+
+
+def slip(model: MechanicalModel, dq: Vector) -> Vector:
+    """tanh(d_j · q̇ / v_j) (f,) of each rubbing body; sign(d_j · q̇) where v_j = 0."""
+    v = model.friction_directions @ dq
+    smooth = model.friction_velocities > 0.0
+    out = np.sign(v)
+    out[smooth] = np.tanh(v[smooth] / model.friction_velocities[smooth])
+    return np.asarray(out, dtype=np.float64)
 
 
 def mechanical_energy(m: ModelMatrices, q: Vector, dq: Vector) -> float:

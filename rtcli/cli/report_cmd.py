@@ -1,0 +1,192 @@
+"""`rtcli report FILE.mcap`: tracking-error statistics of a run (and what any rtcli file
+holds), as rich tables or JSON, with CI gates `--max-rms` and `--max-abs`.
+
+Exit codes: 0 all gates hold (or none given); 4 a gate failed (each failing figure is
+printed to stderr) or the run diverged while gates were given; 2 a malformed
+``AXIS=VALUE`` or an unknown axis (a usage error, like the option parser's own); 1 a bad
+file, or a gate on a file without tracking error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from rtcli.cli.errors import user_errors
+from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
+
+if TYPE_CHECKING:
+    from rtcli.io.run_summary import FileSummary
+
+AXES = ("turntable", "arm", "rotation_motor")
+UNITS = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
+FIGURES = {"--max-rms": ("rms", "RMS"), "--max-abs": ("max_abs", "max |e|")}
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """A gate: `option` (--max-rms or --max-abs) on `axis`, `limit` in the axis's unit."""
+
+    option: str
+    axis: str
+    limit: float
+
+
+@dataclass(frozen=True)
+class Check:
+    """A gate applied: the figure measured, whether it held, and the sentence saying so."""
+
+    threshold: Threshold
+    value: float
+    passed: bool
+    message: str
+
+    def document(self) -> dict[str, Any]:
+        """The entry of ``checks`` in the JSON document."""
+        from rtcli.io.run_summary import number
+
+        return {
+            "option": self.threshold.option,
+            "axis": self.threshold.axis,
+            "figure": FIGURES[self.threshold.option][0],
+            "limit": float(self.threshold.limit),
+            "value": number(self.value),
+            "passed": self.passed,
+            "message": self.message,
+        }
+
+
+def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
+    """``AXIS=VALUE`` texts of one option → thresholds; UsageError (exit 2) for a
+    malformed text, an unknown axis (listing the known ones) or a negative limit."""
+    out = []
+    for text in texts or []:
+        axis, sep, value = text.partition("=")
+        axis = axis.strip()
+        if not sep or not axis or not value.strip():
+            raise UsageError(
+                f"{option} {text!r}: expected AXIS=VALUE, e.g. {option} arm=2e-4",
+                hint=f"axes: {', '.join(AXES)}",
+            )
+        if axis not in AXES:
+            raise UsageError(
+                f"{option} {text!r}: unknown axis {axis!r}; known axes: {', '.join(AXES)}"
+            )
+        try:
+            limit = float(value)
+        except ValueError:
+            raise UsageError(
+                f"{option} {text!r}: {value.strip()!r} is not a number",
+                hint=f"e.g. {option} {axis}=2e-4 ({UNITS[axis]})",
+            ) from None
+        if not math.isfinite(limit) or limit < 0.0:
+            raise UsageError(f"{option} {text!r}: expected a finite limit ≥ 0 {UNITS[axis]}")
+        out.append(Threshold(option, axis, limit))
+    return out
+
+
+def _pair(value: float, limit: float) -> tuple[str, str]:
+    """Both figures with the fewest digits (3 or more) that tell them apart."""
+    for digits in range(2, 9):
+        a, b = f"{value:.{digits}e}", f"{limit:.{digits}e}"
+        if a != b or value == limit:
+            return a, b
+    return a, b
+
+
+def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[Check]:
+    """Apply each gate to a run's statistics (a NaN figure fails)."""
+    if not thresholds:
+        return []
+    if summary.errors is None:
+        raise InvalidInputError(
+            f"{summary.file}: a {summary.kind} file holds no tracking error; "
+            "--max-rms and --max-abs need a run file",
+            hint="make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
+        )
+    checks = []
+    for th in thresholds:
+        key, name = FIGURES[th.option]
+        value = float(getattr(summary.errors[th.axis], key))
+        passed = value <= th.limit and not summary.diverged
+        shown, limit = _pair(value, th.limit)
+        unit = UNITS[th.axis]
+        verb = "within" if value <= th.limit else "exceeds"
+        message = f"{th.axis}: {name} {shown} {unit} {verb} {th.option} {limit} {unit}"
+        checks.append(Check(th, value, passed, message))
+    return checks
+
+
+def report(
+    file: Annotated[
+        Path, typer.Argument(metavar="FILE.mcap", help="A run (or any rtcli) file.")
+    ],
+    json_output: Annotated[
+        bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/1).")
+    ] = False,
+    max_rms: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--max-rms",
+            metavar="AXIS=VALUE",
+            help="Fail (exit 4) if the axis's RMS error exceeds VALUE (rad or m). Repeatable.",
+            show_default=False,
+        ),
+    ] = None,
+    max_abs: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--max-abs",
+            metavar="AXIS=VALUE",
+            help="Fail (exit 4) if the axis's max |e| exceeds VALUE (rad or m). Repeatable.",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Tracking-error statistics of a run: per axis (turntable, arm, rotation_motor) RMS,
+    max |e| and when, mean, 95th percentile, RMS per wave; control effort; adapted
+    parameters; settings. A trajectory or voltages file: its path's statistics.
+
+    Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
+    2 for a malformed AXIS=VALUE or an unknown axis, 1 for a bad file.
+
+    Examples: rtcli report run.mcap;  rtcli report run.mcap --json --max-rms arm=2e-4
+    """
+    with user_errors():
+        thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds(
+            "--max-abs", max_abs
+        )
+        from rtcli.io.run_summary import load_file, summarize, summary_document
+
+        summary = summarize(load_file(file))
+        checks = check_thresholds(summary, thresholds)
+        if json_output:
+            import json
+
+            document = summary_document(summary)
+            document["checks"] = [c.document() for c in checks]
+            typer.echo(json.dumps(document, indent=2, allow_nan=False))
+        else:
+            from rtcli.cli.report_render import print_report, report_console
+
+            print_report(summary, report_console())
+        finish_checks(summary, checks)
+
+
+def finish_checks(summary: FileSummary, checks: list[Check]) -> None:
+    """Print each gate's sentence to stderr; ThresholdError (exit 4) if any failed."""
+    if not checks:
+        return
+    if summary.diverged:
+        when = summary.settings.get("diverged_time")
+        at = f" at t = {when:.3f} s" if isinstance(when, float) else ""
+        typer.echo(f"{summary.file}: the run diverged{at}; no gate holds on it", err=True)
+    for c in checks:
+        typer.echo(c.message, err=True)
+    failed = sum(not c.passed for c in checks)
+    if failed:
+        raise ThresholdError(f"{failed} of {len(checks)} thresholds failed")

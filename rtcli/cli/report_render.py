@@ -1,0 +1,261 @@
+"""Rich tables of `rtcli report` and `rtcli compare runs`."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from rtcli.cli.render import console
+
+if TYPE_CHECKING:
+    from rtcli.io.run_summary import FileSummary, Setting
+
+MAX_WAVE_COLUMNS = 6
+"""More waves than this: the table shows only the last wave's RMS (the JSON holds all)."""
+
+
+def report_console() -> Console:
+    """The stdout console; 160 columns when piped, so that tables are not squeezed."""
+    out = console()
+    if not out.is_terminal:
+        out = Console(highlight=False, width=160)
+    return out
+
+
+def fmt(value: float | None, digits: int = 3) -> str:
+    """A figure for a table: `digits` significant digits, '-' when undefined."""
+    if value is None or not math.isfinite(value):
+        return "-"
+    return f"{value:.{digits}g}"
+
+
+def setting_text(value: Setting) -> str:
+    """A setting as the user typed it: true/false, numbers with %g, '-' for none."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _title(s: FileSummary) -> str:
+    parts = [f"[bold]{escape(str(s.file))}[/bold]", escape(s.kind)]
+    if s.kind == "run":
+        parts.append(escape(s.label))
+    if s.description:
+        parts.append(escape(s.description))
+    return " · ".join(parts)
+
+
+def error_table(s: FileSummary) -> Table | None:
+    """Per-axis tracking-error statistics of a run."""
+    if s.errors is None:
+        return None
+    from rtcli.io.run_summary import AXIS_UNITS
+
+    waves = s.spans.shape[0]
+    per_wave = 0 < waves <= MAX_WAVE_COLUMNS
+    noun = "wave" if s.spans_kind == "waves" else "segment"
+    table = Table(title=f"Tracking error e = q_d − q ({s.samples} samples, {s.duration:g} s)")
+    for column in ("axis", "RMS", "max |e|", "at (s)", "mean", "p95 |e|"):
+        table.add_column(column, justify="left" if column == "axis" else "right")
+    if per_wave:
+        for w in range(waves):
+            table.add_column(f"{noun} {w + 1} RMS", justify="right")
+    elif waves:
+        table.add_column(f"last {noun} RMS", justify="right")
+    for axis, st in s.errors.items():
+        row = [
+            f"{axis} ({AXIS_UNITS[axis]})",
+            fmt(st.rms),
+            fmt(st.max_abs),
+            fmt(st.max_abs_time, 4),
+            fmt(st.mean),
+            fmt(st.p95),
+        ]
+        if per_wave:
+            row += [fmt(v) for v in st.span_rms]
+        elif waves:
+            row.append(fmt(st.last_span_rms))
+        table.add_row(*row)
+    return table
+
+
+def effort_table(s: FileSummary) -> Table | None:
+    """Applied voltage per motor: RMS, peak, limit, share of samples saturated."""
+    if s.effort is None:
+        return None
+    limit = s.voltage_limit or {}
+    table = Table(title="Control effort (applied voltage)")
+    for column in ("motor", "RMS (V)", "peak (V)", "limit (V)", "saturated"):
+        table.add_column(column, justify="left" if column == "motor" else "right")
+    for motor, e in s.effort.items():
+        share = "-" if math.isnan(e.saturated_share) else f"{e.saturated_share * 100:.1f} %"
+        table.add_row(motor, fmt(e.rms), fmt(e.peak), fmt(limit.get(motor)), share)
+    return table
+
+
+def stored_table(s: FileSummary) -> Table | None:
+    """Peak stored voltage per motor (what the next replay starts from)."""
+    if s.stored_peak is None:
+        return None
+    limit = s.voltage_limit or {}
+    table = Table(title="Stored voltage table")
+    for column in ("motor", "peak (V)", "limit (V)"):
+        table.add_column(column, justify="left" if column == "motor" else "right")
+    for motor, peak in s.stored_peak.items():
+        table.add_row(motor, fmt(peak), fmt(limit.get(motor)))
+    return table
+
+
+def path_table(
+    stats: Mapping[str, Any] | None, title: str, units: Mapping[str, str]
+) -> Table | None:
+    """Per-joint stroke, range, peak speed and acceleration."""
+    if stats is None:
+        return None
+    table = Table(title=title)
+    for column in ("axis", "min", "max", "stroke", "peak speed (/s)", "peak accel. (/s²)"):
+        table.add_column(column, justify="left" if column == "axis" else "right")
+    for name, p in stats.items():
+        unit = units.get(name, "")
+        table.add_row(
+            escape(f"{name} ({unit})" if unit else name),
+            fmt(p.minimum),
+            fmt(p.maximum),
+            fmt(p.stroke),
+            fmt(p.peak_speed),
+            fmt(p.peak_acceleration),
+        )
+    return table
+
+
+def parameter_table(s: FileSummary) -> Table | None:
+    """Initial and final control parameters of an adaptive run, and their change."""
+    if s.parameters is None or not s.adaptive:
+        return None
+    from rtcli.core.seraji import PARAMETER_NAMES
+
+    p = s.parameters
+    table = Table(title=f"Adapted control parameters ({p.updates} updates, V per unit)")
+    for column in ("parameter", "initial", "final", "change", "change (%)"):
+        table.add_column(column, justify="left" if column == "parameter" else "right")
+    for i, name in enumerate(PARAMETER_NAMES):
+        relative = p.relative[i]
+        table.add_row(
+            name,
+            fmt(p.initial[i], 4),
+            fmt(p.final[i], 4),
+            fmt(p.change[i]),
+            "-" if math.isnan(relative) else f"{relative * 100:+.1f}",
+        )
+    return table
+
+
+def settings_table(s: FileSummary) -> Table:
+    """The settings the file was made with."""
+    table = Table(title="Settings", show_header=False)
+    table.add_column("setting")
+    table.add_column("value")
+    for key, value in s.settings.items():
+        if key.startswith("diverged_") and value is None:
+            continue
+        text = setting_text(value)
+        if key == "profile_digest" and isinstance(value, str):
+            text = value[:19] + "…"
+        table.add_row(key, escape(text))
+    return table
+
+
+def print_report(s: FileSummary, out: Console) -> None:
+    """`rtcli report` on a terminal: every table the file has something for."""
+    from rtcli.io.run_summary import AXIS_UNITS
+
+    out.print(_title(s))
+    if s.diverged:
+        reason = s.settings.get("diverged_reason") or "unknown reason"
+        when = s.settings.get("diverged_time")
+        at = f" at t = {when:.3f} s" if isinstance(when, float) else ""
+        out.print(
+            f"[bold red]diverged{at} on the {escape(str(s.settings.get('diverged_axis')))}: "
+            f"{escape(str(reason))}[/bold red]; statistics cover the samples before"
+        )
+    tables = [
+        error_table(s),
+        effort_table(s),
+        stored_table(s),
+        parameter_table(s),
+        path_table(s.path, "Desired path", AXIS_UNITS),
+        path_table(s.measured, "Measured (/measured/joint_states)", AXIS_UNITS),
+    ]
+    for table in tables:
+        if table is not None:
+            out.print(table)
+    if s.parameters is not None and s.kind == "run" and not s.adaptive:
+        out.print("control parameters: fixed (not adapted)")
+    out.print(settings_table(s))
+
+
+def print_comparison(
+    summaries: Sequence[FileSummary],
+    ratios: Sequence[Mapping[str, Mapping[str, float]]],
+    differing: Mapping[str, Sequence[Setting]],
+    sentences: Sequence[str],
+    out: Console,
+) -> None:
+    """`rtcli compare runs` on a terminal: statistics side by side with ratios to the base."""
+    from rtcli.io.run_summary import AXIS_UNITS
+
+    base = summaries[0]
+    table = Table(title=f"Tracking error, ratio to the base {escape(str(base.file))}")
+    table.add_column("axis")
+    table.add_column("figure")
+    for i, s in enumerate(summaries):
+        name = escape(f"{s.file.name}\n{s.label}")
+        table.add_column(f"{name}\n(base)" if i == 0 else name, justify="right")
+    metrics = (("rms", "RMS"), ("max_abs", "max |e|"), ("p95", "p95 |e|"), ("last", "last wave"))
+    for axis in AXIS_UNITS:
+        for key, label in metrics:
+            cells = []
+            for s, r in zip(summaries, ratios, strict=True):
+                st = s.errors[axis] if s.errors is not None else None
+                value = None
+                if st is not None:
+                    value = st.last_span_rms if key == "last" else getattr(st, key)
+                text = fmt(value)
+                if s is not base:
+                    text += f" (×{fmt(r[axis][key])})"
+                cells.append(text)
+            table.add_row(f"{axis} ({AXIS_UNITS[axis]})" if key == "rms" else "", label, *cells)
+        table.add_section()
+    effort = Table(title="Control effort: RMS applied voltage (V), saturated share")
+    effort.add_column("motor")
+    for s in summaries:
+        effort.add_column(escape(s.file.name), justify="right")
+    for motor in ("rotation_motor", "arm_motor"):
+        cells = []
+        for s in summaries:
+            e = s.effort[motor] if s.effort is not None else None
+            cells.append("-" if e is None else f"{fmt(e.rms)} ({e.saturated_share * 100:.1f} %)")
+        effort.add_row(motor, *cells)
+    out.print(table)
+    out.print(effort)
+    if differing:
+        diff = Table(title="Settings that differ")
+        diff.add_column("setting")
+        for s in summaries:
+            diff.add_column(escape(s.file.name))
+        for key, values in differing.items():
+            diff.add_row(key, *(escape(setting_text(v)) for v in values))
+        out.print(diff)
+    else:
+        out.print("All settings are the same.")
+    for sentence in sentences:
+        out.print(escape(sentence))

@@ -1,0 +1,471 @@
+"""What `report`, `compare runs` and `plot` read from an rtcli file, and its summary.
+
+`load_file` reads whatever the file holds (path, stored voltages, parameter history,
+run signals, measured joint states); `summarize` turns it into statistics
+(`rtcli.core.statistics`); `summary_document` into the stable JSON document of
+`rtcli report --json` (schema ``rtcli.report/1``, see `summary_document`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.statistics import (
+    AxisErrorStatistics,
+    AxisPathStatistics,
+    MotorEffort,
+    ParameterDrift,
+    effort_statistics,
+    error_statistics,
+    parameter_drift,
+    path_statistics,
+    peak_abs,
+)
+from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
+from rtcli.io.mcap_file import McapContents, read_mcap
+from rtcli.io.robot_files import (
+    MEASURED,
+    PARAMETERS,
+    PROFILE_ATTACHMENT,
+    SPEC_ATTACHMENT,
+    STORED_VOLTAGE,
+    TRACKING,
+    TRAJECTORY,
+    FileInfo,
+    RunRecord,
+    read_provenance,
+    read_run,
+    read_trajectory,
+)
+from rtcli.io.ros2_types import CONTROL_PARAMETERS, MOTOR_VOLTAGE
+
+Array = NDArray[np.float64]
+Setting = str | float | int | bool | None
+
+SCHEMA = "rtcli.report/1"
+AXES: tuple[str, str, str] = ("turntable", "arm", "rotation_motor")
+"""Axes in the order reports show them; the files' order is CONTROL_DOF_NAMES."""
+AXIS_UNITS: Mapping[str, str] = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
+MOTORS: tuple[str, str] = ("rotation_motor", "arm_motor")
+"""The two motors, in the order of the voltage columns [rotation, arm]."""
+_AXIS_COLUMN = {name: i for i, name in enumerate(CONTROL_DOF_NAMES)}
+
+
+@dataclass(frozen=True, eq=False)
+class FileData:
+    """What an rtcli file holds; absent parts are None.
+
+    trajectory: the desired path (/trajectory); run: the run's signals (/tracking_error…);
+    stored_t (N,) s and stored_voltage (N, 2) V: the voltage table (/stored_voltage);
+    parameter_t (U,) s and parameters (U, 17): the control parameter history;
+    measured: (names, t (K,), q (K, n), dq (K, n)) of /measured/joint_states outside a run;
+    voltage_limit (2,) V from the attached profile; description of the path spec.
+    """
+
+    path: Path
+    info: FileInfo
+    metadata: Mapping[str, Mapping[str, str]]
+    trajectory: Trajectory | None
+    run: RunRecord | None
+    stored_t: Array | None
+    stored_voltage: Array | None
+    parameter_t: Array | None
+    parameters: Array | None
+    measured: tuple[tuple[str, ...], Array, Array, Array] | None
+    voltage_limit: Array | None
+    description: str | None
+
+
+def load_file(path: Path) -> FileData:
+    """Read an rtcli file of any kind (CRCs checked; a foreign or damaged file is an
+    `InvalidInputError` naming it)."""
+    contents = read_mcap(path)
+    info = read_provenance(contents)
+    from rtcli.core.seraji import PARAMETER_NAMES
+
+    trajectory = read_trajectory(contents) if contents.has_topic(TRAJECTORY) else None
+    run = read_run(contents) if contents.has_topic(TRACKING) else None
+    stored_t = stored_voltage = None
+    if contents.has_topic(STORED_VOLTAGE):
+        series = contents.flat(STORED_VOLTAGE, MOTOR_VOLTAGE)
+        stored_t = series.t
+        stored_voltage = np.column_stack(
+            [series.values["rotation_feedforward"], series.values["arm_feedforward"]]
+        ).astype(np.float64)
+    parameter_t = parameters = None
+    if contents.has_topic(PARAMETERS):
+        series = contents.flat(PARAMETERS, CONTROL_PARAMETERS)
+        if series.t_ns.shape[0] > 0:
+            parameter_t = series.t
+            parameters = np.column_stack([series.values[n] for n in PARAMETER_NAMES]).astype(
+                np.float64
+            )
+    measured = None
+    if run is None and contents.has_topic(MEASURED):
+        js = contents.joint_states(MEASURED)
+        measured = (js.names, js.t, np.asarray(js.position), np.asarray(js.velocity))
+    return FileData(
+        path=Path(path),
+        info=info,
+        metadata={k: dict(v) for k, v in contents.metadata.items()},
+        trajectory=trajectory,
+        run=run,
+        stored_t=stored_t,
+        stored_voltage=stored_voltage,
+        parameter_t=parameter_t,
+        parameters=parameters,
+        measured=measured,
+        voltage_limit=_voltage_limit(contents, info),
+        description=_description(contents),
+    )
+
+
+def _voltage_limit(contents: McapContents, info: FileInfo) -> Array | None:
+    if PROFILE_ATTACHMENT not in contents.attachments or info.profile_text is None:
+        return None
+    from rtcli.core.plant import Motors
+    from rtcli.io.profile_yaml import parse_profile
+
+    profile = parse_profile(info.profile_text, f"{contents.path}:{PROFILE_ATTACHMENT}")
+    return np.asarray(Motors.of(profile).voltage_limit, dtype=np.float64)
+
+
+def _description(contents: McapContents) -> str | None:
+    spec = contents.attachments.get(SPEC_ATTACHMENT)
+    if spec is None:
+        return None
+    import yaml
+
+    try:
+        data = yaml.safe_load(spec.data.decode("utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError):
+        return None
+    text = data.get("description") if isinstance(data, dict) else None
+    return str(text) if text else None
+
+
+# --- settings ---------------------------------------------------------------------------------
+
+
+def _number(data: FileData, record: str, key: str, kind: type[float] | type[int]) -> Setting:
+    text = data.metadata.get(record, {}).get(key, "")
+    if text == "":
+        return None
+    try:
+        value = kind(text)
+    except ValueError:
+        raise InvalidInputError(
+            f"{data.path}: metadata '{record}.{key}' = {text!r} is not a number"
+        ) from None
+    return float(value) if kind is float else value
+
+
+def _flag(data: FileData, record: str, key: str) -> Setting:
+    text = data.metadata.get(record, {}).get(key, "")
+    if text == "":
+        return None
+    if text.lower() not in ("true", "false"):
+        raise InvalidInputError(
+            f"{data.path}: metadata '{record}.{key}' = {text!r} is not true or false"
+        )
+    return text.lower() == "true"
+
+
+def settings_of(data: FileData) -> dict[str, Setting]:
+    """The settings a file was made with, typed; keys absent from its kind are omitted.
+
+    profile, profile_digest; model_error, model_load (kg) of the feedforward; for a run:
+    load (kg), plant, feedforward, adaptive, update_every, adaptation_scale, seed,
+    generation, diverged, diverged_time (s), diverged_axis, diverged_reason.
+    """
+    out: dict[str, Setting] = {
+        "profile": data.info.profile_name,
+        "profile_digest": data.info.profile_digest,
+    }
+    if "feedforward" in data.metadata:
+        out["model_error"] = _number(data, "feedforward", "model_error", float)
+        out["model_load"] = _number(data, "feedforward", "model_load", float)
+    if "run" in data.metadata:
+        run = data.metadata["run"]
+        out["load"] = _number(data, "run", "load", float)
+        out["plant"] = run.get("plant") or None
+        out["feedforward"] = _flag(data, "run", "feedforward")
+        out["adaptive"] = _flag(data, "run", "adaptive")
+        out["update_every"] = _number(data, "run", "update_every", int)
+        out["adaptation_scale"] = _number(data, "run", "adaptation_scale", float)
+        out["seed"] = _number(data, "run", "seed", int)
+        out["generation"] = _number(data, "run", "generation", int)
+        out["diverged"] = _flag(data, "run", "diverged")
+        out["diverged_time"] = _number(data, "run", "diverged_time", float)
+        out["diverged_axis"] = run.get("diverged_axis") or None
+        out["diverged_reason"] = run.get("diverged_reason") or None
+    elif data.info.seed is not None:
+        out["seed"] = data.info.seed
+    return out
+
+
+def label_of(settings: Mapping[str, Setting]) -> str:
+    """A short legend text from a file's settings: 'adaptive, 50 kg, simulation'."""
+    if "adaptive" not in settings:
+        return "path" if "model_error" not in settings else "feedforward"
+    parts = ["adaptive" if settings.get("adaptive") else "fixed gains"]
+    load = settings.get("load")
+    if isinstance(load, float):
+        parts.append(f"{load:g} kg")
+    if settings.get("plant"):
+        parts.append(str(settings["plant"]))
+    error = settings.get("model_error")
+    if isinstance(error, float) and error != 0.0:
+        parts.append(f"model error {error * 100:+g} %")
+    model_load = settings.get("model_load")
+    if isinstance(model_load, float) and model_load != 0.0:
+        parts.append(f"model load {model_load:g} kg")
+    if settings.get("feedforward") is False:
+        parts.append("no feedforward")
+    every = settings.get("update_every")
+    if settings.get("adaptive") and isinstance(every, int) and every != 1:
+        parts.append(f"update every {every}")
+    scale = settings.get("adaptation_scale")
+    if settings.get("adaptive") and isinstance(scale, float) and scale != 1.0:
+        parts.append(f"adaptation ×{scale:g}")
+    generation = settings.get("generation")
+    if isinstance(generation, int) and generation > 1:
+        parts.append(f"replay {generation}")
+    if settings.get("diverged"):
+        parts.append("diverged")
+    return ", ".join(parts)
+
+
+def same_path(a: Trajectory, b: Trajectory) -> bool:
+    """Whether two files follow the same desired path (same samples, same positions)."""
+    return (
+        a.t.shape == b.t.shape
+        and a.q.shape == b.q.shape
+        and bool(np.array_equal(a.t, b.t))
+        and bool(np.array_equal(a.q, b.q))
+    )
+
+
+# --- summary ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class FileSummary:
+    """The statistics of one file; parts the file does not hold are None.
+
+    spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES;
+    effort per motor of MOTORS; stored_peak per motor (V); path per joint of JOINT_NAMES;
+    measured per joint of /measured/joint_states (teach files).
+    """
+
+    file: Path
+    kind: str
+    label: str
+    description: str | None
+    settings: Mapping[str, Setting]
+    samples: int
+    duration: float
+    spans: Array
+    spans_kind: str
+    errors: Mapping[str, AxisErrorStatistics] | None
+    effort: Mapping[str, MotorEffort] | None
+    voltage_limit: Mapping[str, float] | None
+    stored_peak: Mapping[str, float] | None
+    parameters: ParameterDrift | None
+    path: Mapping[str, AxisPathStatistics] | None
+    measured: Mapping[str, AxisPathStatistics] | None
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the file is a run with adaptation on."""
+        return self.settings.get("adaptive") is True
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the file is a run that diverged."""
+        return self.settings.get("diverged") is True
+
+
+def _spans(trajectory: Trajectory | None) -> tuple[Array, str]:
+    if trajectory is not None and trajectory.waves.shape[0] > 0:
+        return np.asarray(trajectory.waves, dtype=np.float64), "waves"
+    if trajectory is not None and trajectory.segments.shape[0] > 0:
+        return np.asarray(trajectory.segments, dtype=np.float64), "segments"
+    return np.zeros((0, 2)), "none"
+
+
+def summarize(data: FileData) -> FileSummary:
+    """The statistics of everything `data` holds."""
+    settings = settings_of(data)
+    spans, spans_kind = _spans(data.trajectory)
+    errors = effort = None
+    if data.run is not None:
+        per_axis = error_statistics(data.run.t, data.run.e, spans)
+        errors = {axis: per_axis[_AXIS_COLUMN[axis]] for axis in AXES}
+        per_motor = effort_statistics(data.run.u_applied, data.run.u_command)
+        effort = dict(zip(MOTORS, per_motor, strict=True))
+    stored_peak = None
+    if data.stored_voltage is not None:
+        stored_peak = dict(
+            zip(MOTORS, (float(v) for v in peak_abs(data.stored_voltage)), strict=True)
+        )
+    path = None
+    if data.trajectory is not None:
+        tr = data.trajectory
+        path = dict(zip(JOINT_NAMES, path_statistics(tr.q, tr.dq, tr.ddq), strict=True))
+    measured = None
+    if data.measured is not None and data.measured[1].shape[0] > 0:
+        names, _, q, dq = data.measured
+        measured = dict(zip(names, path_statistics(q, dq), strict=True))
+    if data.run is not None:
+        samples, duration = data.run.t.shape[0], _span(data.run.t)
+    elif data.trajectory is not None:
+        samples, duration = data.trajectory.samples, data.trajectory.duration
+    else:
+        samples, duration = 0, 0.0
+    limit = None
+    if data.voltage_limit is not None:
+        limit = dict(zip(MOTORS, (float(v) for v in data.voltage_limit), strict=True))
+    return FileSummary(
+        file=data.path,
+        kind=data.info.kind,
+        label=label_of(settings),
+        description=data.description,
+        settings=settings,
+        samples=int(samples),
+        duration=float(duration),
+        spans=spans,
+        spans_kind=spans_kind,
+        errors=errors,
+        effort=effort,
+        voltage_limit=limit,
+        stored_peak=stored_peak,
+        parameters=parameter_drift(data.parameters) if data.parameters is not None else None,
+        path=path,
+        measured=measured,
+    )
+
+
+def _span(t: Array) -> float:
+    return float(t[-1] - t[0]) if t.shape[0] else 0.0
+
+
+# --- JSON -------------------------------------------------------------------------------------
+
+
+def number(value: float) -> float | None:
+    """A float for JSON; NaN and ±inf become null."""
+    return float(value) if math.isfinite(value) else None
+
+
+def _path_document(stats: Mapping[str, AxisPathStatistics]) -> dict[str, Any]:
+    return {
+        name: {
+            "min": number(s.minimum),
+            "max": number(s.maximum),
+            "stroke": number(s.stroke),
+            "peak_speed": number(s.peak_speed),
+            "peak_acceleration": number(s.peak_acceleration),
+        }
+        for name, s in stats.items()
+    }
+
+
+def axis_document(s: AxisErrorStatistics, spans: Array) -> dict[str, Any]:
+    """One axis of ``axes``: rms, max_abs, max_abs_time, mean, p95, waves, last_wave_rms."""
+    return {
+        "rms": number(s.rms),
+        "max_abs": number(s.max_abs),
+        "max_abs_time": number(s.max_abs_time),
+        "mean": number(s.mean),
+        "p95": number(s.p95),
+        "waves": [
+            {"start": float(a), "end": float(b), "rms": number(r)}
+            for (a, b), r in zip(spans, s.span_rms, strict=True)
+        ],
+        "last_wave_rms": number(s.last_span_rms),
+    }
+
+
+def summary_document(s: FileSummary) -> dict[str, Any]:
+    """The JSON document of `rtcli report --json` (schema ``rtcli.report/1``).
+
+    Keys, always present: schema, file, kind, label, description, settings, units,
+    samples, duration (s), spans {kind, times [[start, end] s]}, axes (one entry per axis
+    of a run: rms, max_abs, max_abs_time (s), mean, p95 (95th percentile of |e|), waves
+    [{start, end, rms}], last_wave_rms; {} for other files), effort (per motor: rms and
+    peak of the applied voltage, V; saturated_share 0…1; limit V) or null, stored_voltage
+    (per motor: peak, limit, V) or null, parameters ({adapted, updates,
+    largest_relative_change, values: {name: {initial, final, change, relative_change}}})
+    or null, path (per joint: min, max, stroke, peak_speed, peak_acceleration) or null,
+    measured (alike, teach files) or null. Figures are floats in SI units (null where
+    undefined); counts are integers.
+    """
+    limit = s.voltage_limit or {}
+    effort = None
+    if s.effort is not None:
+        effort = {
+            motor: {
+                "rms": number(e.rms),
+                "peak": number(e.peak),
+                "saturated_share": number(e.saturated_share),
+                "limit": number(limit[motor]) if motor in limit else None,
+            }
+            for motor, e in s.effort.items()
+        }
+    stored = None
+    if s.stored_peak is not None:
+        stored = {
+            motor: {
+                "peak": number(v),
+                "limit": number(limit[motor]) if motor in limit else None,
+            }
+            for motor, v in s.stored_peak.items()
+        }
+    parameters = None
+    if s.parameters is not None:
+        from rtcli.core.seraji import PARAMETER_NAMES
+
+        p = s.parameters
+        parameters = {
+            "adapted": s.adaptive,
+            "updates": p.updates,
+            "largest_relative_change": number(p.largest_relative),
+            "values": {
+                name: {
+                    "initial": number(p.initial[i]),
+                    "final": number(p.final[i]),
+                    "change": number(p.change[i]),
+                    "relative_change": number(p.relative[i]),
+                }
+                for i, name in enumerate(PARAMETER_NAMES)
+            },
+        }
+    return {
+        "schema": SCHEMA,
+        "file": str(s.file),
+        "kind": s.kind,
+        "label": s.label,
+        "description": s.description,
+        "settings": dict(s.settings),
+        "units": {**AXIS_UNITS, "time": "s", "voltage": "V", "load": "kg"},
+        "samples": s.samples,
+        "duration": float(s.duration),
+        "spans": {"kind": s.spans_kind, "times": [[float(a), float(b)] for a, b in s.spans]},
+        "axes": {}
+        if s.errors is None
+        else {axis: axis_document(st, s.spans) for axis, st in s.errors.items()},
+        "effort": effort,
+        "stored_voltage": stored,
+        "parameters": parameters,
+        "path": None if s.path is None else _path_document(s.path),
+        "measured": None if s.measured is None else _path_document(s.measured),
+    }
