@@ -21,7 +21,8 @@ from rtcli.io.trajectory_spec import (
 )
 
 TRAJECTORIES = Path(__file__).resolve().parents[2] / "trajectories"
-SPECS = sorted(TRAJECTORIES.glob("*.yaml"))
+# trajectories/ holds skew-sine specs and, named operator-*.yaml, teach operator scripts.
+SPECS = sorted(p for p in TRAJECTORIES.glob("*.yaml") if not p.name.startswith("operator-"))
 
 GOOD = """\
 start: {turntable: -0.5, arm: -0.2}
