@@ -86,7 +86,7 @@ def sentence(s: FileSummary, base: FileSummary, axis: str, r: float) -> str:
     if math.isinf(r):
         return f"{who} is worse {where}, whose error is zero {figures}"
     if abs(r - 1.0) <= SAME:
-        return f"{who} is about the same {where} {figures}"
+        return f"{who} is about the same on {_axis_words(axis)} as {base.file.name} {figures}"
     if r < 1.0:
         factor = 1.0 / r if r > 0.0 else math.inf
         amount = f"{(1.0 - r) * 100:.0f} %" if factor < 1.1 else f"{factor:.2g}×"
@@ -166,8 +166,7 @@ def comparison_document(
                 "parameters": doc["parameters"],
                 "ratio_to_base": {
                     axis: {
-                        ("last_wave_rms" if m == "last" else m): number(v)
-                        for m, v in per.items()
+                        ("last_wave_rms" if m == "last" else m): number(v) for m, v in per.items()
                     }
                     for axis, per in r.items()
                 },
@@ -225,9 +224,7 @@ def runs(
         axes = list(dict.fromkeys(axis)) if axis else list(AXES)
         unknown = [a for a in axes if a not in AXES]
         if unknown:
-            raise UsageError(
-                f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}"
-            )
+            raise UsageError(f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}")
         from rtcli.io.run_summary import load_file, same_path, summarize
 
         files = [load_file(p) for p in [base, *others]]
@@ -241,7 +238,9 @@ def runs(
         summaries = [summarize(d) for d in files]
         reference = files[0].trajectory
         same_paths = [
-            d.trajectory is not None and reference is not None and same_path(reference, d.trajectory)
+            d.trajectory is not None
+            and reference is not None
+            and same_path(reference, d.trajectory)
             for d in files
         ]
         ratios = ratios_to_base(summaries)

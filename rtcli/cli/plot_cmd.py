@@ -213,7 +213,9 @@ def voltages_figure(files: Sequence[FileData]) -> Figure:
                 ax.plot(d.run.t, d.run.u_applied[:, col], linewidth=0.9, label=f"{label}, applied")
             else:
                 assert d.stored_t is not None and d.stored_voltage is not None
-                ax.plot(d.stored_t, d.stored_voltage[:, col], linewidth=0.9, label=f"{label}, stored")
+                ax.plot(
+                    d.stored_t, d.stored_voltage[:, col], linewidth=0.9, label=f"{label}, stored"
+                )
             if d.voltage_limit is not None:
                 limits.add(float(d.voltage_limit[col]))
         for limit in sorted(limits):

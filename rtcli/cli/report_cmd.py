@@ -122,9 +122,7 @@ def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[
 
 
 def report(
-    file: Annotated[
-        Path, typer.Argument(metavar="FILE.mcap", help="A run (or any rtcli) file.")
-    ],
+    file: Annotated[Path, typer.Argument(metavar="FILE.mcap", help="A run (or any rtcli) file.")],
     json_output: Annotated[
         bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/1).")
     ] = False,
@@ -151,15 +149,13 @@ def report(
     max |e| and when, mean, 95th percentile, RMS per wave; control effort; adapted
     parameters; settings. A trajectory or voltages file: its path's statistics.
 
-    Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
-    2 for a malformed AXIS=VALUE or an unknown axis, 1 for a bad file.
+    Exit 0: every gate holds; 4: a gate failed (a diverged run fails every gate);
+    2: a malformed AXIS=VALUE or an unknown axis; 1: a bad file.
 
     Examples: rtcli report run.mcap;  rtcli report run.mcap --json --max-rms arm=2e-4
     """
     with user_errors():
-        thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds(
-            "--max-abs", max_abs
-        )
+        thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
         from rtcli.io.run_summary import load_file, summarize, summary_document
 
         summary = summarize(load_file(file))

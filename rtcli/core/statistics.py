@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
@@ -26,7 +26,7 @@ def rms(e: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.sqrt(np.mean(np.square(e), axis=0)), dtype=np.float64)
 
 
-def _columns(x: Array, what: str) -> Array:
+def _columns(x: ArrayLike, what: str) -> Array:
     array = np.asarray(x, dtype=np.float64)
     if array.ndim == 1:
         array = array[:, None]
@@ -35,7 +35,7 @@ def _columns(x: Array, what: str) -> Array:
     return array
 
 
-def span_mask(t: Array, spans: Array) -> NDArray[np.bool_]:
+def span_mask(t: ArrayLike, spans: ArrayLike) -> NDArray[np.bool_]:
     """(W, K) True where sample k lies in span w (closed interval, ±1 ns)."""
     t = np.asarray(t, dtype=np.float64)
     s = np.asarray(spans, dtype=np.float64).reshape(-1, 2)
@@ -44,7 +44,7 @@ def span_mask(t: Array, spans: Array) -> NDArray[np.bool_]:
     return np.asarray((t[None, :] >= lo) & (t[None, :] <= hi))
 
 
-def span_rms(t: Array, e: Array, spans: Array) -> Array:
+def span_rms(t: ArrayLike, e: ArrayLike, spans: ArrayLike) -> Array:
     """RMS of e over each span: t (K,), e (K, k), spans (W, 2) s → (W, k); NaN if empty."""
     e2 = _columns(e, "e")
     mask = span_mask(t, spans)
@@ -78,7 +78,9 @@ class AxisErrorStatistics:
         return self.span_rms[-1] if self.span_rms else math.nan
 
 
-def error_statistics(t: Array, e: Array, spans: Array) -> tuple[AxisErrorStatistics, ...]:
+def error_statistics(
+    t: ArrayLike, e: ArrayLike, spans: ArrayLike
+) -> tuple[AxisErrorStatistics, ...]:
     """Per-axis error statistics: t (K,) s, e (K, k), spans (W, 2) s → k entries."""
     e2 = _columns(e, "e")
     t = np.asarray(t, dtype=np.float64)
@@ -114,7 +116,7 @@ class MotorEffort:
     saturated_share: float
 
 
-def effort_statistics(u_applied: Array, u_command: Array) -> tuple[MotorEffort, ...]:
+def effort_statistics(u_applied: ArrayLike, u_command: ArrayLike) -> tuple[MotorEffort, ...]:
     """Per-motor effort: u_applied, u_command (K, m) V → m entries (NaN for K = 0)."""
     applied = _columns(u_applied, "u_applied")
     command = _columns(u_command, "u_command")
@@ -152,7 +154,7 @@ class ParameterDrift:
         return float(finite.max()) if finite.size else 0.0
 
 
-def parameter_drift(history: Array) -> ParameterDrift:
+def parameter_drift(history: ArrayLike) -> ParameterDrift:
     """From a parameter history (U, P), the first row the initial set, the last the final."""
     h = np.asarray(history, dtype=np.float64)
     if h.ndim != 2 or h.shape[0] == 0:
@@ -177,7 +179,7 @@ class AxisPathStatistics:
 
 
 def path_statistics(
-    q: Array, dq: Array, ddq: Array | None = None
+    q: ArrayLike, dq: ArrayLike, ddq: ArrayLike | None = None
 ) -> tuple[AxisPathStatistics, ...]:
     """Per-axis path statistics: q, dq, ddq (N, k) → k entries (ddq None: NaN accelerations)."""
     q2, dq2 = _columns(q, "q"), _columns(dq, "dq")
@@ -199,7 +201,7 @@ def path_statistics(
     )
 
 
-def peak_abs(x: Array) -> Array:
+def peak_abs(x: ArrayLike) -> Array:
     """max |x| per column: (N, k) → (k,) (NaN for N = 0)."""
     x2 = _columns(x, "x")
     if x2.shape[0] == 0:

@@ -92,9 +92,17 @@ def _teach_file(trajectory: Path, out: Path) -> None:
         )
 
 
+_MADE: list[Made] = []  # each importing module gets its own fixture: make the files once
+
+
 @pytest.fixture(scope="session")
 def made(tmp_path_factory: pytest.TempPathFactory) -> Made:
-    folder = tmp_path_factory.mktemp("report")
+    if not _MADE:
+        _MADE.append(_make(tmp_path_factory.mktemp("report")))
+    return _MADE[0]
+
+
+def _make(folder: Path) -> Made:
     m = Made(
         folder=folder,
         trajectory=folder / "T.mcap",
