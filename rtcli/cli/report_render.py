@@ -198,6 +198,10 @@ def print_report(s: FileSummary, out: Console) -> None:
     for table in tables:
         if table is not None:
             out.print(table)
+    if s.force_peak is not None and s.torque_peak is not None:
+        out.print(
+            f"force sensor: peak |F| {fmt(s.force_peak)} N, peak |τ| {fmt(s.torque_peak)} N m"
+        )
     if s.parameters is not None and s.kind == "run" and not s.adaptive:
         out.print("control parameters: fixed (not adapted)")
     out.print(settings_table(s))

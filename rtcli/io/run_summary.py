@@ -56,6 +56,7 @@ AXES: tuple[str, str, str] = ("turntable", "arm", "rotation_motor")
 AXIS_UNITS: Mapping[str, str] = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
 MOTORS: tuple[str, str] = ("rotation_motor", "arm_motor")
 """The two motors, in the order of the voltage columns [rotation, arm]."""
+WRENCH = "/force_sensor/wrench"
 _AXIS_COLUMN = {name: i for i, name in enumerate(CONTROL_DOF_NAMES)}
 
 
@@ -67,6 +68,7 @@ class FileData:
     stored_t (N,) s and stored_voltage (N, 2) V: the voltage table (/stored_voltage);
     parameter_t (U,) s and parameters (U, 17): the control parameter history;
     measured: (names, t (K,), q (K, n), dq (K, n)) of /measured/joint_states outside a run;
+    wrench: (force (K, 3) N, torque (K, 3) N m) of /force_sensor/wrench (teach files);
     voltage_limit (2,) V from the attached profile; description of the path spec.
     """
 
@@ -80,6 +82,7 @@ class FileData:
     parameter_t: Array | None
     parameters: Array | None
     measured: tuple[tuple[str, ...], Array, Array, Array] | None
+    wrench: tuple[Array, Array] | None
     voltage_limit: Array | None
     description: str | None
 
@@ -112,6 +115,10 @@ def load_file(path: Path) -> FileData:
     if run is None and contents.has_topic(MEASURED):
         js = contents.joint_states(MEASURED)
         measured = (js.names, js.t, np.asarray(js.position), np.asarray(js.velocity))
+    wrench = None
+    if contents.has_topic(WRENCH):
+        w = contents.wrenches(WRENCH)
+        wrench = (np.asarray(w.force, dtype=np.float64), np.asarray(w.torque, dtype=np.float64))
     return FileData(
         path=Path(path),
         info=info,
@@ -123,6 +130,7 @@ def load_file(path: Path) -> FileData:
         parameter_t=parameter_t,
         parameters=parameters,
         measured=measured,
+        wrench=wrench,
         voltage_limit=_voltage_limit(contents, info),
         description=_description(contents),
     )
@@ -263,7 +271,8 @@ class FileSummary:
 
     spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES;
     effort per motor of MOTORS; stored_peak per motor (V); path per joint of JOINT_NAMES;
-    measured per joint of /measured/joint_states (teach files).
+    measured per joint of /measured/joint_states (teach files); force_peak (N) and
+    torque_peak (N m): the largest magnitudes of the force sensor's wrench.
     """
 
     file: Path
@@ -282,6 +291,8 @@ class FileSummary:
     parameters: ParameterDrift | None
     path: Mapping[str, AxisPathStatistics] | None
     measured: Mapping[str, AxisPathStatistics] | None
+    force_peak: float | None = None
+    torque_peak: float | None = None
 
     @property
     def adaptive(self) -> bool:
@@ -334,6 +345,10 @@ def summarize(data: FileData) -> FileSummary:
     limit = None
     if data.voltage_limit is not None:
         limit = dict(zip(MOTORS, (float(v) for v in data.voltage_limit), strict=True))
+    force_peak = torque_peak = None
+    if data.wrench is not None and data.wrench[0].shape[0] > 0:
+        force_peak = float(np.max(np.linalg.norm(data.wrench[0], axis=1)))
+        torque_peak = float(np.max(np.linalg.norm(data.wrench[1], axis=1)))
     return FileSummary(
         file=data.path,
         kind=data.info.kind,
@@ -351,6 +366,8 @@ def summarize(data: FileData) -> FileSummary:
         parameters=parameter_drift(data.parameters) if data.parameters is not None else None,
         path=path,
         measured=measured,
+        force_peak=force_peak,
+        torque_peak=torque_peak,
     )
 
 
@@ -406,7 +423,8 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
     (per motor: peak, limit, V) or null, parameters ({adapted, updates,
     largest_relative_change, values: {name: {initial, final, change, relative_change}}})
     or null, path (per joint: min, max, stroke, peak_speed, peak_acceleration) or null,
-    measured (alike, teach files) or null. Figures are floats in SI units (null where
+    measured (alike, teach files) or null, force_sensor ({peak_force N, peak_torque N m},
+    the largest magnitudes; teach files) or null. Figures are floats in SI units (null where
     undefined); counts are integers.
     """
     limit = s.voltage_limit or {}
@@ -468,4 +486,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         "parameters": parameters,
         "path": None if s.path is None else _path_document(s.path),
         "measured": None if s.measured is None else _path_document(s.measured),
+        "force_sensor": None
+        if s.force_peak is None or s.torque_peak is None
+        else {"peak_force": number(s.force_peak), "peak_torque": number(s.torque_peak)},
     }

@@ -90,6 +90,11 @@ def _teach_file(trajectory: Path, out: Path) -> None:
             position=tr.q * np.array([1.0, 0.5]),
             velocity=tr.dq * np.array([1.0, 0.5]),
         )
+        force = np.zeros((tr.samples, 3))
+        force[10] = [3.0, 4.0, 0.0]  # |F| = 5 N
+        torque = np.zeros((tr.samples, 3))
+        torque[20] = [0.0, -1.0, 0.0]
+        mcap.write_wrench("/force_sensor/wrench", seconds_to_ns(tr.t), "sensor", force, torque)
 
 
 _MADE: list[Made] = []  # each importing module gets its own fixture: make the files once

@@ -236,6 +236,7 @@ def test_trajectory_file_reports_its_path(made: Made) -> None:
     doc = report_json(made.trajectory)
     assert doc["kind"] == "trajectory"
     assert doc["axes"] == {} and doc["effort"] is None and doc["parameters"] is None
+    assert doc["measured"] is None and doc["force_sensor"] is None
     for joint, stroke in (("turntable", TURNTABLE_STROKE), ("arm", ARM_STROKE)):
         p = doc["path"][joint]
         assert p["stroke"] == pytest.approx(stroke, abs=1e-12)
@@ -266,6 +267,8 @@ def test_teach_file_reports_path_and_measured(made: Made) -> None:
     assert doc["measured"]["arm"]["stroke"] == pytest.approx(ARM_STROKE * 0.5)
     assert doc["measured"]["turntable"]["stroke"] == pytest.approx(TURNTABLE_STROKE)
     assert doc["settings"]["seed"] == 3
+    assert doc["force_sensor"] == {"peak_force": 5.0, "peak_torque": 1.0}
+    assert "force sensor: peak |F| 5 N, peak |τ| 1 N m" in invoke("report", made.teach).stdout
 
 
 def test_terminal_tables(made: Made) -> None:
