@@ -9,8 +9,6 @@ import typer
 from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
 from rtcli.cli.errors import user_errors
 
-OPERATOR_ATTACHMENT_NOTE = "spec.yaml holds the operator script"
-
 
 def teach(
     ctx: typer.Context,
@@ -38,10 +36,9 @@ def teach(
         from rtcli.core.skew_sine import path_limits
         from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
         from rtcli.io.mcap_file import McapOutput, OutputExistsError
-        from rtcli.io.operator_script import load_script
+        from rtcli.io.operator_script import load_script, write_teach
         from rtcli.io.profile_yaml import load_profile
         from rtcli.io.robot_files import Provenance
-        from rtcli.io.teach_file import write_teach
 
         loaded_profile = load_profile(profile)
         p = loaded_profile.profile
@@ -57,7 +54,9 @@ def teach(
         check_limits(trajectory, limits)
         tol = np.array([loaded.script.tolerance.turntable, loaded.script.tolerance.arm])
         passed = passage_errors(trajectory, record.points, tol)
-        provenance = Provenance("trajectory", command_of(ctx), options_of(ctx), seed, loaded_profile)
+        provenance = Provenance(
+            "trajectory", command_of(ctx), options_of(ctx), seed, loaded_profile
+        )
         with McapOutput(output, force=force) as out:
             write_teach(out, provenance, loaded.text, record, trajectory, passed, tol)
         clamps = record.clamped.sum(axis=0)

@@ -105,7 +105,8 @@ def _column_condition(c: Array) -> float:
     if np.any(norms == 0.0):
         return math.inf
     s = np.linalg.svd(c / norms, compute_uv=False)
-    return math.inf if s[-1] == 0.0 else float(s[0] / s[-1])
+    singular = s[-1] <= s[0] * max(c.shape) * np.finfo(np.float64).eps
+    return math.inf if singular else float(s[0] / s[-1])
 
 
 def force_sensor_problems(sensor: ForceSensor, prefix: str = "") -> list[tuple[str, str]]:
@@ -220,7 +221,7 @@ def applied_wrench(sensor: ForceSensor, hand_force: Array) -> Array:
 
 def weight_wrench(sensor: ForceSensor) -> Array:
     """(k,) the wrench of the handle's weight alone."""
-    return applied_wrench(sensor, np.zeros((1, 3)))[0]
+    return np.asarray(applied_wrench(sensor, np.zeros((1, 3)))[0], dtype=np.float64)
 
 
 def bridge_voltages(sensor: ForceSensor, wrench: Array, t: Array, noise: Array) -> Array:

@@ -319,11 +319,13 @@ def admittance_step(
     a_max, v_max = limits.acceleration, limits.velocity
     v_new = np.clip(v_free, v - a_max * ts, v + a_max * ts)
     v_new = np.clip(v_new, -v_max, v_max)
-    # braking distance: from v_new the axis must still stop before its limit
-    room_up = np.maximum(limits.upper - p, 0.0)
-    room_down = np.maximum(p - limits.lower, 0.0)
-    v_new = np.minimum(v_new, np.sqrt(2.0 * a_max * room_up))
-    v_new = np.maximum(v_new, -np.sqrt(2.0 * a_max * room_down))
+    # braking distance: from v_new, decelerating at a_max sample by sample, the axis must
+    # still stop before its limit: v_new²/(2 a) ≤ room left after this sample's step
+    room_up = np.maximum(limits.upper - p - 0.5 * v * ts, 0.0)
+    room_down = np.maximum(p - limits.lower + 0.5 * v * ts, 0.0)
+    half = 0.5 * ts
+    v_new = np.minimum(v_new, a_max * (np.sqrt(half**2 + 2.0 * room_up / a_max) - half))
+    v_new = np.maximum(v_new, -a_max * (np.sqrt(half**2 + 2.0 * room_down / a_max) - half))
     stopped = (drive == 0.0) & (np.abs(v_new) < STANDSTILL)
     v_new = np.where(stopped, 0.0, v_new)
     p_new = p + 0.5 * (v + v_new) * ts
@@ -367,9 +369,7 @@ class TeachRecord:
     points: Array
 
 
-def _guided_step(
-    plant: Plant, tables: StepTables, z: Vector, u: Vector, load: Vector
-) -> Vector:
+def _guided_step(plant: Plant, tables: StepTables, z: Vector, u: Vector, load: Vector) -> Vector:
     """`etd2_step` with the generalized force `load` (n,) held across the sample."""
     n = plant.n
     j = tables.nearest(float(z[plant.model.x_index]))
@@ -414,7 +414,7 @@ def teach(
         touch, release = float(rows[0, 0]), float(rows[-1, 0])
         duration, points = release + script.rest_after, np.zeros((0, 2))
     N = session_samples(duration, ts)
-    t = ts * np.arange(N)
+    t = np.asarray(ts * np.arange(N), dtype=np.float64)
     recorded = (
         recorded_force_at(script.recorded_force, t) if script.recorded_force is not None else None
     )

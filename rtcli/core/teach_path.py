@@ -61,7 +61,7 @@ def _smooth(q: Array, kernel: Array) -> Array:
     padded = np.concatenate([np.repeat(q[:1], m, axis=0), q, np.repeat(q[-1:], m, axis=0)])
     out = np.empty_like(q)
     for i in range(q.shape[1]):
-        out[:, i] = np.convolve(padded[:, i], kernel[::-1], mode="valid")
+        out[:, i] = np.convolve(padded[:, i], kernel, mode="valid")
     return out
 
 

@@ -1,23 +1,57 @@
-"""Operator scripts (teach sessions) and force-sensor blocks: YAML in, frozen dataclasses out.
+"""Teach sessions on file: operator scripts and force-sensor blocks in, teach files out.
 
-As strict as the profile loader: unknown or missing keys, wrong types, NaN/inf and
-non-physical values are all reported at once, each as ``FILE: key.path: message``; so are
-points outside the robot's stroke or angle range and a calibration matrix that cannot be
-inverted.
+Loading is as strict as the profile loader: unknown or missing keys, wrong types, NaN/inf
+and non-physical values are all reported at once, each as ``FILE: key.path: message``; so
+are points outside the robot's stroke or angle range and a calibration matrix that cannot
+be inverted.
+
+A teach file is a trajectory file (kind ``trajectory``: /trajectory and
+/desired/joint_states hold the taught nominal path, so `rtcli feedforward` takes it) with
+the session's recording beside it:
+
+| topic | type: what |
+|---|---|
+| /force_sensor/bridges | rtcli_msgs/msg/BridgeVoltages: the six bridge voltages, V |
+| /force_sensor/wrench | geometry_msgs/msg/WrenchStamped (frame force_sensor): the hand's wrench |
+| /measured/joint_states | sensor_msgs/msg/JointState [rotation_motor, turntable, arm]: encoders |
+| /commanded/joint_states | sensor_msgs/msg/JointState [turntable, arm]: the admittance's output |
+
+The metadata record ``teach`` says how the session went: touch and release times, the
+tared offsets, how many samples the design limits clamped per axis (and when), and how
+close the path passes each point. The operator script rides along as ``spec.yaml``.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.force_sensor import ForceSensor, force_sensor_problems
-from rtcli.core.hand_guiding import OperatorScript, script_problems
+from rtcli.core.force_sensor import FRAME_ID, ForceSensor, force_sensor_problems
+from rtcli.core.hand_guiding import OperatorScript, TeachRecord, script_problems
 from rtcli.core.skew_sine import PathLimits
+from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
+from rtcli.io.mcap_file import McapOutput
+from rtcli.io.robot_files import (
+    MEASURED,
+    SPEC_ATTACHMENT,
+    Provenance,
+    seconds_to_ns,
+    write_provenance,
+    write_trajectory,
+)
+from rtcli.io.ros2_types import BRIDGE_VOLTAGES
 from rtcli.io.strict_yaml import ProfileError, load_dataclass, parse_yaml
+
+BRIDGES_TOPIC = "/force_sensor/bridges"
+WRENCH_TOPIC = "/force_sensor/wrench"
+COMMANDED = "/commanded/joint_states"
 
 
 @dataclass(frozen=True)
@@ -76,3 +110,67 @@ def force_sensor_from_text(text: str, source: str) -> ForceSensor:
     if not isinstance(data, dict) or "force_sensor" not in data:
         raise ProfileError(source, [("force_sensor", "missing")])
     return parse_force_sensor(data["force_sensor"], source)
+
+
+# --------------------------------------------------------------------------- teach files
+
+
+def _json(values: NDArray[np.float64]) -> str:
+    return json.dumps(np.round(np.asarray(values, dtype=float), 9).tolist())
+
+
+def clamp_spans(t: NDArray[np.float64], clamped: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """(S, 2) start and end times (s) of the runs of samples where `clamped` (N,) holds."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], clamped.astype(np.int8), [0]])))
+    starts, ends = edges[::2], edges[1::2] - 1
+    return np.column_stack([t[starts], t[ends]]) if starts.size else np.zeros((0, 2))
+
+
+def teach_record(
+    record: TeachRecord, passage: NDArray[np.float64], tolerance: NDArray[np.float64]
+) -> dict[str, str]:
+    """The ``teach`` metadata record."""
+    counts = record.clamped.sum(axis=0)
+    return {
+        "samples": str(record.t.shape[0]),
+        "touch": repr(record.touch),
+        "release": repr(record.release),
+        "tare_offset": _json(record.offset),
+        "clamped": "true" if counts.any() else "false",
+        "clamped_samples_turntable": str(int(counts[0])),
+        "clamped_samples_arm": str(int(counts[1])),
+        "clamped_spans_turntable": _json(clamp_spans(record.t, record.clamped[:, 0])),
+        "clamped_spans_arm": _json(clamp_spans(record.t, record.clamped[:, 1])),
+        "points": _json(record.points),
+        "passage_error": _json(passage),
+        "tolerance": _json(tolerance),
+    }
+
+
+def write_teach(
+    out: McapOutput,
+    provenance: Provenance,
+    script_text: str,
+    record: TeachRecord,
+    trajectory: Trajectory,
+    passage: NDArray[np.float64],
+    tolerance: NDArray[np.float64],
+) -> None:
+    """Everything a teach file holds (see the module's docstring)."""
+    write_provenance(out, provenance)
+    out.add_attachment(SPEC_ATTACHMENT, "application/yaml", script_text.encode())
+    out.add_metadata("teach", teach_record(record, passage, tolerance))
+    write_trajectory(out, trajectory)
+    t_ns = seconds_to_ns(record.t)
+    out.write_flat(BRIDGES_TOPIC, BRIDGE_VOLTAGES, t_ns, record.bridges)
+    out.write_wrench(WRENCH_TOPIC, t_ns, FRAME_ID, record.wrench[:, :3], record.wrench[:, 3:])
+    out.write_joint_states(
+        MEASURED,
+        t_ns,
+        CONTROL_DOF_NAMES,
+        position=record.q_measured,
+        velocity=record.dq_measured,
+    )
+    out.write_joint_states(
+        COMMANDED, t_ns, JOINT_NAMES, position=record.q_command, velocity=record.dq_command
+    )
