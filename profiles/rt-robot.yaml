@@ -124,19 +124,20 @@ controller:
                                # the largest voltage, when the model is off; f_r, f_t track the
                                # Coulomb friction the control model does not know; kp_rotation_
                                # motor grows only under large errors (e^2), and so stiffens a
-                               # loop that oscillates. About 3x (a_r, f_r) to 10x (f_t, b1_t)
-                               # below the gains at which the adaptation itself goes unstable.
+                               # loop that oscillates. Each loop settles in about a second:
+                               # slow enough to update every 20 samples (140 ms) and stay
+                               # stable, 3x to 10x below the gains at which it would not.
       a_r: 3.0                 # lambda
       a_t: 1.0e8
       b1_r: 3.0                # gamma
       b2_r: 0.0
-      b1_t: 1.0e9
+      b1_t: 1.0e8
       b2_t: 1.0e8
       c1_r: 0.0                # beta
       c2_r: 0.0
       c_t: 0.0
-      f_r: 5.0e4               # delta
-      f_t: 1.0e8
+      f_r: 5.0e3               # delta
+      f_t: 1.0e7
       kp_rotation_motor: 1.0e4 # alpha
       kp_turntable: 0.0
       kp_arm: 0.0

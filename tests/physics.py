@@ -5,8 +5,10 @@ from __future__ import annotations
 import dataclasses
 from functools import cache
 
+from rtcli.core.closed_loop import Schedule
 from rtcli.core.profile import Profile
 from rtcli.core.robot_model import MechanicalModel, ModelMatrices
+from rtcli.core.trajectory import Trajectory
 from rtcli.io.profile_yaml import load_profile
 
 
@@ -44,3 +46,61 @@ def conservative(model: MechanicalModel) -> MechanicalModel:
     return dataclasses.replace(
         model, matrices=matrices, friction_levels=0.0 * model.friction_levels
     )
+
+
+def path_of(spec_text: str, profile: Profile | None = None) -> Trajectory:
+    """A trajectory from skew-sine spec text, within the profile's limits."""
+    from rtcli.core.skew_sine import sample
+    from rtcli.io.trajectory_spec import path_from_text
+
+    return sample(path_from_text(spec_text, "<test spec>", profile or default_profile()).path)
+
+
+@cache
+def shipped_path(name: str) -> Trajectory:
+    """A trajectory of trajectories/ (skew-sine.yaml, four-waves.yaml)."""
+    from rtcli.core.skew_sine import sample
+    from rtcli.io.profile_yaml import shipped_file
+    from rtcli.io.trajectory_spec import load_skew_sine
+
+    return sample(load_skew_sine(shipped_file("trajectories", name), default_profile()).path)
+
+
+def schedule_for(
+    trajectory: Trajectory,
+    profile: Profile | None = None,
+    model_error: float = 0.0,
+    model_load: float = 0.0,
+) -> Schedule:
+    """The controller's table for a path: computed torque and the profile's PD gains."""
+    from rtcli.core.computed_torque import computed_torque
+    from rtcli.core.replay import initial_parameters
+
+    p = profile or default_profile()
+    ff = computed_torque(p, trajectory, model_load, model_error)
+    return Schedule(ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(p, ff))
+
+
+def with_adaptation(profile: Profile, **changes: object) -> Profile:
+    """The profile with some adaptation settings or gains (names of AdaptationGains) changed."""
+    adaptation = profile.controller.adaptation
+    gain_names = {f.name for f in dataclasses.fields(adaptation.gains)}
+    gains = dataclasses.replace(
+        adaptation.gains, **{k: v for k, v in changes.items() if k in gain_names}
+    )
+    adaptation = dataclasses.replace(
+        adaptation, gains=gains, **{k: v for k, v in changes.items() if k not in gain_names}
+    )
+    return dataclasses.replace(
+        profile, controller=dataclasses.replace(profile.controller, adaptation=adaptation)
+    )
+
+
+def with_feedback_gains(schedule: Schedule, **gains: float) -> Schedule:
+    """The schedule with some PD gains (names of PARAMETER_NAMES) replaced."""
+    from rtcli.core.seraji import PARAMETER_NAMES
+
+    theta = schedule.parameters.copy()
+    for name, value in gains.items():
+        theta[PARAMETER_NAMES.index(name)] = value
+    return dataclasses.replace(schedule, parameters=theta)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.chain import Vector
+from rtcli.core.computed_torque import zero_order_hold_average
 from rtcli.core.plant import Plant
 from rtcli.core.seraji import (
     FEEDBACK_GAINS,
@@ -118,16 +119,29 @@ class RunResult:
         return int(self.t.shape[0])
 
 
-def regressor_voltage(schedule: Schedule, delta_model: Vector) -> Array:
+def path_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
+    """(N, 18) signals of the desired path (errors zero), held like the stored voltages:
+    the mean over each sample [t_k, t_k+1), so that Δθ · signal adds to u_stored in phase."""
+    zeros = np.zeros(3)
+    signals = np.array(
+        [
+            signal_vector(
+                schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], zeros, zeros, friction_speed
+            )
+            for k in range(schedule.t.shape[0])
+        ]
+    )
+    return zero_order_hold_average(signals)
+
+
+def regressor_voltage(
+    schedule: Schedule, delta_model: Vector, friction_speed: Vector | None
+) -> Array:
     """(N, 2): the voltage that a change of the 11 model parameters adds along the path."""
-    out = np.zeros((schedule.t.shape[0], 2))
     delta = np.zeros(17)
     delta[MODEL_PARAMETERS] = delta_model
-    zeros = np.zeros(3)
-    for k in range(schedule.t.shape[0]):
-        s = signal_vector(schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], zeros, zeros)
-        out[k] = control_effort(delta, s)
-    return out
+    held = path_signals(schedule, friction_speed)
+    return np.array([control_effort(delta, held[k]) for k in range(held.shape[0])])
 
 
 Step = Callable[[Vector, Vector], Vector]
@@ -157,6 +171,8 @@ def run(
     limit = plant.motors.voltage_limit
     ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
 
+    friction_speed = law.friction_speed if law is not None else None
+    held = path_signals(schedule, friction_speed)
     theta_stored = schedule.parameters.copy()
     reference = np.zeros(17)
     reference[MODEL_PARAMETERS] = theta_stored[MODEL_PARAMETERS]
@@ -195,13 +211,15 @@ def run(
             k_done = k
             break
 
-        signals = signal_vector(schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], e, de)
+        signals = signal_vector(
+            schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], e, de, friction_speed
+        )
         model_part = np.zeros(17)
         model_part[MODEL_PARAMETERS] = (theta - reference)[MODEL_PARAMETERS]
         feedback_part = np.zeros(17)
         feedback_part[FEEDBACK_GAINS] = theta[FEEDBACK_GAINS]
         u_ff = (
-            (schedule.u_stored[k] + control_effort(model_part, signals))
+            schedule.u_stored[k] + control_effort(model_part, held[k])
             if feedforward
             else np.zeros(2)
         )
@@ -229,7 +247,7 @@ def run(
 
     final = theta.copy()
     delta_model = (final - theta_stored)[MODEL_PARAMETERS]
-    stored = schedule.u_stored + regressor_voltage(schedule, delta_model)
+    stored = schedule.u_stored + regressor_voltage(schedule, delta_model, friction_speed)
     sl = slice(0, k_done)
     return RunResult(
         t=schedule.t[sl].copy(),

@@ -17,7 +17,7 @@ from rtcli.core.computed_torque import Feedforward
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.plant import Motors, Plant, exponential_step, reference_step, step_tables
 from rtcli.core.profile import Profile
-from rtcli.core.robot_model import extended_model, rigid_positions
+from rtcli.core.robot_model import STRIBECK_FRACTION, extended_model, rigid_positions
 from rtcli.core.seraji import FEEDBACK_GAINS, adaptation_law
 from rtcli.core.simulation_model import simulation_model
 
@@ -79,6 +79,18 @@ def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
     )
 
 
+def friction_speed(profile: Profile) -> np.ndarray:
+    """Speeds of [φm, x] over which the direction of motion is smoothed for F: those of the
+    plant's own Coulomb friction (1 % of the top speed)."""
+    rot = profile.rotation
+    return np.array(
+        [
+            STRIBECK_FRACTION * rot.velocity_limit * rot.gear_ratio,
+            STRIBECK_FRACTION * profile.arm.velocity_limit,
+        ]
+    )
+
+
 def plant_of(profile: Profile, kind: str, load: float) -> Plant:
     """The 5-DOF simulation model or the 11-DOF extended model with payload `load`."""
     if kind == "simulation":
@@ -108,8 +120,10 @@ def replay(
     schedule: Schedule,
     settings: ReplaySettings,
     progress: Callable[[int, int], None] | None = None,
+    plant: Plant | None = None,
 ) -> RunResult:
-    """Run the schedule on the chosen plant, starting at rest on the path's first point."""
+    """Run the schedule on the chosen plant (or on `plant`, for studies), starting at rest
+    on the path's first point."""
     check_settings(profile, settings)
     ts = profile.controller.sample_time
     if schedule.t.shape[0] > 1 and not np.isclose(schedule.t[1] - schedule.t[0], ts, rtol=1e-9):
@@ -117,7 +131,8 @@ def replay(
             f"the path is sampled every {schedule.t[1] - schedule.t[0]:g} s, "
             f"the profile's controller every {ts:g} s"
         )
-    plant = plant_of(profile, settings.plant, settings.load)
+    if plant is None:
+        plant = plant_of(profile, settings.plant, settings.load)
     x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
     x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
     if settings.reference_integrator:
@@ -133,6 +148,7 @@ def replay(
         law = adaptation_law(
             profile.controller.adaptation,
             profile.rotation.gear_ratio,
+            friction_speed(profile),
             scale=settings.adaptation_scale,
             update_every=settings.update_every,
         )

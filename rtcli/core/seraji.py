@@ -15,7 +15,7 @@ motor, actuator 1 the arm motor.
     B = [[B1_R, B2_R, 0], [0, B2_T, B1_T]]       B2_R multiplies φ̇ (eq. 10 writes φ: typo)
                                                   B2_T multiplies φ̇_d² (see below)
     C = [[C1_R, C2_R, 0], [0, 0, C_T]]
-    F = [F_R, F_T]
+    F = [F_R, F_T]                                multiplies the direction of motion (below)
     Kp = [[Kp_rotation_motor, Kp_turntable, 0], [0, 0, Kp_arm]], Kd alike.
 
 All parameters are in volts per unit (the DC-motor equation folded in). The stored
@@ -40,8 +40,15 @@ and w < 1 settles the adaptation at a fraction (1 − w) of the turntable's load
 B2_T (the paper's garbled eq. 11) multiplies φ̇_d²: B(t) is time-dependent in eq. 13,
 and the arm's row of B carries the centrifugal coupling −½ ∂J2/∂x φ̇ · φ̇, so B2_T(t) =
 b2_t φ̇_d. The stored table holds the model's centrifugal force; b2_t adapts the rest
-(an unknown payload's m_L r φ̇²). Its model value is therefore 0, as are C_T (the
-control model's arm has no spring) and F (the friction the model does not know).
+(an unknown payload's m_L r φ̇²). Its model value is therefore 0, as is C_T (the
+control model's arm has no spring).
+
+F: the paper's F is a constant offset; here it multiplies the direction of motion
+σ = tanh(q̇_d / v) of its motor's axis, so that it is the level of the Coulomb friction
+that the control model does not know (DESIGN.md). A constant F cannot follow a friction
+that reverses with every stroke except by adapting as fast as the strokes — which a
+7 ms loop updated every 20 samples cannot do stably; a friction level is constant, and
+adapts at leisure. Its model value is 0.
 
 Integral laws (eq. 24), each parameter with its own gain:
 F += δ ∫R_u, C += β ∫R_u q_dᵀ, B += γ ∫R_u q̇_dᵀ, A += λ ∫R_u q̈_dᵀ, Kp += α ∫R_u eᵀ,
@@ -70,14 +77,15 @@ MODEL_PARAMETERS = slice(0, 11)
 FEEDBACK_GAINS = slice(11, 17)
 
 # (actuator, regressor signal) of each parameter; signals index the vector
-# [φm_d, φ_d, x_d, φ̇m_d, φ̇_d, ẋ_d, φ̈m_d, φ̈_d, ẍ_d, 1, e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x, φ̇_d²].
+# [φm_d, φ_d, x_d, φ̇m_d, φ̇_d, ẋ_d, φ̈m_d, φ̈_d, ẍ_d, σ_φm, σ_x, e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x,
+#  φ̇_d²], with σ = tanh(q̇_d / v) the direction of motion (v: `friction_speed`).
 _SIGNAL = {
     "a_r": (0, 6), "a_t": (1, 8),
-    "b1_r": (0, 3), "b2_r": (0, 4), "b1_t": (1, 5), "b2_t": (1, 16),
+    "b1_r": (0, 3), "b2_r": (0, 4), "b1_t": (1, 5), "b2_t": (1, 17),
     "c1_r": (0, 0), "c2_r": (0, 1), "c_t": (1, 2),
-    "f_r": (0, 9), "f_t": (1, 9),
-    "kp_rotation_motor": (0, 10), "kp_turntable": (0, 11), "kp_arm": (1, 12),
-    "kd_rotation_motor": (0, 13), "kd_turntable": (0, 14), "kd_arm": (1, 15),
+    "f_r": (0, 9), "f_t": (1, 10),
+    "kp_rotation_motor": (0, 11), "kp_turntable": (0, 12), "kp_arm": (1, 13),
+    "kd_rotation_motor": (0, 14), "kd_turntable": (0, 15), "kd_arm": (1, 16),
 }  # fmt: skip
 ACTUATOR = np.array([_SIGNAL[p][0] for p in PARAMETER_NAMES])
 """(17,) actuator (0 rotation motor, 1 arm motor) each parameter acts on."""
@@ -86,10 +94,21 @@ SIGNAL = np.array([_SIGNAL[p][1] for p in PARAMETER_NAMES])
 
 
 def signal_vector(
-    q_d: Vector, dq_d: Vector, ddq_d: Vector, e: Vector, de: Vector
+    q_d: Vector,
+    dq_d: Vector,
+    ddq_d: Vector,
+    e: Vector,
+    de: Vector,
+    friction_speed: Vector | None = None,
 ) -> NDArray[np.float64]:
-    """The 17 signals that the 17 parameters multiply, from 3-vectors of the control DOFs."""
-    return np.concatenate([q_d, dq_d, ddq_d, [1.0], e, de, [dq_d[1] ** 2]])
+    """The 18 signals that the 17 parameters multiply, from 3-vectors of the control DOFs;
+    friction_speed (2,) smooths the direction of motion of [φm, x] (None: an exact sign)."""
+    moving = dq_d[[0, 2]]
+    if friction_speed is None:
+        direction = np.sign(moving)
+    else:
+        direction = np.tanh(moving / friction_speed)
+    return np.concatenate([q_d, dq_d, ddq_d, direction, e, de, [dq_d[1] ** 2]])
 
 
 def control_effort(theta: Vector, signals: Vector) -> Vector:
@@ -120,7 +139,8 @@ class AdaptationLaw:
     """The adaptation law, ready to run: P's lower blocks, the actuator map and the gains.
 
     p2, p3: (3, 3); actuator_map S (2, 3) with R_u = S R; gains (17,) already × scale;
-    proportional_ratio ρ (s); leakage σ (1/s); update_every N (samples).
+    proportional_ratio ρ (s); leakage σ (1/s); update_every N (samples); friction_speed
+    (2,) the speeds of [φm, x] over which F's direction of motion is smoothed.
     """
 
     p2: Matrix
@@ -130,6 +150,7 @@ class AdaptationLaw:
     proportional_ratio: float
     leakage: float
     update_every: int
+    friction_speed: Vector
 
     def error_signal(self, e: Vector, de: Vector) -> Vector:
         """R (3,) = P2 e + P3 ė."""
@@ -144,6 +165,7 @@ class AdaptationLaw:
 def adaptation_law(
     adaptation: Adaptation,
     gear_ratio: float,
+    friction_speed: Vector,
     scale: float | None = None,
     update_every: int | None = None,
 ) -> AdaptationLaw:
@@ -161,6 +183,7 @@ def adaptation_law(
         proportional_ratio=adaptation.proportional_ratio,
         leakage=adaptation.leakage,
         update_every=n,
+        friction_speed=friction_speed,
     )
 
 
