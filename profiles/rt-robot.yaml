@@ -150,3 +150,32 @@ controller:
     scale: 1.0                 # all gains x scale (the paper also tests 1/20)
     proportional_ratio: 0.0    # s, Seraji's proportional terms (0: off)
     leakage: 0.0               # 1/s, sigma-modification (0: off)
+
+force_sensor:                  # 3-D force sensor at the arm's free end [§1, §2.1]: bending
+                               # beams, strain gauges in 6 full Wheatstone bridges [DS]
+  calibration:                 # V/N, bridge voltage per force; rows bridge_1..6, columns
+                               # Fx radial, Fy tangential, Fz vertical (6 x 6 adds moments,
+                               # V/(N m)); pairs of bridges per axis, 1-3 % cross-talk
+    - [0.0500, 0.0012, -0.0008]
+    - [-0.0490, 0.0010, 0.0015]
+    - [0.0009, 0.0510, -0.0011]
+    - [-0.0014, -0.0495, 0.0007]
+    - [0.0011, -0.0006, 0.0480]
+    - [-0.0007, 0.0013, -0.0505]
+  offset: [0.120, -0.080, 0.050, 0.150, -0.110, 0.070]   # V, bridge imbalance (tared)
+  drift: [2.0e-5, -1.0e-5, 1.5e-5, -2.0e-5, 1.0e-5, 0.5e-5]  # V/s, thermal drift
+  noise: 0.002                 # V RMS per bridge
+  adc_range: 10.0              # V, the ADC reads -10..+10 V (200 N full scale)
+  adc_resolution: 0.0048828125 # V per LSB: 12 bits over 20 V
+  filter_cutoff: 10.0          # Hz, first-order low-pass of the estimated wrench
+  tare_time: 0.2               # s averaged at the start, while nobody touches
+  handle_mass: 0.4             # kg hanging beyond the sensor (its weight is compensated)
+  handle_offset: [0.06, 0.0, -0.02]  # m, its centre of mass in the sensor frame
+  admittance:                  # hand guiding in teach mode [CTL]
+    turntable_inertia: 3.0     # kg m^2, virtual, driven by tangential force x radius
+    turntable_damping: 30.0    # N m s/rad
+    arm_mass: 10.0             # kg, virtual, driven by the radial force
+    arm_damping: 100.0         # N s/m
+    threshold: 1.0             # N: a horizontal force below it moves nothing
+    limit_fraction: 0.9        # share of the design velocity/acceleration limits kept
+    position_margin: 0.002     # m or rad kept inside the stroke ends and angle limits

@@ -12,11 +12,15 @@ import typer
 
 from rtcli import __version__
 from rtcli.cli import (
+    compare_cmd,
     feedforward_cmd,
     inspect_cmd,
     model_cmd,
+    plot_cmd,
     profile_cmd,
     replay_cmd,
+    report_cmd,
+    teach_cmd,
     trajectory_cmd,
 )
 
@@ -52,7 +56,11 @@ app.add_typer(model_cmd.app, name="model")
 app.add_typer(trajectory_cmd.app, name="trajectory")
 app.command("inspect")(inspect_cmd.inspect)
 app.command("feedforward")(feedforward_cmd.feedforward)
+app.command("teach")(teach_cmd.teach)
 app.command("replay")(replay_cmd.replay)
+app.command("report")(report_cmd.report)
+app.add_typer(compare_cmd.app, name="compare")
+app.command("plot")(plot_cmd.plot)
 
 
 def main() -> None:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from rtcli.core.force_sensor import DEFAULT_SENSOR, ForceSensor, force_sensor_problems
 from rtcli.core.quantity import NON_NEGATIVE, Bounds, quantity
 
 FRACTION = Bounds(gt=0.0, lt=1.0)
@@ -233,6 +234,7 @@ class Profile:
     translation: TranslationAxis
     arm: Arm
     controller: Controller
+    force_sensor: ForceSensor = DEFAULT_SENSOR
 
 
 def profile_problems(profile: Profile) -> list[tuple[str, str]]:
@@ -290,6 +292,7 @@ def profile_problems(profile: Profile) -> list[tuple[str, str]]:
                 f"{float(np.linalg.eigvalsh(q).min()):.3g})",
             )
         )
+    problems.extend(force_sensor_problems(profile.force_sensor, "force_sensor"))
     if adaptation.update_every < 1:
         problems.append(
             (
