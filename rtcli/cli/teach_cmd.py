@@ -54,9 +54,7 @@ def teach(
         check_limits(trajectory, limits)
         tol = np.array([loaded.script.tolerance.turntable, loaded.script.tolerance.arm])
         passed = passage_errors(trajectory, record.points, tol)
-        provenance = Provenance(
-            "trajectory", command_of(ctx), options_of(ctx), seed, loaded_profile
-        )
+        provenance = Provenance("teach", command_of(ctx), options_of(ctx), seed, loaded_profile)
         with McapOutput(output, force=force) as out:
             write_teach(out, provenance, loaded.text, record, trajectory, passed, tol)
         clamps = record.clamped.sum(axis=0)

@@ -22,7 +22,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from rtcli.core.chain import Matrix, Vector
@@ -150,6 +149,8 @@ def exponential_functions(A: Matrix, h: float) -> tuple[Matrix, Matrix, Matrix]:
 
     φ1(Z) = Z⁻¹(e^Z − I), φ2(Z) = Z⁻²(e^Z − I − Z); singular A (rigid-body modes) is fine.
     """
+    import scipy.linalg
+
     s = A.shape[0]
     W = np.zeros((3 * s, 3 * s))
     W[:s, :s] = A * h

@@ -62,7 +62,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from rtcli.core.chain import Matrix, Vector
@@ -128,6 +127,8 @@ def reference_matrix(reference: ReferenceModel) -> Matrix:
 
 def lyapunov_p(reference: ReferenceModel, q: Matrix) -> Matrix:
     """P (6, 6), symmetric positive definite, with P D + Dᵀ P = −Q (eq. 23)."""
+    import scipy.linalg
+
     D = reference_matrix(reference)
     # solve_continuous_lyapunov(a, b) solves a X + X aᴴ = b; with a = Dᵀ: Dᵀ P + P D = −Q.
     P = scipy.linalg.solve_continuous_lyapunov(D.T, -q)
