@@ -103,10 +103,7 @@ def signal_vector(
     """The 18 signals that the 17 parameters multiply, from 3-vectors of the control DOFs;
     friction_speed (2,) smooths the direction of motion of [φm, x] (None: an exact sign)."""
     moving = dq_d[[0, 2]]
-    if friction_speed is None:
-        direction = np.sign(moving)
-    else:
-        direction = np.tanh(moving / friction_speed)
+    direction = np.sign(moving) if friction_speed is None else np.tanh(moving / friction_speed)
     return np.concatenate([q_d, dq_d, ddq_d, direction, e, de, [dq_d[1] ** 2]])
 
 

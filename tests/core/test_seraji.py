@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from rtcli.core.closed_loop import regressor_voltage
 from rtcli.core.computed_torque import control_model, model_parameters
 from rtcli.core.plant import Motors, Plant
 from rtcli.core.profile import AxisReference, ReferenceModel
-from rtcli.core.closed_loop import regressor_voltage
 from rtcli.core.replay import ReplaySettings, friction_speed, replay
 from rtcli.core.seraji import (
     FEEDBACK_GAINS,
