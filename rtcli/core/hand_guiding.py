@@ -33,7 +33,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Vector
 from rtcli.core.computed_torque import control_model, model_parameters
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.force_sensor import (
@@ -47,7 +46,7 @@ from rtcli.core.force_sensor import (
     tare,
     wrench_size,
 )
-from rtcli.core.plant import Motors, Plant, StepTables, remainder, step_tables
+from rtcli.core.plant import Motors, etd2_step, step_tables
 from rtcli.core.profile import Profile
 from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
 from rtcli.core.replay import plant_of, sensors_of
@@ -369,19 +368,6 @@ class TeachRecord:
     points: Array
 
 
-def _guided_step(plant: Plant, tables: StepTables, z: Vector, u: Vector, load: Vector) -> Vector:
-    """`etd2_step` with the generalized force `load` (n,) held across the sample."""
-    n = plant.n
-    j = tables.nearest(float(z[plant.model.x_index]))
-    g0 = remainder(plant, tables, j, z, u)
-    extra = np.zeros_like(z)
-    extra[n : 2 * n] = np.linalg.solve(tables.matrices[j].mass, load)
-    forced = tables.b @ u + g0 + extra
-    predicted = tables.phi[j] @ z + tables.phi1[j] @ forced
-    g1 = remainder(plant, tables, j, predicted, u)
-    return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)
-
-
 def session_samples(duration: float, ts: float) -> int:
     """Samples of a session of `duration` s: the end rounded up to a whole sample."""
     k = round(duration / ts)
@@ -515,7 +501,7 @@ def teach(
         load = np.zeros(n)
         load[it] = (float(q3[2]) + tip) * float(f_hand[1])
         load[ix] = float(f_hand[0])
-        z = _guided_step(plant, tables, z, u, load)
+        z = etd2_step(plant, tables, z, u, load)
         p_c, v_c = p_next, v_next
         if not np.all(np.isfinite(z)):
             raise InvalidInputError(f"the teach simulation diverged at t = {tk:.3f} s")

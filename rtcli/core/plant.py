@@ -33,6 +33,7 @@ from rtcli.core.robot_model import (
     MechanicalModel,
     ModelMatrices,
     generalized_forces,
+    slip,
 )
 
 GRID_SPACING = 0.002
@@ -125,16 +126,16 @@ class StepTables:
     """Exponential propagators of the plant's linear part at arm positions `x_grid` (G,).
 
     phi: (G, s, s) e^{A h}; phi1: (G, s, s) h φ1(A h); phi2: (G, s, s) h φ2(A h);
-    a: (G, s, s) the A_j themselves (for the remainder); b: (s, 2) the input matrix;
-    matrices: the model's M, D, K at each grid point; h: the step, s.
+    inverse_mass: (G, n, n) M_j⁻¹; mass_sensitivity: (G, n, n) M_j⁻¹ M'_j M_j⁻¹ (how M⁻¹
+    changes with x); matrices: the model's M, D, K at each grid point; h: the step, s.
     """
 
     x_grid: NDArray[np.float64]
     phi: NDArray[np.float64]
     phi1: NDArray[np.float64]
     phi2: NDArray[np.float64]
-    a: NDArray[np.float64]
-    b: Matrix
+    inverse_mass: NDArray[np.float64]
+    mass_sensitivity: NDArray[np.float64]
     matrices: tuple[ModelMatrices, ...]
     h: float
 
@@ -167,49 +168,72 @@ def step_tables(plant: Plant, x_min: float, x_max: float, h: float) -> StepTable
     lo = math.floor(x_min / GRID_SPACING) * GRID_SPACING
     count = math.ceil((x_max - lo) / GRID_SPACING) + 1
     x_grid = np.asarray(lo + GRID_SPACING * np.arange(count), dtype=np.float64)
-    s = plant.state_size
+    s, n = plant.state_size, plant.n
     phi = np.empty((count, s, s))
     phi1 = np.empty((count, s, s))
     phi2 = np.empty((count, s, s))
-    a = np.empty((count, s, s))
+    inverse_mass = np.empty((count, n, n))
+    sensitivity = np.empty((count, n, n))
     mats = []
-    b = np.zeros((s, 2))
     # Small dense matrices: BLAS threads only add overhead (and, measured, sometimes 100×).
     with threadpool_limits(limits=1, user_api="blas"):
         for j, x in enumerate(x_grid):
             m = plant.model.matrices(float(x))
-            A, b = linear_part(plant, m)
+            A, _ = linear_part(plant, m)
             phi[j], phi1[j], phi2[j] = exponential_functions(A, h)
-            a[j] = A
+            inverse_mass[j] = np.linalg.inv(m.mass)
+            sensitivity[j] = inverse_mass[j] @ m.mass_dx @ inverse_mass[j]
             mats.append(m)
-    return StepTables(x_grid, phi, phi1, phi2, a, b, tuple(mats), h)
+    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, sensitivity, tuple(mats), h)
 
 
-def remainder(plant: Plant, tables: StepTables, j: int, z: Vector, u: Vector) -> Vector:
-    """g(z) = ż − A_j z − B u, with M, K at x by first-order Taylor about x_j."""
-    m0 = tables.matrices[j]
+def remainder(
+    plant: Plant, tables: StepTables, j: int, z: Vector, external: Vector | None = None
+) -> Vector:
+    """g(z) = ż − A_j z − B u: what the linear part at x_j leaves out, to first order in
+    x − x_j. The motor equations are linear and do not depend on x, so only the
+    accelerations have a remainder:
+
+        M(x)⁻¹ f(z) − M_j⁻¹ f_j(z) ≈ −Δx M_j⁻¹ M'_j M_j⁻¹ f_j(z) + M_j⁻¹ (f(z) − f_j(z)),
+
+    f_j the forces of the linear part (springs K_j, dampers, motors), f − f_j the stiffness
+    change Δx K'_j q, Coriolis, centrifugal and Coulomb terms, and `external` (n,)
+    generalised forces held across the sample (the hand of `rtcli teach`).
+    """
+    m = tables.matrices[j]
+    model = plant.model
     n = plant.n
-    dx = float(z[plant.model.x_index]) - float(tables.x_grid[j])
-    m = ModelMatrices(
-        mass=m0.mass + dx * m0.mass_dx,
-        mass_dx=m0.mass_dx,
-        damping=m0.damping,
-        stiffness=m0.stiffness + dx * m0.stiffness_dx,
-        stiffness_dx=m0.stiffness_dx,
+    q, dq, current = z[:n], z[n : 2 * n], z[2 * n :]
+    xi = model.x_index
+    dx = float(q[xi]) - float(tables.x_grid[j])
+    linear = (
+        model.input_matrix @ (plant.motors.torque_constant * current)
+        - m.damping @ dq
+        - m.stiffness @ q
     )
-    exact = state_derivative(plant, z, u, m)
-    g = exact - tables.a[j] @ z - tables.b @ u
-    g[:n] = 0.0  # q̇ = q̇ holds exactly in the linear part
-    return np.asarray(g, dtype=np.float64)
+    spring_dx_q = m.stiffness_dx @ q
+    nonlinear = -dx * spring_dx_q - float(dq[xi]) * (m.mass_dx @ dq)
+    nonlinear[xi] += 0.5 * (float(dq @ m.mass_dx @ dq) - float(q @ spring_dx_q))
+    if model.friction_levels.size:
+        nonlinear -= model.friction_directions.T @ (model.friction_levels * slip(model, dq))
+    if external is not None:
+        nonlinear += external
+    g = np.zeros_like(z)
+    g[n : 2 * n] = tables.inverse_mass[j] @ nonlinear - dx * (tables.mass_sensitivity[j] @ linear)
+    return g
 
 
-def etd2_step(plant: Plant, tables: StepTables, z: Vector, u: Vector) -> Vector:
-    """Advance the state one sample h with the voltages u held (ETD2RK)."""
+def etd2_step(
+    plant: Plant, tables: StepTables, z: Vector, u: Vector, external: Vector | None = None
+) -> Vector:
+    """Advance the state one sample h with the voltages u (and the generalised forces
+    `external`, (n,)) held (ETD2RK, Cox & Matthews 2002)."""
     j = tables.nearest(float(z[plant.model.x_index]))
-    g0 = remainder(plant, tables, j, z, u)
-    forced = tables.b @ u + g0
+    g0 = remainder(plant, tables, j, z, external)
+    forced = g0.copy()
+    forced[2 * plant.n :] += u / plant.motors.inductance
     predicted = tables.phi[j] @ z + tables.phi1[j] @ forced
-    g1 = remainder(plant, tables, j, predicted, u)
+    g1 = remainder(plant, tables, j, predicted, external)
     return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)
 
 

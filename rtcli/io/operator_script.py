@@ -5,7 +5,7 @@ and non-physical values are all reported at once, each as ``FILE: key.path: mess
 are points outside the robot's stroke or angle range and a calibration matrix that cannot
 be inverted.
 
-A teach file is a trajectory file (kind ``trajectory``: /trajectory and
+A teach file (kind ``teach``) is also a trajectory file (/trajectory and
 /desired/joint_states hold the taught nominal path, so `rtcli feedforward` takes it) with
 the session's recording beside it:
 

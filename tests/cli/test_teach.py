@@ -55,7 +55,7 @@ def test_teach_file_holds_the_session_and_the_path(taught: Path) -> None:
     assert bridges.t_ns.shape == wrench.t_ns.shape
     assert np.abs(np.asarray(wrench.force)).max() > 10.0  # N: the operator pushed
     info = read_provenance(contents)
-    assert info.kind == "trajectory" and info.seed == 3 and info.command.endswith("teach")
+    assert info.kind == "teach" and info.seed == 3 and info.command.endswith("teach")
     teach = contents.metadata["teach"]
     assert teach["clamped"] == "false" and teach["clamped_samples_arm"] == "0"
     path = read_trajectory(contents)
