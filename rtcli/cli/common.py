@@ -26,9 +26,14 @@ def profile_from(path: Path | None) -> LoadedProfile:
     return load_profile(path)
 
 
+NOT_RECORDED = frozenset({"force", "quiet"})
+"""Options that change how a command behaves, not what it writes."""
+
+
 def options_of(ctx: typer.Context) -> dict[str, str]:
-    """The command's parameters as strings, for the output's metadata (no wall-clock, no host)."""
-    return {k: _text(v) for k, v in sorted(ctx.params.items())}
+    """The command's parameters as strings, for the output's metadata (no wall-clock, no
+    host; --force and --quiet left out, so that they do not change the bytes)."""
+    return {k: _text(v) for k, v in sorted(ctx.params.items()) if k not in NOT_RECORDED}
 
 
 def command_of(ctx: typer.Context) -> str:
