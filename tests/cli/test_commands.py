@@ -284,3 +284,26 @@ def test_replay_with_no_input_is_the_papers_four_wave_path(
     assert code == 0
     assert out.startswith("run.mcap: 3401 samples, RMS error turntable ")
     assert read_mcap(tmp_path / "run.mcap").has_topic("/tracking_error")
+
+
+def test_feedforward_of_an_mcap_without_a_trajectory(tmp_path: Path) -> None:
+    from rtcli.io.mcap_file import McapOutput
+
+    empty = tmp_path / "empty.mcap"
+    with McapOutput(empty) as out:
+        out.add_metadata("rtcli", {"kind": "run", "version": "0.1.0"})
+    code, _, err = rtcli("feedforward", empty, "-o", tmp_path / "v.mcap")
+    assert code == 1
+    assert err.startswith(f"Error: {empty}") and "/trajectory" in err
+
+
+def test_help_starts_without_the_heavy_modules() -> None:
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys, rtcli.cli.app; "
+        "print(sorted(m for m in ('scipy', 'mcap', 'matplotlib', 'rosbags') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

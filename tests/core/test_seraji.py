@@ -196,3 +196,19 @@ def test_claim_6_successive_replays_learn() -> None:
     assert np.all(np.diff(errors_array[:, 2]) < 0.0)  # arm
     assert errors_array[1, 1] < errors_array[0, 1]  # turntable
     assert errors_array[-1, 1] < 2e-4 and errors_array[-1, 2] < 1e-4
+
+
+def test_leakage_pulls_the_parameters_back_and_proportional_terms_act_at_once() -> None:
+    """σ-modification and Seraji's proportional terms (both off by default)."""
+    profile = default_profile()
+    schedule = schedule_for(shipped_path("skew-sine.yaml"))
+    i = PARAMETER_NAMES.index("a_t")
+    plain = _adaptive(profile, schedule, load=50.0)
+    leaky = _adaptive(with_adaptation(profile, leakage=5.0), schedule, load=50.0)
+    start = schedule.parameters[i]
+    assert (
+        0.0 < abs(leaky.final_parameters[i] - start) < 0.5 * abs(plain.final_parameters[i] - start)
+    )
+    proportional = _adaptive(with_adaptation(profile, proportional_ratio=0.05), schedule, load=50.0)
+    assert not np.array_equal(proportional.parameter_history, plain.parameter_history)
+    assert proportional.divergence is None
