@@ -24,25 +24,11 @@ import time
 from pathlib import Path
 
 from rtcli.cli.pipeline import feedforward_control, schedule_of
-from rtcli.core.closed_loop import Schedule
 from rtcli.core.replay import ReplaySettings, replay
 from rtcli.core.skew_sine import sample
 from rtcli.core.statistics import rms
 from rtcli.io.profile_yaml import load_profile, shipped_file
 from rtcli.io.trajectory_spec import load_skew_sine
-
-
-def head(schedule: Schedule, samples: int) -> Schedule:
-    """The first `samples` of a schedule."""
-    cut = slice(0, samples)
-    return dataclasses.replace(
-        schedule,
-        t=schedule.t[cut],
-        q_d=schedule.q_d[cut],
-        dq_d=schedule.dq_d[cut],
-        ddq_d=schedule.ddq_d[cut],
-        u_stored=schedule.u_stored[cut],
-    )
 
 
 def timed(run: object, repeats: int) -> tuple[float, object]:
@@ -68,7 +54,7 @@ def main() -> None:
     path = sample(load_skew_sine(shipped_file("trajectories", "four-waves.yaml"), profile).path)
     schedule = schedule_of(feedforward_control(path, loaded, 0.0, 0.0))
     if args.samples:
-        schedule = head(schedule, args.samples)
+        schedule = schedule.head(args.samples)
     duration = float(schedule.t[-1])
     print(f"four-wave path: {schedule.t.shape[0]} samples, {duration:.2f} s simulated")
     print(

@@ -10,8 +10,6 @@ salt is fixed and no creation date or software version varying by run is written
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from collections.abc import Sequence
 from enum import StrEnum
 from pathlib import Path
@@ -56,41 +54,6 @@ def output_format(output: Path) -> str:
             f"expected one of {', '.join(FORMATS)}"
         )
     return fmt
-
-
-def check_target(output: Path, force: bool) -> None:
-    """Refuse a missing folder, a folder as target, or an existing file without --force."""
-    from rtcli.io.mcap_file import OutputExistsError
-
-    if not output.parent.is_dir():
-        raise InvalidInputError(f"{output}: folder {output.parent} does not exist")
-    if output.is_dir():
-        raise InvalidInputError(f"{output}: is a folder, not a file")
-    if output.exists() and not force:
-        raise OutputExistsError(
-            f"{output}: exists; use --force to overwrite", hint="or choose another -o"
-        )
-
-
-def write_atomically(output: Path, data: bytes, force: bool) -> None:
-    """`data` to a temporary file beside `output`, then renamed over it."""
-    check_target(output, force)
-    fd, name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=".tmp")
-    tmp = Path(name)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        mask = os.umask(0)
-        os.umask(mask)
-        tmp.chmod(0o666 & ~mask)
-        os.replace(tmp, output)
-    except BaseException as error:
-        tmp.unlink(missing_ok=True)
-        if isinstance(error, OSError):
-            raise InvalidInputError(f"{output}: cannot write: {error.strerror}") from None
-        raise
 
 
 # --- figures ----------------------------------------------------------------------------------
@@ -318,6 +281,8 @@ def plot(
     rtcli plot fixed.mcap adaptive.mcap -o cmp.svg;  rtcli plot run.mcap --what path -o p.pdf
     """
     with user_errors():
+        from rtcli.io.atomic import check_target, write_atomically
+
         fmt = output_format(output)
         check_target(output, force)
         import matplotlib

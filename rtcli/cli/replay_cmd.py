@@ -75,6 +75,7 @@ def replay(
         from rtcli.core.replay import ReplaySettings, check_settings
         from rtcli.core.replay import replay as run_replay
         from rtcli.core.statistics import rms
+        from rtcli.io.atomic import check_target
         from rtcli.io.robot_files import Provenance
 
         src = resolve_replay_input(source, profile, model_error, model_load)
@@ -88,10 +89,7 @@ def replay(
             seed=seed,
         )
         check_settings(src.profile.profile, settings)
-        if output.exists() and not force:
-            from rtcli.io.mcap_file import OutputExistsError
-
-            raise OutputExistsError(f"{output}: exists; use --force to overwrite")
+        check_target(output, force)  # before the simulation, not after it
         with progress_bar("replay", quiet) as progress:
             result = run_replay(src.profile.profile, schedule_of(src.stored), settings, progress)
         generation = int(src.carried.get("lineage", {}).get("generation", "0")) + 1

@@ -35,7 +35,8 @@ def teach(
         from rtcli.core.hand_guiding import teach as run_teach
         from rtcli.core.skew_sine import path_limits
         from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
-        from rtcli.io.mcap_file import McapOutput, OutputExistsError
+        from rtcli.io.atomic import check_target
+        from rtcli.io.mcap_file import McapOutput
         from rtcli.io.operator_script import load_script, write_teach
         from rtcli.io.profile_yaml import load_profile
         from rtcli.io.robot_files import Provenance
@@ -45,8 +46,7 @@ def teach(
         sensor = force_sensor_of(p)
         limits = path_limits(p)
         loaded = load_script(script, limits, sensor)
-        if output.exists() and not force:
-            raise OutputExistsError(f"{output}: exists; use --force to overwrite")
+        check_target(output, force)  # before the session, not after it
         record = run_teach(p, loaded.script, sensor, np.random.default_rng(seed))
         ts = p.controller.sample_time
         start = int(np.searchsorted(record.t, record.touch - 1e-9))

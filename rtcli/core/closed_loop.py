@@ -66,6 +66,18 @@ class Schedule:
     u_stored: Array
     parameters: Array
 
+    def head(self, samples: int) -> Schedule:
+        """The first `samples` of the schedule (a shorter path, for studies)."""
+        cut = slice(0, samples)
+        return Schedule(
+            self.t[cut],
+            self.q_d[cut],
+            self.dq_d[cut],
+            self.ddq_d[cut],
+            self.u_stored[cut],
+            self.parameters,
+        )
+
 
 @dataclass(frozen=True)
 class Bounds:

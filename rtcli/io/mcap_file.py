@@ -16,9 +16,7 @@ reaches the user: every read failure is an `McapFileError` naming the file.
 from __future__ import annotations
 
 import itertools
-import os
 import struct
-import tempfile
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -32,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from rtcli import __version__
 from rtcli.core.errors import InvalidInputError
 from rtcli.io import ros2_types
+from rtcli.io.atomic import check_target, write_atomically
 from rtcli.io.cdr import CdrError, FixedLayout, decode, encode
 from rtcli.io.ros2_types import FLAT_TYPES, MSG_DEFS, FlatType, known_schema, schema_text
 
@@ -75,10 +74,6 @@ class UnsupportedContentError(McapFileError):
 
 class TopicNotFoundError(McapFileError):
     """The file has no such topic."""
-
-
-class OutputExistsError(McapFileError):
-    """The output exists and `--force` was not given."""
 
 
 # --- record encoding --------------------------------------------------------------------------
@@ -272,36 +267,10 @@ class McapOutput:
             self._commit(self.to_bytes())
 
     def _check_target(self) -> None:
-        folder = self.path.parent
-        if not folder.is_dir():
-            raise McapFileError(f"{self.path}: folder {folder} does not exist")
-        if self.path.is_dir():
-            raise McapFileError(f"{self.path}: is a folder, not a file")
-        if self.path.exists() and not self.force:
-            raise OutputExistsError(
-                f"{self.path}: exists; use --force to overwrite", hint="or choose another -o"
-            )
+        check_target(self.path, self.force)
 
     def _commit(self, data: bytes) -> None:
-        self._check_target()
-        fd, tmp_name = tempfile.mkstemp(
-            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
-        )
-        tmp = Path(tmp_name)
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                handle.write(data)
-                handle.flush()
-                os.fsync(handle.fileno())
-            mask = os.umask(0)
-            os.umask(mask)
-            tmp.chmod(0o666 & ~mask)
-            os.replace(tmp, self.path)
-        except BaseException as error:
-            tmp.unlink(missing_ok=True)
-            if isinstance(error, OSError):
-                raise McapFileError(f"{self.path}: cannot write: {error.strerror}") from None
-            raise
+        write_atomically(self.path, data, self.force)
 
     # -- content ------------------------------------------------------------------------------
 

@@ -33,26 +33,13 @@ NO_FEEDBACK = dict.fromkeys(
 )
 
 
-def _head(schedule, samples: int):  # type: ignore[no-untyped-def]
-    """The first samples of a schedule (a short path for the slow reference)."""
-    cut = slice(0, samples)
-    return dataclasses.replace(
-        schedule,
-        t=schedule.t[cut],
-        q_d=schedule.q_d[cut],
-        dq_d=schedule.dq_d[cut],
-        ddq_d=schedule.ddq_d[cut],
-        u_stored=schedule.u_stored[cut],
-    )
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(("plant", "load"), [("simulation", 50.0), ("extended", 0.0)])
 def test_exponential_integrator_matches_the_solve_ivp_reference(plant: str, load: float) -> None:
     """Same controller, same path: the plant integrated by ETD2 and by DOP853 (rtol 1e-10,
     restarted every sample) gives tracking errors within 1 % of the error itself."""
     profile = default_profile()
-    schedule = _head(schedule_for(shipped_path("skew-sine.yaml")), 140)
+    schedule = schedule_for(shipped_path("skew-sine.yaml")).head(140)
     runs = {}
     for reference in (False, True):
         settings = ReplaySettings(

@@ -13,7 +13,6 @@ import pytest
 from rtcli.core.errors import InvalidInputError
 from rtcli.io.mcap_file import (
     CorruptFileError,
-    McapFileError,
     McapOutput,
     TopicNotFoundError,
     UnsupportedContentError,
@@ -260,6 +259,6 @@ def _messages(path: Path) -> list[Any]:
         return list(make_reader(f).iter_messages())
 
 
-def test_output_errors_are_mcap_file_errors(tmp_path: Path) -> None:
-    with pytest.raises(McapFileError, match="does not exist"):
+def test_output_errors_are_input_errors(tmp_path: Path) -> None:
+    with pytest.raises(InvalidInputError, match="does not exist"):
         McapOutput(tmp_path / "no" / "such" / "x.mcap").__enter__()

@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtcli.io.mcap_file import McapFileError, McapOutput, OutputExistsError, read_mcap
+from rtcli.core.errors import InvalidInputError
+from rtcli.io.atomic import OutputExistsError
+from rtcli.io.mcap_file import McapOutput, read_mcap
 from rtcli.io.ros2_types import TRACKING_ERROR
 
 
@@ -69,11 +71,11 @@ def test_existing_target_is_refused_without_force(tmp_path: Path) -> None:
 
 def test_bad_targets(tmp_path: Path) -> None:
     with (
-        pytest.raises(McapFileError, match="does not exist"),
+        pytest.raises(InvalidInputError, match="does not exist"),
         McapOutput(tmp_path / "a" / "b.mcap"),
     ):
         pass
-    with pytest.raises(McapFileError, match="is a folder"), McapOutput(tmp_path, force=True):
+    with pytest.raises(InvalidInputError, match="is a folder"), McapOutput(tmp_path, force=True):
         pass
 
 
