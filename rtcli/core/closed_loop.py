@@ -103,9 +103,10 @@ class RunResult:
 
     q_true, q_measured, dq_measured, e, de: (K, 3) of [φm, φ, x];
     u_feedforward, u_feedback, u_command, u_applied: (K, 2) V; saturated: (K, 2) bool;
-    update_times (U,) s and parameter_history (U, 17) at every parameter update (the
-    initial values first); final_parameters (17,); stored_voltage (N, 2): the model part
-    of the final parameters along the whole path, the table the next replay starts from.
+    update_times (U,) s and parameter_history (U, 17): the parameter sets and when each took
+    effect (the initial set at 0 first; an update computed at sample k acts from k + 1);
+    final_parameters (17,); stored_voltage (N, 2): the stored table plus the model part of
+    the final parameters along the whole path, the table the next replay starts from.
     """
 
     t: Array
@@ -186,10 +187,9 @@ def run(
     friction_speed = law.friction_speed if law is not None else None
     held = path_signals(schedule, friction_speed)
     theta_stored = schedule.parameters.copy()
-    reference = np.zeros(17)
-    reference[MODEL_PARAMETERS] = theta_stored[MODEL_PARAMETERS]
     theta = theta_stored.copy()
     integral = theta.copy()
+    model_delta, gains = _split(theta, theta_stored)
 
     out = {k: np.zeros((N, 3)) for k in ("q_true", "q_measured", "dq_measured", "e", "de")}
     volts = {k: np.zeros((N, 2)) for k in ("ff", "fb", "cmd", "applied")}
@@ -226,17 +226,18 @@ def run(
         signals = signal_vector(
             schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], e, de, friction_speed
         )
-        model_part = np.zeros(17)
-        model_part[MODEL_PARAMETERS] = (theta - reference)[MODEL_PARAMETERS]
-        feedback_part = np.zeros(17)
-        feedback_part[FEEDBACK_GAINS] = theta[FEEDBACK_GAINS]
         u_ff = (
-            schedule.u_stored[k] + control_effort(model_part, held[k])
+            schedule.u_stored[k] + control_effort(model_delta, held[k])
             if feedforward
             else np.zeros(2)
         )
-        u_fb = control_effort(feedback_part, signals)
+        u_fb = control_effort(gains, signals)
         u_cmd = u_ff + u_fb
+        if not np.all(np.isfinite(u_cmd)):
+            motor = "rotation_motor" if not math.isfinite(float(u_cmd[0])) else "arm"
+            divergence = Divergence(float(schedule.t[k]), motor, "the voltage is not finite")
+            k_done = k
+            break
         u = np.clip(u_cmd, -limit, limit)
 
         out["q_true"][k], out["q_measured"][k], out["dq_measured"][k] = q_now, y, dy
@@ -250,6 +251,7 @@ def run(
             integral = clamp_feedback_gains(integral)
             if (k + 1) % law.update_every == 0:
                 theta = clamp_feedback_gains(integral + law.proportional_ratio * w)
+                model_delta, gains = _split(theta, theta_stored)
                 update_times.append(float(schedule.t[k]) + ts)
                 history.append(theta.copy())
 
@@ -279,6 +281,16 @@ def run(
         stored_voltage=stored,
         divergence=divergence,
     )
+
+
+def _split(theta: Vector, theta_stored: Vector) -> tuple[Vector, Vector]:
+    """θ as (the change of the 11 model parameters since the stored table, with zero gains;
+    the 6 feedback gains, with zero model parameters), each (17,) for `control_effort`."""
+    model_delta = np.zeros(17)
+    model_delta[MODEL_PARAMETERS] = (theta - theta_stored)[MODEL_PARAMETERS]
+    gains = np.zeros(17)
+    gains[FEEDBACK_GAINS] = theta[FEEDBACK_GAINS]
+    return model_delta, gains
 
 
 def _diverged(z: Vector, q_now: Vector, e: Vector, bounds: Bounds) -> tuple[str, str] | None:
