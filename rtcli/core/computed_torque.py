@@ -40,6 +40,7 @@ from rtcli.core.robot_model import (
     ModelMatrices,
     extended_model,
     generalized_forces,
+    interpolated,
     slip,
 )
 from rtcli.core.seraji import PARAMETER_NAMES
@@ -172,7 +173,12 @@ def computed_torque(
 ) -> Feedforward:
     """The feedforward of a path on the profile's control model; refuses voltages beyond
     the amplifier limit (LimitViolation naming when, which motor and by how much)."""
-    model = control_model(profile, model_load, model_error)
+    x_path = trajectory.q[:, 1]
+    model = interpolated(
+        control_model(profile, model_load, model_error),
+        float(x_path.min()),
+        float(x_path.max()),
+    )
     motors = Motors.of(profile)
     im, it, ix = (model.index(c) for c in CONTROL_MASTERS)
     t = trajectory.t

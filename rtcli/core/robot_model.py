@@ -19,9 +19,10 @@ The same form holds for the Guyan-reduced models (`rtcli.core.guyan`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -265,6 +266,33 @@ def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
         friction_velocities=np.array([bodies[i].coulomb_velocity for i in rubbing]),
         matrices=matrices,
     )
+
+
+def interpolated(
+    model: MechanicalModel, x_min: float, x_max: float, spacing: float = 1e-3
+) -> MechanicalModel:
+    """The model with M, D, K and their x-derivatives tabulated every `spacing` m over
+    [x_min, x_max] and interpolated linearly: for paths, where the same smooth matrices
+    are asked for at thousands of positions (error O(spacing²), clamped at the ends)."""
+    count = max(2, math.ceil((x_max - x_min) / spacing) + 1)
+    grid = np.linspace(x_min, x_max, count)
+    names = [f.name for f in fields(ModelMatrices)]
+    table = {name: np.empty((count, model.dof, model.dof)) for name in names}
+    for j, x in enumerate(grid):
+        m = model.matrices(float(x))
+        for name in names:
+            table[name][j] = getattr(m, name)
+    step = float(grid[1] - grid[0])
+
+    def matrices(x: float) -> ModelMatrices:
+        position = min(max((x - x_min) / step, 0.0), count - 1.0)
+        j = min(int(position), count - 2)
+        w = position - j
+        return ModelMatrices(
+            *((1.0 - w) * table[name][j] + w * table[name][j + 1] for name in names)
+        )
+
+    return dataclasses.replace(model, matrices=matrices)
 
 
 def generalized_forces(
