@@ -123,6 +123,8 @@ def worse_checks(
 
     base = summaries[0]
     out = []
+    if base.diverged:
+        out.append((True, f"{base.file}: the base run diverged; it is no base to gate on"))
     for s in summaries[1:]:
         if s.diverged:
             out.append((True, f"{s.file}: the run diverged; it fails --fail-if-worse"))

@@ -152,10 +152,16 @@ def resolve_replay_input(
             f"{path} already holds one",
             hint="recompute it with `rtcli feedforward … --model-error F`",
         )
+    run = contents.metadata.get("run", {})
+    if run.get("diverged") == "true":
+        raise InvalidInputError(
+            f"{path} diverged at t = {float(run.get('diverged_time') or 'nan'):.3f} s; its "
+            "stored voltages and parameters are no state to continue from",
+            hint="replay the voltages or run file it was replayed from",
+        )
     profile = profile_for_file(contents, profile_option, strict=True)
     carried = {k: dict(v) for k, v in contents.metadata.items() if k in ("feedforward",)}
-    lineage = contents.metadata.get("run", {})
-    carried["lineage"] = {"generation": lineage.get("generation", "0")}
+    carried["lineage"] = {"generation": run.get("generation", "0")}
     attached = contents.attachments.get(SPEC_ATTACHMENT)
     return Source(
         read_trajectory(contents),

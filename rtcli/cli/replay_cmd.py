@@ -61,7 +61,7 @@ def replay(
     model_load: float | None = typer.Option(
         None, "--model-load", help="With a path input: payload the model assumes, kg."
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the tacho noise."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the tacho noise (>= 0)."),
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
     quiet: bool = QuietOption,

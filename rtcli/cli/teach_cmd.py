@@ -17,7 +17,9 @@ def teach(
     ),
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
-    seed: int = typer.Option(0, "--seed", help="Seed of the sensor's and the tacho's noise."),
+    seed: int = typer.Option(
+        0, "--seed", min=0, help="Seed of the sensor's and the tacho's noise (>= 0)."
+    ),
     force: bool = ForceOption,
 ) -> None:
     """Lead the arm by its force sensor through the script's points; record and smooth.

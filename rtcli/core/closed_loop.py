@@ -186,6 +186,11 @@ def run(
 
     friction_speed = law.friction_speed if law is not None else None
     held = path_signals(schedule, friction_speed)
+    # Without the stored voltages the model part never reaches the motors: adapting the
+    # model parameters then learns nothing true, so only the feedback gains adapt.
+    adapting = np.ones(17)
+    if not feedforward:
+        adapting[MODEL_PARAMETERS] = 0.0
     theta_stored = schedule.parameters.copy()
     theta = theta_stored.copy()
     integral = theta.copy()
@@ -246,7 +251,7 @@ def run(
         saturated[k] = u != u_cmd
 
         if law is not None:
-            w = law.gains * law.integrand(e, de, signals)
+            w = adapting * law.gains * law.integrand(e, de, signals)
             integral += ts * (w - law.leakage * (integral - theta_stored))
             integral = clamp_feedback_gains(integral)
             if (k + 1) % law.update_every == 0:

@@ -274,7 +274,8 @@ def interpolated(
     """The model with M, D, K and their x-derivatives tabulated every `spacing` m over
     [x_min, x_max] and interpolated linearly: for paths, where the same smooth matrices
     are asked for at thousands of positions (error O(spacing²), clamped at the ends)."""
-    count = max(2, math.ceil((x_max - x_min) / spacing) + 1)
+    x_max = max(x_max, x_min + spacing)  # an arm at rest still needs a table of two points
+    count = math.ceil((x_max - x_min) / spacing) + 1
     grid = np.linspace(x_min, x_max, count)
     names = [f.name for f in fields(ModelMatrices)]
     table = {name: np.empty((count, model.dof, model.dof)) for name in names}

@@ -30,9 +30,10 @@ def write_atomically(output: Path, data: bytes, force: bool) -> None:
     """`data` to a temporary file beside `output`, synced, then renamed over it; on any
     error (Ctrl-C included) the temporary file is removed and `output` is untouched."""
     check_target(output, force)
-    fd, name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=".tmp")
-    tmp = Path(name)
+    tmp: Path | None = None
     try:
+        fd, name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=".tmp")
+        tmp = Path(name)
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
@@ -42,7 +43,8 @@ def write_atomically(output: Path, data: bytes, force: bool) -> None:
         tmp.chmod(0o666 & ~mask)
         os.replace(tmp, output)
     except BaseException as error:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         if isinstance(error, OSError):
             raise InvalidInputError(f"{output}: cannot write: {error.strerror}") from None
         raise

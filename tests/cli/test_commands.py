@@ -307,3 +307,54 @@ def test_help_starts_without_the_heavy_modules() -> None:
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_path_where_the_arm_stands_still(tmp_path: Path) -> None:
+    spec = tmp_path / "turntable-only.yaml"
+    spec.write_text(
+        "start: {turntable: -0.5, arm: 0.0}\n"
+        "segments:\n"
+        "  - {duration: 2.45, turntable: {stroke: 1.0}}\n"
+        "  - {duration: 2.45, turntable: {stroke: -1.0}}\n"
+    )
+    code, out, _ = rtcli("replay", spec, "-o", tmp_path / "r.mcap", "-q")
+    assert code == 0 and "RMS error turntable" in out
+
+
+def test_without_feedforward_only_the_gains_adapt(files: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "pd.mcap"
+    assert (
+        rtcli("replay", files["voltages"], "-o", out, "--adaptive", "--no-feedforward", "-q")[0]
+        == 0
+    )
+    contents = read_mcap(out)
+    history = contents.flat("/control/parameters").matrix()
+    assert np.array_equal(history[:, :11], np.repeat(history[:1, :11], len(history), axis=0))
+    before = read_stored_control(read_mcap(files["voltages"])).u_stored
+    np.testing.assert_array_equal(read_stored_control(contents).u_stored, before)
+
+
+def test_a_negative_seed_is_a_usage_error(tmp_path: Path) -> None:
+    code, _, err = rtcli("replay", SKEW, "-o", tmp_path / "r.mcap", "--seed", "-5")
+    assert code == 2 and "--seed" in err
+
+
+def test_an_unwritable_folder_is_a_clear_error(tmp_path: Path) -> None:
+    code, _, err = rtcli("trajectory", "skew-sine", SKEW, "-o", "/proc/rtcli-test.mcap")
+    assert code == 1
+    assert err.startswith("Error: /proc/rtcli-test.mcap: cannot write: ")
+
+
+def test_a_diverged_run_is_not_replayed_and_no_base_for_a_gate(tmp_path: Path) -> None:
+    def edit(data: dict) -> None:  # type: ignore[type-arg]
+        data["controller"]["pd"]["kd_rotation_motor"] = 5.0
+
+    unstable = edited_profile(tmp_path, edit)
+    diverged = tmp_path / "diverged.mcap"
+    assert rtcli("replay", FOUR, "-o", diverged, "-p", unstable, "-q")[0] == 3
+    code, _, err = rtcli("replay", diverged, "-o", tmp_path / "again.mcap", "-q")
+    assert code == 1 and f"Error: {diverged} diverged at t = " in err
+    healthy = tmp_path / "healthy.mcap"
+    assert rtcli("replay", SKEW, "-o", healthy, "-q")[0] == 0
+    code, _, err = rtcli("compare", "runs", diverged, healthy, "--fail-if-worse", "0")
+    assert code == 4 and "the base run diverged" in err
