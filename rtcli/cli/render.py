@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from rtcli.io.profile_yaml import LoadedProfile
@@ -15,11 +17,35 @@ def console() -> Console:
     return Console(highlight=False)
 
 
+def parameter_rows(obj: object, prefix: str = "") -> list[tuple[str, str, str]]:
+    """(key path, value, unit) of every field of a profile dataclass tree."""
+    rows: list[tuple[str, str, str]] = []
+    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        path = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            rows += parameter_rows(value, path + ".")
+        elif isinstance(value, tuple) and value and dataclasses.is_dataclass(value[0]):
+            for i, item in enumerate(value):
+                rows += parameter_rows(item, f"{path}[{i}].")
+        else:
+            text = f"{value:.6g}" if isinstance(value, float) else str(value)
+            rows.append((path, text, str(f.metadata.get("unit", ""))))
+    return rows
+
+
 def print_profile(loaded: LoadedProfile, figures: dict[str, Any]) -> None:
-    """`rtcli profile show`: the derived figures; the parameters are the YAML itself."""
+    """`rtcli profile show`: every parameter with its unit, then the derived figures."""
     out = console()
     derived = figures["derived"]
     out.print(f"[bold]{figures['name']}[/bold]  ({loaded.source}, {loaded.digest[:19]}…)")
+    parameters = Table(title="Parameters")
+    parameters.add_column("key", no_wrap=True)
+    parameters.add_column("value", justify="right", overflow="fold")
+    parameters.add_column("unit", no_wrap=True)
+    for key, value, unit in parameter_rows(loaded.profile):
+        parameters.add_row(key, escape(value), unit)
+    out.print(parameters)
     ratios = Table(title="Transmissions and sampling", show_header=False)
     ratios.add_row("gear ratio i^R", f"{derived['gear_ratio']:g}")
     ratios.add_row("spindle ratio i^T", f"{derived['spindle_ratio']:.4g} rad/m")
