@@ -29,9 +29,19 @@ def parameter_rows(obj: object, prefix: str = "") -> list[tuple[str, str, str]]:
             for i, item in enumerate(value):
                 rows += parameter_rows(item, f"{path}[{i}].")
         else:
-            text = f"{value:.6g}" if isinstance(value, float) else str(value)
-            rows.append((path, text, str(f.metadata.get("unit", ""))))
+            rows.append((path, _shown(value), str(f.metadata.get("unit", ""))))
     return rows
+
+
+def _shown(value: object) -> str:
+    """A parameter value in a table cell: numbers to 6 digits, matrices by their shape."""
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, tuple):
+        if value and isinstance(value[0], tuple):
+            return f"{len(value)}×{len(value[0])} matrix (see --json)"
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    return str(value)
 
 
 def print_profile(loaded: LoadedProfile, figures: dict[str, Any]) -> None:
@@ -40,8 +50,8 @@ def print_profile(loaded: LoadedProfile, figures: dict[str, Any]) -> None:
     derived = figures["derived"]
     out.print(f"[bold]{figures['name']}[/bold]  ({loaded.source}, {loaded.digest[:19]}…)")
     parameters = Table(title="Parameters")
-    parameters.add_column("key", no_wrap=True)
-    parameters.add_column("value", justify="right", overflow="fold")
+    parameters.add_column("key", overflow="fold")
+    parameters.add_column("value", justify="right", overflow="fold", min_width=12)
     parameters.add_column("unit", no_wrap=True)
     for key, value, unit in parameter_rows(loaded.profile):
         parameters.add_row(key, escape(value), unit)
