@@ -5,12 +5,9 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any
 
 import typer
-
-from rtcli.io.profile_yaml import LoadedProfile, load_profile
 
 PROFILE_HELP = "Robot profile YAML (default: the robot of the paper, profiles/rt-robot.yaml)."
 FORCE_HELP = "Overwrite OUT if it exists."
@@ -19,11 +16,6 @@ ProfileOption = typer.Option(None, "--profile", "-p", help=PROFILE_HELP, show_de
 ForceOption = typer.Option(False, "--force", "-f", help=FORCE_HELP)
 OutputOption = typer.Option(..., "--output", "-o", help="The MCAP file to write.")
 QuietOption = typer.Option(False, "--quiet", "-q", help="No progress bar.")
-
-
-def profile_from(path: Path | None) -> LoadedProfile:
-    """The profile at `path`, or the default profile."""
-    return load_profile(path)
 
 
 NOT_RECORDED = frozenset({"force", "quiet"})

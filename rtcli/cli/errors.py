@@ -3,16 +3,11 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import ParamSpec, TypeVar
-
 import typer
 
 from rtcli.core.errors import RtcliError
-
-P = ParamSpec("P")
-R = TypeVar("R")
 
 
 def print_error(error: RtcliError) -> None:
@@ -34,15 +29,3 @@ def user_errors() -> Iterator[None]:
         typer.echo("Interrupted.", err=True)
         sys.stderr.flush()
         raise typer.Exit(130) from None
-
-
-def handles_errors(command: Callable[P, R]) -> Callable[P, R]:
-    """Decorator form of `user_errors` for typer commands."""
-    import functools
-
-    @functools.wraps(command)
-    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
-        with user_errors():
-            return command(*args, **kwargs)
-
-    return wrapper

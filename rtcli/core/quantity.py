@@ -7,7 +7,6 @@ non-physical values, naming the key path, the value and what was expected.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import Field
 from typing import Any
 
@@ -57,8 +56,3 @@ def field_bounds(f: Field[Any]) -> Bounds:
     bounds = f.metadata.get("bounds", ANY)
     assert isinstance(bounds, Bounds)
     return bounds
-
-
-def is_finite(value: float) -> bool:
-    """True for a finite float (NaN and ±inf are refused everywhere)."""
-    return math.isfinite(value)

@@ -104,14 +104,6 @@ def parse_force_sensor(data: Any, source: str, prefix: str = "force_sensor") -> 
     return sensor
 
 
-def force_sensor_from_text(text: str, source: str) -> ForceSensor:
-    """The `force_sensor` block of a profile's YAML text."""
-    data = parse_yaml(text, source)
-    if not isinstance(data, dict) or "force_sensor" not in data:
-        raise ProfileError(source, [("force_sensor", "missing")])
-    return parse_force_sensor(data["force_sensor"], source)
-
-
 # --------------------------------------------------------------------------- teach files
 
 

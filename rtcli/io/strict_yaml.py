@@ -14,7 +14,6 @@ import re
 import types
 import typing
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
@@ -36,17 +35,6 @@ class ProfileError(InvalidInputError):
         self.problems = list(problems)
         lines = [f"{source}: {path or '<top>'}: {message}" for path, message in self.problems]
         super().__init__("\n".join(lines))
-
-
-def read_yaml(path: Path) -> Any:
-    """Parse `path` with the safe loader; unreadable or malformed files raise ProfileError."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{path}: cannot read: {exc}") from None
-    return parse_yaml(text, str(path))
 
 
 class _SafeLoader(yaml.SafeLoader):
