@@ -24,6 +24,7 @@ from rtcli.core.chain import Vector
 from rtcli.core.computed_torque import zero_order_hold_average
 from rtcli.core.plant import Plant
 from rtcli.core.seraji import (
+    ERROR_SIGNALS,
     FEEDBACK_GAINS,
     MODEL_PARAMETERS,
     AdaptationLaw,
@@ -47,10 +48,9 @@ class Sensors:
 
     def quantize(self, y: Vector) -> Vector:
         """Encoder readings of exact positions y (3,)."""
-        out = y.copy()
-        nz = self.resolution > 0.0
-        out[nz] = np.round(y[nz] / self.resolution[nz]) * self.resolution[nz]
-        return out
+        exact = self.resolution <= 0.0
+        step = np.where(exact, 1.0, self.resolution)
+        return np.asarray(np.where(exact, y, np.round(y / step) * step), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -132,11 +132,10 @@ class RunResult:
         return int(self.t.shape[0])
 
 
-def path_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
-    """(N, 18) signals of the desired path (errors zero), held like the stored voltages:
-    the mean over each sample [t_k, t_k+1), so that Δθ · signal adds to u_stored in phase."""
+def desired_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
+    """(N, 18) signals of the desired path at the sample times, errors zero."""
     zeros = np.zeros(3)
-    signals = np.array(
+    return np.array(
         [
             signal_vector(
                 schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], zeros, zeros, friction_speed
@@ -144,7 +143,12 @@ def path_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
             for k in range(schedule.t.shape[0])
         ]
     )
-    return zero_order_hold_average(signals)
+
+
+def path_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
+    """(N, 18) signals of the desired path (errors zero), held like the stored voltages:
+    the mean over each sample [t_k, t_k+1), so that Δθ · signal adds to u_stored in phase."""
+    return zero_order_hold_average(desired_signals(schedule, friction_speed))
 
 
 def regressor_voltage(
@@ -185,7 +189,8 @@ def run(
     ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
 
     friction_speed = law.friction_speed if law is not None else None
-    held = path_signals(schedule, friction_speed)
+    instant = desired_signals(schedule, friction_speed)
+    held = zero_order_hold_average(instant)
     # Without the stored voltages the model part never reaches the motors: adapting the
     # model parameters then learns nothing true, so only the feedback gains adapt.
     adapting = np.ones(17)
@@ -205,6 +210,7 @@ def run(
 
     z = initial_state.copy()
     previous_e = np.zeros(3)
+    tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
     k_done = N
     for k in range(N):
         q_now = z[list(measured)]
@@ -216,7 +222,7 @@ def run(
         # encoder errors. Differencing the encoder alone would lag q̇_d by half a sample,
         # a bias ∝ q̈_d that the adaptation would integrate.
         motor_speed = float(plant.model.input_matrix[:, 0] @ z[n : 2 * n])
-        motor_speed += float(sensors.tacho_noise[0] * rng.standard_normal())
+        motor_speed += float(tacho_noise[k])
         de = (e - previous_e) / ts if k > 0 else np.zeros(3)
         de[0] = schedule.dq_d[k][0] - motor_speed
         dy = schedule.dq_d[k] - de
@@ -228,9 +234,8 @@ def run(
             k_done = k
             break
 
-        signals = signal_vector(
-            schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], e, de, friction_speed
-        )
+        signals = instant[k].copy()
+        signals[ERROR_SIGNALS] = np.concatenate([e, de])
         u_ff = (
             schedule.u_stored[k] + control_effort(model_delta, held[k])
             if feedforward
@@ -300,7 +305,7 @@ def _split(theta: Vector, theta_stored: Vector) -> tuple[Vector, Vector]:
 
 def _diverged(z: Vector, q_now: Vector, e: Vector, bounds: Bounds) -> tuple[str, str] | None:
     """(axis, reason) when the state left its bounds, else None."""
-    if not np.all(np.isfinite(z)):
+    if not math.isfinite(float(z.sum())):
         bad = [AXES[i] for i in range(3) if not math.isfinite(float(q_now[i]))]
         return (bad[0] if bad else "rotation_motor", "the state is no longer a finite number")
     x = float(q_now[2])

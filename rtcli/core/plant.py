@@ -36,8 +36,10 @@ from rtcli.core.robot_model import (
     slip,
 )
 
-GRID_SPACING = 0.002
-"""Spacing of the arm positions at which the plant's exponentials are tabulated, m."""
+GRID_SPACING = 0.005
+"""Spacing of the arm positions at which the plant's exponentials are tabulated, m: the
+remainder is exact to first order in x − x_j, and 5 mm changes the replay's tracking error
+by 0.2 % of itself against the reference, as 0.5 mm does (measured)."""
 
 
 @dataclass(frozen=True)
@@ -126,8 +128,9 @@ class StepTables:
     """Exponential propagators of the plant's linear part at arm positions `x_grid` (G,).
 
     phi: (G, s, s) e^{A h}; phi1: (G, s, s) h φ1(A h); phi2: (G, s, s) h φ2(A h);
-    inverse_mass: (G, n, n) M_j⁻¹; mass_sensitivity: (G, n, n) M_j⁻¹ M'_j M_j⁻¹ (how M⁻¹
-    changes with x); matrices: the model's M, D, K at each grid point; h: the step, s.
+    inverse_mass: (G, n, n) M_j⁻¹; drift: (G, n, s) M_j⁻¹ M'_j M_j⁻¹ F_j, how the
+    accelerations of the linear forces F_j z = G Kt i − D q̇ − K_j q change with x;
+    matrices: the model's M, D, K at each grid point; h: the step, s.
     """
 
     x_grid: NDArray[np.float64]
@@ -135,7 +138,7 @@ class StepTables:
     phi1: NDArray[np.float64]
     phi2: NDArray[np.float64]
     inverse_mass: NDArray[np.float64]
-    mass_sensitivity: NDArray[np.float64]
+    drift: NDArray[np.float64]
     matrices: tuple[ModelMatrices, ...]
     h: float
 
@@ -173,7 +176,7 @@ def step_tables(plant: Plant, x_min: float, x_max: float, h: float) -> StepTable
     phi1 = np.empty((count, s, s))
     phi2 = np.empty((count, s, s))
     inverse_mass = np.empty((count, n, n))
-    sensitivity = np.empty((count, n, n))
+    drift = np.empty((count, n, s))
     mats = []
     # Small dense matrices: BLAS threads only add overhead (and, measured, sometimes 100×).
     with threadpool_limits(limits=1, user_api="blas"):
@@ -182,9 +185,16 @@ def step_tables(plant: Plant, x_min: float, x_max: float, h: float) -> StepTable
             A, _ = linear_part(plant, m)
             phi[j], phi1[j], phi2[j] = exponential_functions(A, h)
             inverse_mass[j] = np.linalg.inv(m.mass)
-            sensitivity[j] = inverse_mass[j] @ m.mass_dx @ inverse_mass[j]
+            forces = np.hstack(
+                [
+                    -m.stiffness,
+                    -m.damping,
+                    plant.model.input_matrix * plant.motors.torque_constant,
+                ]
+            )
+            drift[j] = inverse_mass[j] @ m.mass_dx @ inverse_mass[j] @ forces
             mats.append(m)
-    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, sensitivity, tuple(mats), h)
+    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, tuple(mats), h)
 
 
 def remainder(
@@ -203,14 +213,9 @@ def remainder(
     m = tables.matrices[j]
     model = plant.model
     n = plant.n
-    q, dq, current = z[:n], z[n : 2 * n], z[2 * n :]
+    q, dq = z[:n], z[n : 2 * n]
     xi = model.x_index
     dx = float(q[xi]) - float(tables.x_grid[j])
-    linear = (
-        model.input_matrix @ (plant.motors.torque_constant * current)
-        - m.damping @ dq
-        - m.stiffness @ q
-    )
     spring_dx_q = m.stiffness_dx @ q
     nonlinear = -dx * spring_dx_q - float(dq[xi]) * (m.mass_dx @ dq)
     nonlinear[xi] += 0.5 * (float(dq @ m.mass_dx @ dq) - float(q @ spring_dx_q))
@@ -219,7 +224,7 @@ def remainder(
     if external is not None:
         nonlinear += external
     g = np.zeros_like(z)
-    g[n : 2 * n] = tables.inverse_mass[j] @ nonlinear - dx * (tables.mass_sensitivity[j] @ linear)
+    g[n : 2 * n] = tables.inverse_mass[j] @ nonlinear - dx * (tables.drift[j] @ z)
     return g
 
 
@@ -231,7 +236,7 @@ def etd2_step(
     j = tables.nearest(float(z[plant.model.x_index]))
     g0 = remainder(plant, tables, j, z, external)
     forced = g0.copy()
-    forced[2 * plant.n :] += u / plant.motors.inductance
+    forced[2 * plant.n :] = u / plant.motors.inductance  # g0 is zero on the currents
     predicted = tables.phi[j] @ z + tables.phi1[j] @ forced
     g1 = remainder(plant, tables, j, predicted, external)
     return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)

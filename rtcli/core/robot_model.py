@@ -318,9 +318,12 @@ def generalized_forces(
 def slip(model: MechanicalModel, dq: Vector) -> Vector:
     """tanh(d_j · q̇ / v_j) (f,) of each rubbing body; sign(d_j · q̇) where v_j = 0."""
     v = model.friction_directions @ dq
-    smooth = model.friction_velocities > 0.0
+    speeds = model.friction_velocities
+    if np.all(speeds > 0.0):
+        return np.asarray(np.tanh(v / speeds), dtype=np.float64)
+    smooth = speeds > 0.0
     out = np.sign(v)
-    out[smooth] = np.tanh(v[smooth] / model.friction_velocities[smooth])
+    out[smooth] = np.tanh(v[smooth] / speeds[smooth])
     return np.asarray(out, dtype=np.float64)
 
 

@@ -90,6 +90,11 @@ ACTUATOR = np.array([_SIGNAL[p][0] for p in PARAMETER_NAMES])
 """(17,) actuator (0 rotation motor, 1 arm motor) each parameter acts on."""
 SIGNAL = np.array([_SIGNAL[p][1] for p in PARAMETER_NAMES])
 """(17,) index of each parameter's regressor in the signal vector."""
+SIGNALS = 18
+ERROR_SIGNALS = slice(11, 17)
+"""Where e (3,) and ė (3,) sit in the signal vector."""
+_ON_ACTUATOR = np.zeros((2, 17))
+_ON_ACTUATOR[ACTUATOR, np.arange(17)] = 1.0
 
 
 def signal_vector(
@@ -109,9 +114,7 @@ def signal_vector(
 
 def control_effort(theta: Vector, signals: Vector) -> Vector:
     """u (2,) = Σ θ_p · signal_p on each parameter's actuator (the structure of eqs. 13, 15)."""
-    return np.asarray(
-        np.bincount(ACTUATOR, weights=theta * signals[SIGNAL], minlength=2), dtype=np.float64
-    )
+    return np.asarray(_ON_ACTUATOR @ (theta * signals[SIGNAL]), dtype=np.float64)
 
 
 def reference_matrix(reference: ReferenceModel) -> Matrix:
