@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rtcli.core import compiled_loop
 from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
 from rtcli.core.computed_torque import Feedforward
 from rtcli.core.errors import InvalidInputError
@@ -33,7 +34,9 @@ class ReplaySettings:
     """What `rtcli replay` was asked: the real payload (kg), the plant, with or without the
     stored feedforward, adaptive or not (with the N and scale overrides), the noise seed,
     whether the sensors are ideal (no quantization, no tacho noise), and whether the plant
-    is integrated by the slow solve_ivp reference instead of the exponential integrator."""
+    is integrated by the slow solve_ivp reference instead of the exponential integrator;
+    `compiled` runs the loop compiled by numba when it is installed (the same numbers as
+    the Python loop, `rtcli.core.closed_loop.run`)."""
 
     load: float = 0.0
     plant: str = "simulation"
@@ -44,6 +47,7 @@ class ReplaySettings:
     seed: int = 0
     ideal_sensors: bool = False
     reference_integrator: bool = False
+    compiled: bool = True
 
 
 def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
@@ -135,10 +139,7 @@ def replay(
         plant = plant_of(profile, settings.plant, settings.load)
     x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
     x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
-    if settings.reference_integrator:
-        step = reference_step(plant, ts)
-    else:
-        step = exponential_step(plant, step_tables(plant, x_lo, x_hi, ts))
+    tables = None if settings.reference_integrator else step_tables(plant, x_lo, x_hi, ts)
     z0 = np.zeros(plant.state_size)
     z0[: plant.n] = rigid_positions(
         profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
@@ -155,15 +156,22 @@ def replay(
     bounds = Bounds(
         profile.arm.stroke_min - STROKE_OVERRUN, profile.arm.stroke_max + STROKE_OVERRUN, MAX_ERROR
     )
+    sensors = sensors_of(profile, settings.ideal_sensors)
+    rng = np.random.default_rng(settings.seed)
+    if tables is not None and settings.compiled and compiled_loop.available():
+        return compiled_loop.run_compiled(
+            plant, tables, schedule, z0, sensors, bounds, law, rng, settings.feedforward, progress
+        )
+    step = reference_step(plant, ts) if tables is None else exponential_step(plant, tables)
     return run(
         plant,
         step,
         schedule,
         z0,
-        sensors_of(profile, settings.ideal_sensors),
+        sensors,
         bounds,
         law,
-        np.random.default_rng(settings.seed),
+        rng,
         feedforward=settings.feedforward,
         progress=progress,
     )

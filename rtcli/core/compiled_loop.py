@@ -1,0 +1,479 @@
+"""The closed loop of `rtcli.core.closed_loop.run`, compiled with numba.
+
+Same controller, same adaptation law, same ETD2 step as the Python code, written with
+explicit loops over arrays so that numba compiles it to machine code: a replay of the
+four-wave path then costs milliseconds instead of a quarter of a second. The Python
+`closed_loop.run` stays the readable reference; `tests/core/test_compiled_loop.py` holds
+the two to the same numbers. Used by `rtcli.core.replay` when numba is installed and the
+plant is stepped by the exponential integrator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numpy as np
+
+from rtcli.core.closed_loop import (
+    AXES,
+    Bounds,
+    Divergence,
+    RunResult,
+    Schedule,
+    Sensors,
+    desired_signals,
+    regressor_voltage,
+)
+from rtcli.core.computed_torque import zero_order_hold_average
+from rtcli.core.plant import GRID_SPACING, Plant, StepTables
+from rtcli.core.seraji import (
+    ACTUATOR,
+    FEEDBACK_GAINS,
+    MODEL_PARAMETERS,
+    SIGNAL,
+    AdaptationLaw,
+)
+
+CHUNK = 256
+"""Samples per compiled call; the progress callback runs between calls."""
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+try:
+    import numba
+
+    _njit: Any = numba.njit(cache=True)
+except ImportError:  # the Python loop of closed_loop.run is used instead
+    _njit = None
+
+
+def _jit(function: F) -> F:
+    """numba.njit(cache=True) where numba is installed; the function itself elsewhere."""
+    return cast(F, _njit(function)) if _njit is not None else function
+
+
+def available() -> bool:
+    """True when numba is installed (the compiled loop is then used)."""
+    return _njit is not None
+
+
+@_jit
+def _remainder(
+    j: int,
+    z: Any,
+    n: int,
+    xi: int,
+    x_grid0: float,
+    spacing: float,
+    inverse_mass: Any,
+    drift: Any,
+    stiffness_dx: Any,
+    mass_dx: Any,
+    directions: Any,
+    levels: Any,
+    speeds: Any,
+    g: Any,
+    work: Any,
+) -> None:
+    """`rtcli.core.plant.remainder` into g (s,), using work (4 n,) as scratch."""
+    dx = z[xi] - (x_grid0 + spacing * j)
+    spring = work[0:n]
+    inertia = work[n : 2 * n]
+    nonlinear = work[2 * n : 3 * n]
+    for r in range(n):
+        a = 0.0
+        b = 0.0
+        for c in range(n):
+            a += stiffness_dx[j, r, c] * z[c]
+            b += mass_dx[j, r, c] * z[n + c]
+        spring[r] = a
+        inertia[r] = b
+    qkq = 0.0
+    vmv = 0.0
+    for r in range(n):
+        qkq += z[r] * spring[r]
+        vmv += z[n + r] * inertia[r]
+    dxdot = z[n + xi]
+    for r in range(n):
+        nonlinear[r] = -dx * spring[r] - dxdot * inertia[r]
+    nonlinear[xi] += 0.5 * (vmv - qkq)
+    for f in range(levels.shape[0]):
+        v = 0.0
+        for c in range(n):
+            v += directions[f, c] * z[n + c]
+        force = levels[f] * (math.tanh(v / speeds[f]) if speeds[f] > 0.0 else np.sign(v))
+        for c in range(n):
+            nonlinear[c] -= directions[f, c] * force
+    for r in range(g.shape[0]):
+        g[r] = 0.0
+    s = z.shape[0]
+    for r in range(n):
+        acc = 0.0
+        for c in range(n):
+            acc += inverse_mass[j, r, c] * nonlinear[c]
+        d = 0.0
+        for c in range(s):
+            d += drift[j, r, c] * z[c]
+        g[n + r] = acc - dx * d
+
+
+@_jit
+def _chunk(
+    k0: int,
+    k1: int,
+    # plant and its tables
+    n: int,
+    xi: int,
+    measured: Any,
+    motor_column: Any,
+    inductance: Any,
+    voltage_limit: Any,
+    x_grid0: float,
+    spacing: float,
+    phi: Any,
+    phi1: Any,
+    phi2: Any,
+    inverse_mass: Any,
+    drift: Any,
+    stiffness_dx: Any,
+    mass_dx: Any,
+    directions: Any,
+    levels: Any,
+    speeds: Any,
+    # sensors, schedule, settings
+    resolution: Any,
+    tacho_noise: Any,
+    q_d: Any,
+    dq_d: Any,
+    u_stored: Any,
+    instant: Any,
+    held: Any,
+    ts: float,
+    t: Any,
+    feedforward: bool,
+    x_min: float,
+    x_max: float,
+    max_error: Any,
+    # adaptation
+    adaptive: bool,
+    gains_law: Any,
+    p2: Any,
+    p3: Any,
+    actuator_map: Any,
+    leakage: float,
+    proportional_ratio: float,
+    update_every: int,
+    actuator: Any,
+    signal: Any,
+    is_model: Any,
+    is_gain: Any,
+    theta_stored: Any,
+    # state carried between chunks
+    z: Any,
+    previous_e: Any,
+    theta: Any,
+    integral: Any,
+    history: Any,
+    update_times: Any,
+    updates: Any,
+    # outputs
+    out_q_true: Any,
+    out_q_meas: Any,
+    out_dq_meas: Any,
+    out_e: Any,
+    out_de: Any,
+    out_ff: Any,
+    out_fb: Any,
+    out_cmd: Any,
+    out_applied: Any,
+    status: Any,
+) -> None:
+    """Samples k0..k1-1 of the loop; status = [k_done, code, axis, value] on a stop."""
+    s = z.shape[0]
+    g0 = np.empty(s)
+    g1 = np.empty(s)
+    forced = np.empty(s)
+    predicted = np.empty(s)
+    work = np.empty(4 * n)
+    q_now = np.empty(3)
+    y = np.empty(3)
+    e = np.empty(3)
+    de = np.empty(3)
+    signals = np.empty(instant.shape[1])
+    u_ff = np.empty(2)
+    u_fb = np.empty(2)
+    u = np.empty(2)
+    w = np.empty(17)
+    r = np.empty(3)
+    r_u = np.empty(2)
+    for k in range(k0, k1):
+        for i in range(3):
+            q_now[i] = z[measured[i]]
+            y[i] = (
+                q_now[i]
+                if resolution[i] <= 0.0
+                else np.round(q_now[i] / resolution[i]) * resolution[i]
+            )
+            e[i] = q_d[k, i] - y[i]
+        motor_speed = tacho_noise[k]
+        for c in range(n):
+            motor_speed += motor_column[c] * z[n + c]
+        for i in range(3):
+            de[i] = (e[i] - previous_e[i]) / ts if k > 0 else 0.0
+        de[0] = dq_d[k, 0] - motor_speed
+        for i in range(3):
+            previous_e[i] = e[i]
+
+        # divergence: codes 1 non-finite state, 2 arm out of the stroke, 3 error bound
+        total = 0.0
+        for c in range(s):
+            total += z[c]
+        if not math.isfinite(total):
+            status[0], status[1], status[2] = k, 1, 0
+            return
+        if not (x_min <= q_now[2] <= x_max):
+            status[0], status[1], status[2], status[3] = k, 2, 2, q_now[2]
+            return
+        for i in (1, 2, 0):
+            if abs(e[i]) > max_error[i]:
+                status[0], status[1], status[2], status[3] = k, 3, i, e[i]
+                return
+
+        for c in range(signals.shape[0]):
+            signals[c] = instant[k, c]
+        for i in range(3):
+            signals[11 + i] = e[i]
+            signals[14 + i] = de[i]
+        for a in range(2):
+            u_ff[a] = 0.0
+            u_fb[a] = 0.0
+        for p in range(17):
+            if is_model[p]:
+                u_ff[actuator[p]] += (theta[p] - theta_stored[p]) * held[k, signal[p]]
+            elif is_gain[p]:
+                u_fb[actuator[p]] += theta[p] * signals[signal[p]]
+        for a in range(2):
+            u_ff[a] = u_ff[a] + u_stored[k, a] if feedforward else 0.0
+            command = u_ff[a] + u_fb[a]
+            if not math.isfinite(command):
+                status[0], status[1], status[2] = k, 4, a
+                return
+            u[a] = min(max(command, -voltage_limit[a]), voltage_limit[a])
+            out_ff[k, a], out_fb[k, a], out_cmd[k, a], out_applied[k, a] = (
+                u_ff[a],
+                u_fb[a],
+                command,
+                u[a],
+            )
+        for i in range(3):
+            out_q_true[k, i] = q_now[i]
+            out_q_meas[k, i] = y[i]
+            out_dq_meas[k, i] = dq_d[k, i] - de[i]
+            out_e[k, i] = e[i]
+            out_de[k, i] = de[i]
+
+        if adaptive:
+            for i in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += p2[i, c] * e[c] + p3[i, c] * de[c]
+                r[i] = acc
+            for a in range(2):
+                acc = 0.0
+                for c in range(3):
+                    acc += actuator_map[a, c] * r[c]
+                r_u[a] = acc
+            for p in range(17):
+                w[p] = gains_law[p] * r_u[actuator[p]] * signals[signal[p]]
+                integral[p] += ts * (w[p] - leakage * (integral[p] - theta_stored[p]))
+                if is_gain[p] and integral[p] < 0.0:
+                    integral[p] = 0.0
+            if (k + 1) % update_every == 0:
+                for p in range(17):
+                    value = integral[p] + proportional_ratio * w[p]
+                    theta[p] = 0.0 if (is_gain[p] and value < 0.0) else value
+                    history[updates[0], p] = theta[p]
+                update_times[updates[0]] = t[k] + ts
+                updates[0] += 1
+
+        # the plant across the sample: ETD2RK, as rtcli.core.plant.etd2_step
+        jj = int(np.round((z[xi] - x_grid0) / spacing))
+        jj = min(max(jj, 0), phi.shape[0] - 1)
+        _remainder(
+            jj, z, n, xi, x_grid0, spacing, inverse_mass, drift, stiffness_dx, mass_dx,
+            directions, levels, speeds, g0, work,
+        )  # fmt: skip
+        for c in range(s):
+            forced[c] = g0[c]
+        forced[2 * n] = u[0] / inductance[0]
+        forced[2 * n + 1] = u[1] / inductance[1]
+        for row in range(s):
+            acc = 0.0
+            for c in range(s):
+                acc += phi[jj, row, c] * z[c] + phi1[jj, row, c] * forced[c]
+            predicted[row] = acc
+        _remainder(
+            jj, predicted, n, xi, x_grid0, spacing, inverse_mass, drift, stiffness_dx,
+            mass_dx, directions, levels, speeds, g1, work,
+        )  # fmt: skip
+        for row in range(s):
+            acc = predicted[row]
+            for c in range(s):
+                acc += phi2[jj, row, c] * (g1[c] - g0[c])
+            z[row] = acc
+    status[0] = k1
+
+
+def run_compiled(
+    plant: Plant,
+    tables: StepTables,
+    schedule: Schedule,
+    initial_state: np.ndarray,
+    sensors: Sensors,
+    bounds: Bounds,
+    law: AdaptationLaw | None,
+    rng: np.random.Generator,
+    feedforward: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled."""
+    kernel: Callable[..., None] = _chunk  # 63 array and scalar arguments
+    model = plant.model
+    n = plant.n
+    N = schedule.t.shape[0]
+    ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
+    friction_speed = law.friction_speed if law is not None else None
+    instant = desired_signals(schedule, friction_speed)
+    held = zero_order_hold_average(instant)
+    theta_stored = schedule.parameters.astype(np.float64).copy()
+    gains_law = np.zeros(17) if law is None else law.gains.astype(np.float64).copy()
+    if not feedforward:
+        gains_law[MODEL_PARAMETERS] = 0.0
+    is_model = np.zeros(17, dtype=np.bool_)
+    is_model[MODEL_PARAMETERS] = True
+    is_gain = np.zeros(17, dtype=np.bool_)
+    is_gain[FEEDBACK_GAINS] = True
+    update_every = law.update_every if law is not None else 1
+    max_updates = 1 + N // update_every
+    history = np.zeros((max_updates, 17))
+    history[0] = theta_stored
+    update_times = np.zeros(max_updates)
+    updates = np.ones(1, dtype=np.int64)
+    z = initial_state.astype(np.float64).copy()
+    previous_e = np.zeros(3)
+    theta = theta_stored.copy()
+    integral = theta_stored.copy()
+    tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
+    outputs = [np.zeros((N, 3)) for _ in range(5)] + [np.zeros((N, 2)) for _ in range(4)]
+    status = np.zeros(4)
+    matrices = tables.matrices
+    stiffness_dx = np.array([m.stiffness_dx for m in matrices])
+    mass_dx = np.array([m.mass_dx for m in matrices])
+    zero_row = np.zeros((0, n))
+    directions = model.friction_directions if model.friction_levels.size else zero_row
+    fixed = (
+        n,
+        model.x_index,
+        np.array(plant.measured, dtype=np.int64),
+        np.ascontiguousarray(model.input_matrix[:, 0]),
+        plant.motors.inductance.astype(np.float64),
+        plant.motors.voltage_limit.astype(np.float64),
+        float(tables.x_grid[0]),
+        GRID_SPACING,
+        tables.phi,
+        tables.phi1,
+        tables.phi2,
+        tables.inverse_mass,
+        tables.drift,
+        stiffness_dx,
+        mass_dx,
+        np.ascontiguousarray(directions, dtype=np.float64),
+        model.friction_levels.astype(np.float64),
+        model.friction_velocities.astype(np.float64),
+        sensors.resolution.astype(np.float64),
+        tacho_noise,
+        np.ascontiguousarray(schedule.q_d),
+        np.ascontiguousarray(schedule.dq_d),
+        np.ascontiguousarray(schedule.u_stored),
+        instant,
+        held,
+        ts,
+        np.ascontiguousarray(schedule.t, dtype=np.float64),
+        feedforward,
+        bounds.x_min,
+        bounds.x_max,
+        bounds.max_error.astype(np.float64),
+        law is not None,
+        gains_law,
+        law.p2 if law is not None else np.zeros((3, 3)),
+        law.p3 if law is not None else np.zeros((3, 3)),
+        law.actuator_map if law is not None else np.zeros((2, 3)),
+        law.leakage if law is not None else 0.0,
+        law.proportional_ratio if law is not None else 0.0,
+        update_every,
+        ACTUATOR.astype(np.int64),
+        SIGNAL.astype(np.int64),
+        is_model,
+        is_gain,
+        theta_stored,
+    )
+    k_done = N
+    divergence: Divergence | None = None
+    for k0 in range(0, N, CHUNK):
+        k1 = min(k0 + CHUNK, N)
+        kernel(
+            k0, k1, *fixed, z, previous_e, theta, integral, history, update_times, updates,
+            *outputs, status,
+        )  # fmt: skip
+        if int(status[0]) < k1:
+            k_done = int(status[0])
+            divergence = _divergence(status, float(schedule.t[k_done]), bounds)
+            break
+        if progress is not None:
+            progress(k1, N)
+    count = int(updates[0])
+    final = history[count - 1].copy()
+    delta_model = (final - theta_stored)[MODEL_PARAMETERS]
+    stored = schedule.u_stored + regressor_voltage(schedule, delta_model, friction_speed)
+    sl = slice(0, k_done)
+    q_true, q_meas, dq_meas, e, de, ff, fb, cmd, applied = (o[sl] for o in outputs)
+    return RunResult(
+        t=schedule.t[sl].copy(),
+        q_true=q_true,
+        q_measured=q_meas,
+        dq_measured=dq_meas,
+        e=e,
+        de=de,
+        u_feedforward=ff,
+        u_feedback=fb,
+        u_command=cmd,
+        u_applied=applied,
+        saturated=applied != cmd,
+        update_times=update_times[:count].copy(),
+        parameter_history=history[:count].copy(),
+        final_parameters=final,
+        stored_voltage=stored,
+        divergence=divergence,
+    )
+
+
+def _divergence(status: np.ndarray, time: float, bounds: Bounds) -> Divergence:
+    """The Divergence of the Python loop for a stop code of the compiled one."""
+    code, axis, value = int(status[1]), int(status[2]), float(status[3])
+    if code == 1:
+        return Divergence(time, "rotation_motor", "the state is no longer a finite number")
+    if code == 2:
+        return Divergence(
+            time,
+            "arm",
+            f"arm at {value:+.3f} m, outside [{bounds.x_min:+.3f}, {bounds.x_max:+.3f}] m",
+        )
+    if code == 3:
+        unit = "m" if axis == 2 else "rad"
+        limit = float(bounds.max_error[axis])
+        return Divergence(
+            time, AXES[axis], f"tracking error {value:+.3g} {unit} beyond {limit:g} {unit}"
+        )
+    return Divergence(time, "rotation_motor" if axis == 0 else "arm", "the voltage is not finite")
