@@ -40,7 +40,7 @@ GRID_SPACING = 0.01
 """Spacing of the arm positions at which the plant's exponentials are tabulated, m: the
 remainder is exact to first order in x − x_j; against the solve_ivp reference the replay's
 tracking error moves by 0.4 % of itself at 1 cm, 0.3 % at 5 mm, 0.2 % at 0.5 mm (measured,
-benchmarks/bench_replay.py): the integration error, not the grid, sets it."""
+benchmarks/bench_replay.py), well inside the 1 % a replay is held to."""
 
 
 @dataclass(frozen=True)
