@@ -310,10 +310,20 @@ def _diverged(z: Vector, q_now: Vector, e: Vector, bounds: Bounds) -> tuple[str,
         return (bad[0] if bad else "rotation_motor", "the state is no longer a finite number")
     x = float(q_now[2])
     if not bounds.x_min <= x <= bounds.x_max:
-        return ("arm", f"arm at {x:+.3f} m, outside [{bounds.x_min:+.3f}, {bounds.x_max:+.3f}] m")
+        return ("arm", out_of_stroke(x, bounds))
     for i in (1, 2, 0):
         if abs(float(e[i])) > float(bounds.max_error[i]):
-            unit = "m" if i == 2 else "rad"
-            limit = float(bounds.max_error[i])
-            return (AXES[i], f"tracking error {float(e[i]):+.3g} {unit} beyond {limit:g} {unit}")
+            return (AXES[i], error_beyond(i, float(e[i]), bounds))
     return None
+
+
+def out_of_stroke(x: float, bounds: Bounds) -> str:
+    """Why a run stopped when the carriage left the stroke (x in m)."""
+    return f"arm at {x:+.3f} m, outside [{bounds.x_min:+.3f}, {bounds.x_max:+.3f}] m"
+
+
+def error_beyond(axis: int, error: float, bounds: Bounds) -> str:
+    """Why a run stopped when the tracking error of axis (index of AXES) left its bound."""
+    unit = "m" if axis == 2 else "rad"
+    limit = float(bounds.max_error[axis])
+    return f"tracking error {error:+.3g} {unit} beyond {limit:g} {unit}"

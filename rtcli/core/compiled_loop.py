@@ -24,6 +24,8 @@ from rtcli.core.closed_loop import (
     Schedule,
     Sensors,
     desired_signals,
+    error_beyond,
+    out_of_stroke,
     regressor_voltage,
 )
 from rtcli.core.computed_torque import zero_order_hold_average
@@ -465,15 +467,7 @@ def _divergence(status: np.ndarray, time: float, bounds: Bounds) -> Divergence:
     if code == 1:
         return Divergence(time, "rotation_motor", "the state is no longer a finite number")
     if code == 2:
-        return Divergence(
-            time,
-            "arm",
-            f"arm at {value:+.3f} m, outside [{bounds.x_min:+.3f}, {bounds.x_max:+.3f}] m",
-        )
+        return Divergence(time, "arm", out_of_stroke(value, bounds))
     if code == 3:
-        unit = "m" if axis == 2 else "rad"
-        limit = float(bounds.max_error[axis])
-        return Divergence(
-            time, AXES[axis], f"tracking error {value:+.3g} {unit} beyond {limit:g} {unit}"
-        )
+        return Divergence(time, AXES[axis], error_beyond(axis, value, bounds))
     return Divergence(time, "rotation_motor" if axis == 0 else "arm", "the voltage is not finite")
