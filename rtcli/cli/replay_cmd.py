@@ -96,11 +96,6 @@ def replay(
         record = run_record(settings, result, generation, src.profile.profile.controller)
         provenance = Provenance("run", command_of(ctx), options_of(ctx), seed, src.profile)
         write_run_file(output, force, src, result, provenance, record)
-        e = rms(result.e)
-        summary = (
-            f"{output}: {result.samples} samples, RMS error turntable {e[1]:.3g} rad, "
-            f"arm {e[2]:.3g} m, rotation motor {e[0]:.3g} rad"
-        )
         if result.divergence is not None:
             d = result.divergence
             raise DivergedError(
@@ -108,7 +103,11 @@ def replay(
                 f"the {result.samples} samples before are kept in {output} (marked diverged)",
                 hint="lower the PD gains or the adaptation gains, or check the model error",
             )
-        typer.echo(summary)
+        e = rms(result.e)
+        typer.echo(
+            f"{output}: {result.samples} samples, RMS error turntable {e[1]:.3g} rad, "
+            f"arm {e[2]:.3g} m, rotation motor {e[0]:.3g} rad"
+        )
 
 
 def run_record(
