@@ -23,7 +23,6 @@ close the path passes each point. The operator script rides along as ``spec.yaml
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,7 +46,7 @@ from rtcli.io.robot_files import (
     write_trajectory,
 )
 from rtcli.io.ros2_types import BRIDGE_VOLTAGES
-from rtcli.io.strict_yaml import ProfileError, load_dataclass, parse_yaml
+from rtcli.io.strict_yaml import ProfileError, load_dataclass, parse_yaml, text_digest
 
 BRIDGES_TOPIC = "/force_sensor/bridges"
 WRENCH_TOPIC = "/force_sensor/wrench"
@@ -65,7 +64,7 @@ class LoadedScript:
     @property
     def digest(self) -> str:
         """sha256 of the YAML text, 'sha256:<hex>'."""
-        return "sha256:" + hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+        return text_digest(self.text)
 
 
 def parse_script(text: str, source: str, limits: PathLimits, sensor: ForceSensor) -> OperatorScript:

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.profile import Profile, profile_problems
-from rtcli.io.strict_yaml import load_dataclass, parse_yaml
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
 
 DEFAULT_PROFILE_NAME = "rt-robot.yaml"
 
@@ -25,7 +24,7 @@ class LoadedProfile:
     @property
     def digest(self) -> str:
         """sha256 of the YAML text, 'sha256:<hex>'; identifies the profile in output metadata."""
-        return "sha256:" + hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+        return text_digest(self.text)
 
 
 def shipped_file(folder: str, name: str) -> Path:

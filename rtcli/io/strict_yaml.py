@@ -9,6 +9,7 @@ every problem of a file at once, each as ``FILE: key.path: value ...: expected .
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import re
 import types
@@ -64,6 +65,11 @@ def parse_yaml(text: str, source: str) -> Any:
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
         raise ProfileError(source, [("", f"not valid YAML{where}: {problem}")]) from None
+
+
+def text_digest(text: str) -> str:
+    """'sha256:<hex>' of a YAML text: identifies a profile, spec or script in outputs."""
+    return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def load_dataclass(

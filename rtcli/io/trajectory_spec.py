@@ -8,7 +8,6 @@ prefixed by the file.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,7 +22,7 @@ from rtcli.core.skew_sine import (
     spec_problems,
 )
 from rtcli.core.trajectory import Trajectory
-from rtcli.io.strict_yaml import load_dataclass, parse_yaml
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
 
 
 @dataclass(frozen=True)
@@ -38,7 +37,7 @@ class LoadedSpec:
     @property
     def digest(self) -> str:
         """sha256 of the YAML text, 'sha256:<hex>'."""
-        return "sha256:" + hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+        return text_digest(self.text)
 
 
 def parse_spec(text: str, source: str) -> SkewSineSpec:
