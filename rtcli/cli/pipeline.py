@@ -179,16 +179,27 @@ def schedule_of(stored: StoredControl) -> Schedule:
     )
 
 
+def _write_source(
+    out: McapOutput,
+    source: Source,
+    provenance: Provenance,
+    records: dict[str, dict[str, str]],
+) -> None:
+    """What every voltages and run file begins with: provenance, the spec it came from,
+    the metadata `records`, and the path."""
+    write_provenance(out, provenance)
+    if source.spec_text is not None:
+        out.add_attachment(SPEC_ATTACHMENT, "application/yaml", source.spec_text.encode())
+    for name, record in records.items():
+        out.add_metadata(name, record)
+    write_trajectory(out, source.trajectory)
+
+
 def write_voltages_file(output: Path, force: bool, source: Source, provenance: Provenance) -> None:
     """A voltages file: the path, the desired control states, stored voltages, θ0."""
     limit = Motors.of(source.profile.profile).voltage_limit
     with McapOutput(output, force=force) as out:
-        write_provenance(out, provenance)
-        if source.spec_text is not None:
-            out.add_attachment(SPEC_ATTACHMENT, "application/yaml", source.spec_text.encode())
-        for name, record in source.carried.items():
-            out.add_metadata(name, record)
-        write_trajectory(out, source.trajectory)
+        _write_source(out, source, provenance, source.carried)
         write_stored_control(out, source.stored, limit)
 
 
@@ -212,13 +223,8 @@ def write_run_file(
         result.final_parameters,
     )
     with McapOutput(output, force=force) as out:
-        write_provenance(out, provenance)
-        if source.spec_text is not None:
-            out.add_attachment(SPEC_ATTACHMENT, "application/yaml", source.spec_text.encode())
-        if "feedforward" in source.carried:
-            out.add_metadata("feedforward", source.carried["feedforward"])
-        out.add_metadata("run", run_record)
-        write_trajectory(out, source.trajectory)
+        records = {k: v for k, v in source.carried.items() if k == "feedforward"}
+        _write_source(out, source, provenance, records | {"run": run_record})
         write_stored_control(out, stored, limit, result.update_times, result.parameter_history)
         k = result.samples
         write_run(
