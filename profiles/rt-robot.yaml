@@ -117,39 +117,24 @@ controller:
       - [0.0, 0.0, 0.0, 0.0011111111111111111, 0.0, 0.0]
       - [0.0, 0.0, 0.0, 0.0, 0.0011111111111111111, 0.0]
       - [0.0, 0.0, 0.0, 0.0, 0.0, 0.000625]
-    gains:                     # eq. 24, one per parameter (units: parameter / (R · signal · s));
-                               # 0 freezes it. Chosen on the four-wave path, simulation plant:
-                               # the load changes a_r (turntable inertia) and a_t, b2_t (arm
-                               # mass, its centrifugal force); b1_r, b1_t carry the back-EMF,
-                               # the largest voltage, when the model is off; f_r, f_t track the
-                               # Coulomb friction the control model does not know; kp_rotation_
-                               # motor grows only under large errors (e^2), and so stiffens a
-                               # loop that oscillates. Each loop settles in about a second:
-                               # slow enough to update every 20 samples (140 ms) and stay
-                               # stable, 3x to 10x below the gains at which it would not.
-      a_r: 3.0                 # lambda
-      a_t: 1.0e8
-      b1_r: 3.0                # gamma
-      b2_r: 0.0
-      b1_t: 1.0e8
-      b2_t: 1.0e8
-      c1_r: 0.0                # beta
-      c2_r: 0.0
-      c_t: 0.0
-      f_r: 5.0e3               # delta
-      f_t: 1.0e7
-      kp_rotation_motor: 1.0e4 # alpha
-      kp_turntable: 0.0
-      kp_arm: 0.0
-      kd_rotation_motor: 0.0   # alpha1
-      kd_turntable: 0.0
-      kd_arm: 0.0
+    structure: payload         # or paper (eqs. 13/15/24 as written); see rtcli/core/seraji.py
+    time_constant: 1.0         # s: a model parameter's error decays with it, on any path
+    gain_time_constant: 20.0   # s: a feedback gain at most doubles in it (at error_reference)
+    error_reference:           # errors at which the feedback gains adapt at full rate
+      rotation_motor: 0.02     # rad (the turntable's, x i^R)
+      turntable: 1.0e-4        # rad (10 encoder counts)
+      arm: 1.0e-4              # m (10 encoder counts)
+    gain_limit: 2.0            # feedback gains stay within 0 .. 2 x the PD's
+    normalization: true
+    projection: true           # payload 0..60 kg, gains 0..gain_limit x, magnitudes >= 0
+    dead_zone: false           # at the encoders' resolution
     update_every: 1            # samples between parameter updates (the paper also tests 20)
-    turntable_weight: 1.0      # share of the turntable's error in the rotation motor's
+    turntable_weight: 0.5      # share of the turntable's error in the rotation motor's
                                # adaptation signal (1 - w: the motor encoder's); see seraji.py
     scale: 1.0                 # all gains x scale (the paper also tests 1/20)
     proportional_ratio: 0.0    # s, Seraji's proportional terms (0: off)
-    leakage: 0.0               # 1/s, sigma-modification (0: off)
+    leakage: 0.0               # 1/s, sigma-modification of the model parameters (0: off)
+    gain_leakage: 0.05         # 1/s, of the feedback gains, back to the PD's
 
 force_sensor:                  # 3-D force sensor at the arm's free end [§1, §2.1]: bending
                                # beams, strain gauges in 6 full Wheatstone bridges [DS]

@@ -3,38 +3,49 @@
 Every sample k (t_k = k Ts) the controller reads the encoders (quantized) and tachos
 (noisy), forms e = q_d − q, ė = q̇_d − q̇ for q = [φm, φ, x], computes
 
-    u = u_stored + (θ − θ_stored)·regressor  +  Kp e + Kd ė     (rtcli.core.seraji)
+    u = u_stored + Σ_p Δθ_p φ_p(t_k)  +  Kp e + Kd ė        (rtcli.core.seraji)
 
 clips it to the amplifier limits and holds it until t_{k+1} (zero-order hold) while the
 plant is integrated across the sample (`rtcli.core.plant.etd2_step`). The adaptive
 loop accumulates the integral laws every sample and changes the parameters every N
-samples. A state beyond a physical bound or a non-finite number stops the run at once.
+samples; a parameter that moves the desired motor path (the payload's windup) moves it
+from then on. A state beyond a physical bound, a non-finite number, or runaway
+adaptation (a model voltage beyond twice the amplifier's limit, or a parameter leaving
+its physical bounds when the law does not project) stops the run at once.
+
+This is the readable reference; `rtcli.core.compiled_loop` runs the same numbers
+compiled, and `tests/core/test_compiled_loop.py` holds the two together.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.chain import Vector
-from rtcli.core.computed_torque import zero_order_hold_average
 from rtcli.core.plant import Plant
 from rtcli.core.seraji import (
-    ERROR_SIGNALS,
+    ACTUATOR_OF,
     FEEDBACK_GAINS,
+    MODEL_COUNT,
     MODEL_PARAMETERS,
+    PARAMETER_COUNT,
+    PARAMETER_NAMES,
+    PARAMETER_UNITS,
     AdaptationLaw,
-    clamp_feedback_gains,
-    control_effort,
-    signal_vector,
+    PathRegressors,
+    feedback_effort,
 )
 
 Array = NDArray[np.float64]
 AXES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")
+RUNAWAY_FACTOR = 2.0
+"""A model voltage (stored table plus the adapted part) beyond this × the amplifier's
+limit is runaway adaptation: no motor could follow it."""
 
 
 @dataclass(frozen=True)
@@ -56,8 +67,9 @@ class Sensors:
 @dataclass(frozen=True)
 class Schedule:
     """What the controller replays, at the sample times t (N,): desired states (N, 3) of
-    [φm, φ, x], the stored voltages (N, 2) and the parameters θ_stored (17,) they were
-    computed with."""
+    [φm, φ, x], the stored voltages (N, 2), the parameters θ_stored (P,) they were
+    computed with, and the relative error of the control model they came from
+    (`--model-error`: the windup the controller expects is the model's)."""
 
     t: Array
     q_d: Array
@@ -65,18 +77,30 @@ class Schedule:
     ddq_d: Array
     u_stored: Array
     parameters: Array
+    model_error: float = 0.0
 
     def head(self, samples: int) -> Schedule:
         """The first `samples` of the schedule (a shorter path, for studies)."""
         cut = slice(0, samples)
-        return Schedule(
-            self.t[cut],
-            self.q_d[cut],
-            self.dq_d[cut],
-            self.ddq_d[cut],
-            self.u_stored[cut],
-            self.parameters,
+        return replace(
+            self,
+            t=self.t[cut],
+            q_d=self.q_d[cut],
+            dq_d=self.dq_d[cut],
+            ddq_d=self.ddq_d[cut],
+            u_stored=self.u_stored[cut],
         )
+
+    def adapted(self, regressors: PathRegressors, theta: Vector) -> Schedule:
+        """The table the next replay starts from: the model part of θ (P,) folded into the
+        stored voltages and the desired motor path, θ its parameters."""
+        delta = (theta - self.parameters)[MODEL_PARAMETERS]
+        q_d, dq_d, ddq_d = self.q_d.copy(), self.dq_d.copy(), self.ddq_d.copy()
+        q_d[:, 0] += regressors.motor_path @ delta
+        dq_d[:, 0] += regressors.motor_rate @ delta
+        ddq_d[:, 0] += regressors.motor_acceleration @ delta
+        u = self.u_stored + np.einsum("kpa,p->ka", regressors.held, delta)
+        return replace(self, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d, u_stored=u, parameters=theta)
 
 
 @dataclass(frozen=True)
@@ -101,12 +125,15 @@ class Divergence:
 class RunResult:
     """Per sample k < `samples` (the run may have stopped early):
 
-    q_true, q_measured, dq_measured, e, de: (K, 3) of [φm, φ, x];
+    q_true, q_measured, dq_measured, e, de: (K, 3) of [φm, φ, x] (e against the desired
+    path as the controller held it, the motor path moved by the adaptation included);
     u_feedforward, u_feedback, u_command, u_applied: (K, 2) V; saturated: (K, 2) bool;
-    update_times (U,) s and parameter_history (U, 17): the parameter sets and when each took
-    effect (the initial set at 0 first; an update computed at sample k acts from k + 1);
-    final_parameters (17,); stored_voltage (N, 2): the stored table plus the model part of
-    the final parameters along the whole path, the table the next replay starts from.
+    update_times (U,) s and parameter_history (U, P): the parameter sets and when each
+    took effect (the initial set at 0 first; an update computed at sample k acts from
+    k + 1; the run's last block ends a sample early, so that every set acts within the
+    run); final_parameters (P,) the last set; next_schedule: the table the next replay
+    starts from (the stored voltages and the desired motor path with the model part of the
+    final parameters folded in, `Schedule.adapted`).
     """
 
     t: Array
@@ -123,7 +150,7 @@ class RunResult:
     update_times: Array
     parameter_history: Array
     final_parameters: Array
-    stored_voltage: Array
+    next_schedule: Schedule
     divergence: Divergence | None
 
     @property
@@ -131,44 +158,34 @@ class RunResult:
         """Samples actually run."""
         return int(self.t.shape[0])
 
-
-def desired_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
-    """(N, 18) signals of the desired path at the sample times, errors zero."""
-    zeros = np.zeros(3)
-    return np.array(
-        [
-            signal_vector(
-                schedule.q_d[k], schedule.dq_d[k], schedule.ddq_d[k], zeros, zeros, friction_speed
-            )
-            for k in range(schedule.t.shape[0])
-        ]
-    )
-
-
-def path_signals(schedule: Schedule, friction_speed: Vector | None) -> Array:
-    """(N, 18) signals of the desired path (errors zero), held like the stored voltages:
-    the mean over each sample [t_k, t_k+1), so that Δθ · signal adds to u_stored in phase."""
-    return zero_order_hold_average(desired_signals(schedule, friction_speed))
-
-
-def regressor_voltage(
-    schedule: Schedule, delta_model: Vector, friction_speed: Vector | None
-) -> Array:
-    """(N, 2): the voltage that a change of the 11 model parameters adds along the path."""
-    delta = np.zeros(17)
-    delta[MODEL_PARAMETERS] = delta_model
-    held = path_signals(schedule, friction_speed)
-    return np.array([control_effort(delta, held[k]) for k in range(held.shape[0])])
+    @property
+    def stored_voltage(self) -> Array:
+        """(N, 2) V: the stored table the next replay starts from."""
+        return self.next_schedule.u_stored
 
 
 Step = Callable[[Vector, Vector], Vector]
 """Advance the plant's state one sample with the voltages held: (z, u) → z⁺."""
 
 
+def leakage_rates(law: AdaptationLaw) -> Vector:
+    """σ (P,): the law's leakage of each parameter, 1/s."""
+    rates = np.full(PARAMETER_COUNT, law.leakage)
+    rates[FEEDBACK_GAINS] = law.gain_leakage
+    return rates
+
+
+def is_update(k: int, samples: int, every: int) -> bool:
+    """Whether the parameters change after sample k: every N samples, the last block cut
+    short at the last sample but one, so that every set acts within the run."""
+    return k < samples - 1 and ((k + 1) % every == 0 or k == samples - 2)
+
+
 def run(
     plant: Plant,
     step: Step,
     schedule: Schedule,
+    regressors: PathRegressors,
     initial_state: Vector,
     sensors: Sensors,
     bounds: Bounds,
@@ -180,30 +197,22 @@ def run(
     """Replay `schedule` on `plant` from `initial_state`; adaptive when `law` is given.
 
     `step` integrates the plant across one sample of the schedule (`etd2_step` with its
-    tables, or `reference_step`).
+    tables, or `reference_step`); `regressors` are the model parameters' along the path.
     """
     n = plant.n
     N = schedule.t.shape[0]
-    measured = plant.measured
+    measured = list(plant.measured)
     limit = plant.motors.voltage_limit
     ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
-
-    friction_speed = law.friction_speed if law is not None else None
-    instant = desired_signals(schedule, friction_speed)
-    held = zero_order_hold_average(instant)
-    # Without the stored voltages the model part never reaches the motors: adapting the
-    # model parameters then learns nothing true, so only the feedback gains adapt.
-    adapting = np.ones(17)
-    if not feedforward:
-        adapting[MODEL_PARAMETERS] = 0.0
+    motor_column = plant.model.input_matrix[:, 0]
+    sigma = leakage_rates(law) if law is not None else np.zeros(PARAMETER_COUNT)
     theta_stored = schedule.parameters.copy()
     theta = theta_stored.copy()
     integral = theta.copy()
-    model_delta, gains = _split(theta, theta_stored)
+    delta = np.zeros(MODEL_COUNT)
 
     out = {k: np.zeros((N, 3)) for k in ("q_true", "q_measured", "dq_measured", "e", "de")}
     volts = {k: np.zeros((N, 2)) for k in ("ff", "fb", "cmd", "applied")}
-    saturated = np.zeros((N, 2), dtype=bool)
     update_times = [0.0]
     history = [theta.copy()]
     divergence: Divergence | None = None
@@ -213,19 +222,20 @@ def run(
     tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
     k_done = N
     for k in range(N):
-        q_now = z[list(measured)]
+        q_now = z[measured]
         y = sensors.quantize(q_now)
-        e = schedule.q_d[k] - y
+        q_d = schedule.q_d[k].copy()
+        q_d[0] += float(regressors.motor_path[k] @ delta)
+        motor_rate = schedule.dq_d[k, 0] + float(regressors.motor_rate[k] @ delta)
+        e = q_d - y
         # Error rates: the rotation motor's from its tacho. The turntable has no tacho, and
         # the arm motor's tacho sees the motor, not the carriage (the ball screw's
         # compliance lies between): their rates are the backward differences of their
         # encoder errors. Differencing the encoder alone would lag q̇_d by half a sample,
         # a bias ∝ q̈_d that the adaptation would integrate.
-        motor_speed = float(plant.model.input_matrix[:, 0] @ z[n : 2 * n])
-        motor_speed += float(tacho_noise[k])
+        motor_speed = float(motor_column @ z[n : 2 * n]) + float(tacho_noise[k])
         de = (e - previous_e) / ts if k > 0 else np.zeros(3)
-        de[0] = schedule.dq_d[k][0] - motor_speed
-        dy = schedule.dq_d[k] - de
+        de[0] = motor_rate - motor_speed
         previous_e = e
 
         why = _diverged(z, q_now, e, bounds)
@@ -234,44 +244,40 @@ def run(
             k_done = k
             break
 
-        signals = instant[k].copy()
-        signals[ERROR_SIGNALS] = np.concatenate([e, de])
-        u_ff = (
-            schedule.u_stored[k] + control_effort(model_delta, held[k])
-            if feedforward
-            else np.zeros(2)
-        )
-        u_fb = control_effort(gains, signals)
+        u_ff = schedule.u_stored[k] + regressors.held[k].T @ delta if feedforward else np.zeros(2)
+        u_fb = feedback_effort(theta[FEEDBACK_GAINS], e, de)
         u_cmd = u_ff + u_fb
-        if not np.all(np.isfinite(u_cmd)):
-            motor = "rotation_motor" if not math.isfinite(float(u_cmd[0])) else "arm"
-            divergence = Divergence(float(schedule.t[k]), motor, "the voltage is not finite")
+        why = _voltage_problem(u_ff, u_cmd, limit)
+        if why is not None:
+            divergence = Divergence(float(schedule.t[k]), *why)
             k_done = k
             break
         u = np.clip(u_cmd, -limit, limit)
 
-        out["q_true"][k], out["q_measured"][k], out["dq_measured"][k] = q_now, y, dy
+        out["q_true"][k], out["q_measured"][k] = q_now, y
+        out["dq_measured"][k] = np.array([motor_rate, *schedule.dq_d[k, 1:]]) - de
         out["e"][k], out["de"][k] = e, de
         volts["ff"][k], volts["fb"][k], volts["cmd"][k], volts["applied"][k] = u_ff, u_fb, u_cmd, u
-        saturated[k] = u != u_cmd
 
-        if law is not None:
-            w = adapting * law.gains * law.integrand(e, de, signals)
-            integral += ts * (w - law.leakage * (integral - theta_stored))
-            integral = clamp_feedback_gains(integral)
-            if (k + 1) % law.update_every == 0:
-                theta = clamp_feedback_gains(integral + law.proportional_ratio * w)
-                model_delta, gains = _split(theta, theta_stored)
-                update_times.append(float(schedule.t[k]) + ts)
+        if law is not None and k < N - 1:  # the last sample's lesson would act on no sample
+            r_u = law.error_signal(e, de)
+            w = law.integrand(r_u, regressors.voltage[k], regressors.motor_path[k], e, de)
+            integral = law.project(integral + ts * (w - sigma * (integral - theta_stored)))
+            if is_update(k, N, law.update_every):
+                theta = law.project(integral + law.proportional_ratio * w)
+                why = _parameter_problem(theta, law)
+                if why is not None:
+                    divergence = Divergence(float(schedule.t[k + 1]), *why)
+                    k_done = k + 1
+                    break
+                delta = (theta - theta_stored)[MODEL_PARAMETERS]
+                update_times.append(float(schedule.t[k + 1]))
                 history.append(theta.copy())
 
         z = step(z, u)
         if progress is not None and (k % 64 == 0 or k == N - 1):
             progress(k + 1, N)
 
-    final = theta.copy()
-    delta_model = (final - theta_stored)[MODEL_PARAMETERS]
-    stored = schedule.u_stored + regressor_voltage(schedule, delta_model, friction_speed)
     sl = slice(0, k_done)
     return RunResult(
         t=schedule.t[sl].copy(),
@@ -284,23 +290,53 @@ def run(
         u_feedback=volts["fb"][sl],
         u_command=volts["cmd"][sl],
         u_applied=volts["applied"][sl],
-        saturated=saturated[sl],
+        saturated=volts["applied"][sl] != volts["cmd"][sl],
         update_times=np.array(update_times),
         parameter_history=np.array(history),
-        final_parameters=final,
-        stored_voltage=stored,
+        final_parameters=theta.copy(),
+        next_schedule=schedule.adapted(regressors, theta),
         divergence=divergence,
     )
 
 
-def _split(theta: Vector, theta_stored: Vector) -> tuple[Vector, Vector]:
-    """θ as (the change of the 11 model parameters since the stored table, with zero gains;
-    the 6 feedback gains, with zero model parameters), each (17,) for `control_effort`."""
-    model_delta = np.zeros(17)
-    model_delta[MODEL_PARAMETERS] = (theta - theta_stored)[MODEL_PARAMETERS]
-    gains = np.zeros(17)
-    gains[FEEDBACK_GAINS] = theta[FEEDBACK_GAINS]
-    return model_delta, gains
+def _voltage_problem(u_ff: Vector, u_cmd: Vector, limit: Vector) -> tuple[str, str] | None:
+    """(motor, reason) when the commanded voltage is not finite or the model voltage runs
+    away, else None."""
+    for a, motor in enumerate(("rotation_motor", "arm")):
+        if not math.isfinite(float(u_cmd[a])):
+            return (motor, "the voltage is not finite")
+        if abs(float(u_ff[a])) > RUNAWAY_FACTOR * float(limit[a]):
+            return (motor, runaway_voltage(a, float(u_ff[a]), float(limit[a])))
+    return None
+
+
+def runaway_voltage(actuator: int, value: float, limit: float) -> str:
+    """Why a run stopped when the adapted model voltage of a motor ran away."""
+    motor = ("rotation motor", "arm motor")[actuator]
+    return (
+        f"runaway adaptation: the {motor}'s model voltage reached {value:+.1f} V, beyond "
+        f"{RUNAWAY_FACTOR:g} × its ±{limit:g} V amplifier limit"
+    )
+
+
+def _parameter_problem(theta: Vector, law: AdaptationLaw) -> tuple[str, str] | None:
+    """(axis, reason) when a parameter left its physical bounds (a law that projects
+    never lets one), else None."""
+    outside = ~((theta >= law.lower) & (theta <= law.upper))  # NaN is outside too
+    if not outside.any():
+        return None
+    return parameter_beyond(int(np.argmax(outside)), theta, law)
+
+
+def parameter_beyond(i: int, theta: Vector, law: AdaptationLaw) -> tuple[str, str]:
+    """(axis, reason) for parameter i outside [lower, upper]."""
+    name = PARAMETER_NAMES[i]
+    axis = ("rotation_motor", "arm")[ACTUATOR_OF[i]]
+    return (
+        axis,
+        f"runaway adaptation: {name} reached {theta[i]:.4g} {PARAMETER_UNITS[name]}, outside "
+        f"its physical bounds [{law.lower[i]:.4g}, {law.upper[i]:.4g}]",
+    )
 
 
 def _diverged(z: Vector, q_now: Vector, e: Vector, bounds: Bounds) -> tuple[str, str] | None:

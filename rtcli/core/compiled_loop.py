@@ -18,25 +18,20 @@ import numpy as np
 
 from rtcli.core.closed_loop import (
     AXES,
+    RUNAWAY_FACTOR,
     Bounds,
     Divergence,
     RunResult,
     Schedule,
     Sensors,
-    desired_signals,
     error_beyond,
+    leakage_rates,
     out_of_stroke,
-    regressor_voltage,
+    parameter_beyond,
+    runaway_voltage,
 )
-from rtcli.core.computed_torque import zero_order_hold_average
 from rtcli.core.plant import GRID_SPACING, Plant, StepTables
-from rtcli.core.seraji import (
-    ACTUATOR,
-    FEEDBACK_GAINS,
-    MODEL_PARAMETERS,
-    SIGNAL,
-    AdaptationLaw,
-)
+from rtcli.core.seraji import GAIN_ACTUATOR, MODEL_COUNT, AdaptationLaw, PathRegressors
 
 CHUNK = 256
 """Samples per compiled call; the progress callback runs between calls."""
@@ -144,38 +139,46 @@ def _chunk(
     directions: Any,
     levels: Any,
     speeds: Any,
-    # sensors, schedule, settings
+    # sensors, schedule, regressors, settings
     resolution: Any,
     tacho_noise: Any,
     q_d: Any,
     dq_d: Any,
     u_stored: Any,
-    instant: Any,
+    voltage: Any,
     held: Any,
+    motor_path: Any,
+    motor_rate: Any,
     ts: float,
     t: Any,
     feedforward: bool,
     x_min: float,
     x_max: float,
     max_error: Any,
+    runaway: float,
     # adaptation
     adaptive: bool,
-    gains_law: Any,
+    windup_weight: float,
+    gain: Any,
+    reference: Any,
+    normalized: bool,
+    lower: Any,
+    upper: Any,
+    projected: bool,
+    dead_zone: Any,
     p2: Any,
     p3: Any,
     actuator_map: Any,
-    leakage: float,
+    sigma: Any,
     proportional_ratio: float,
     update_every: int,
-    actuator: Any,
-    signal: Any,
-    is_model: Any,
-    is_gain: Any,
+    gain_actuator: Any,
     theta_stored: Any,
     # state carried between chunks
     z: Any,
     previous_e: Any,
     theta: Any,
+    delta: Any,
     integral: Any,
     history: Any,
     update_times: Any,
@@ -192,8 +195,10 @@ def _chunk(
     out_applied: Any,
     status: Any,
 ) -> None:
-    """Samples k0..k1-1 of the loop; status = [k_done, code, axis, value] on a stop."""
+    """Samples k0..k1-1 of the loop; status = [k_done, code, index, value] on a stop."""
     s = z.shape[0]
+    samples = t.shape[0]
+    models = voltage.shape[1]
     g0 = np.empty(s)
     g1 = np.empty(s)
     forced = np.empty(s)
@@ -203,14 +208,22 @@ def _chunk(
     y = np.empty(3)
     e = np.empty(3)
     de = np.empty(3)
-    signals = np.empty(instant.shape[1])
+    e_dz = np.empty(3)
+    sig = np.empty(6)
     u_ff = np.empty(2)
     u_fb = np.empty(2)
     u = np.empty(2)
-    w = np.empty(17)
+    count = theta.shape[0]
+    w = np.empty(count)
+    step_w = np.empty(count)
     r = np.empty(3)
     r_u = np.empty(2)
     for k in range(k0, k1):
+        path_offset = 0.0
+        rate_offset = 0.0
+        for p in range(models):
+            path_offset += motor_path[k, p] * delta[p]
+            rate_offset += motor_rate[k, p] * delta[p]
         for i in range(3):
             q_now[i] = z[measured[i]]
             y[i] = (
@@ -219,16 +232,18 @@ def _chunk(
                 else np.round(q_now[i] / resolution[i]) * resolution[i]
             )
             e[i] = q_d[k, i] - y[i]
+        e[0] += path_offset
         motor_speed = tacho_noise[k]
         for c in range(n):
             motor_speed += motor_column[c] * z[n + c]
         for i in range(3):
             de[i] = (e[i] - previous_e[i]) / ts if k > 0 else 0.0
-        de[0] = dq_d[k, 0] - motor_speed
+        de[0] = dq_d[k, 0] + rate_offset - motor_speed
         for i in range(3):
             previous_e[i] = e[i]
 
-        # divergence: codes 1 non-finite state, 2 arm out of the stroke, 3 error bound
+        # stops: 1 non-finite state, 2 arm out of the stroke, 3 error bound, 4 non-finite
+        # voltage, 5 runaway model voltage, 6 a parameter beyond its bounds
         total = 0.0
         for c in range(s):
             total += z[c]
@@ -243,24 +258,27 @@ def _chunk(
                 status[0], status[1], status[2], status[3] = k, 3, i, e[i]
                 return
 
-        for c in range(signals.shape[0]):
-            signals[c] = instant[k, c]
         for i in range(3):
-            signals[11 + i] = e[i]
-            signals[14 + i] = de[i]
+            sig[i] = e[i]
+            sig[3 + i] = de[i]
         for a in range(2):
             u_ff[a] = 0.0
             u_fb[a] = 0.0
-        for p in range(17):
-            if is_model[p]:
-                u_ff[actuator[p]] += (theta[p] - theta_stored[p]) * held[k, signal[p]]
-            elif is_gain[p]:
-                u_fb[actuator[p]] += theta[p] * signals[signal[p]]
+        if feedforward:
+            for a in range(2):
+                acc = u_stored[k, a]
+                for p in range(models):
+                    acc += held[k, p, a] * delta[p]
+                u_ff[a] = acc
+        for g in range(6):
+            u_fb[gain_actuator[g]] += theta[models + g] * sig[g]
         for a in range(2):
-            u_ff[a] = u_ff[a] + u_stored[k, a] if feedforward else 0.0
             command = u_ff[a] + u_fb[a]
             if not math.isfinite(command):
                 status[0], status[1], status[2] = k, 4, a
+                return
+            if abs(u_ff[a]) > runaway * voltage_limit[a]:
+                status[0], status[1], status[2], status[3] = k, 5, a, u_ff[a]
                 return
             u[a] = min(max(command, -voltage_limit[a]), voltage_limit[a])
             out_ff[k, a], out_fb[k, a], out_cmd[k, a], out_applied[k, a] = (
@@ -272,32 +290,68 @@ def _chunk(
         for i in range(3):
             out_q_true[k, i] = q_now[i]
             out_q_meas[k, i] = y[i]
-            out_dq_meas[k, i] = dq_d[k, i] - de[i]
             out_e[k, i] = e[i]
             out_de[k, i] = de[i]
+        out_dq_meas[k, 0] = dq_d[k, 0] + rate_offset - de[0]
+        out_dq_meas[k, 1] = dq_d[k, 1] - de[1]
+        out_dq_meas[k, 2] = dq_d[k, 2] - de[2]
 
-        if adaptive:
+        if adaptive and k < samples - 1:
+            for i in range(3):
+                beyond = abs(e[i]) - dead_zone[i]
+                e_dz[i] = (1.0 if e[i] > 0.0 else -1.0) * beyond if beyond > 0.0 else 0.0
             for i in range(3):
                 acc = 0.0
                 for c in range(3):
-                    acc += p2[i, c] * e[c] + p3[i, c] * de[c]
+                    acc += p2[i, c] * e_dz[c] + p3[i, c] * de[c]
                 r[i] = acc
             for a in range(2):
                 acc = 0.0
                 for c in range(3):
                     acc += actuator_map[a, c] * r[c]
                 r_u[a] = acc
-            for p in range(17):
-                w[p] = gains_law[p] * r_u[actuator[p]] * signals[signal[p]]
-                integral[p] += ts * (w[p] - leakage * (integral[p] - theta_stored[p]))
-                if is_gain[p] and integral[p] < 0.0:
-                    integral[p] = 0.0
-            if (k + 1) % update_every == 0:
-                for p in range(17):
+            norm = 1.0
+            for p in range(models):
+                learning = voltage[k, p, 0] + windup_weight * motor_path[k, p]
+                w[p] = learning * r_u[0] + voltage[k, p, 1] * r_u[1]
+                if normalized:
+                    size = learning**2 + voltage[k, p, 1] ** 2
+                    norm += size / reference[p] ** 2
+            for p in range(models):
+                w[p] /= norm
+            for g in range(6):
+                w[models + g] = r_u[gain_actuator[g]] * sig[g]
+                if normalized:
+                    w[models + g] /= 1.0 + (sig[g] / reference[models + g]) ** 2
+            for p in range(count):
+                acc = 0.0
+                for q in range(count):
+                    acc += gain[p, q] * w[q]
+                step_w[p] = acc
+            for p in range(count):
+                w[p] = step_w[p]
+                value = integral[p] + ts * (w[p] - sigma[p] * (integral[p] - theta_stored[p]))
+                if projected:
+                    value = min(max(value, lower[p]), upper[p])
+                elif p >= models and value < 0.0:
+                    value = 0.0
+                integral[p] = value
+            last = k == samples - 2
+            if (k + 1) % update_every == 0 or last:
+                for p in range(count):
                     value = integral[p] + proportional_ratio * w[p]
-                    theta[p] = 0.0 if (is_gain[p] and value < 0.0) else value
-                    history[updates[0], p] = theta[p]
-                update_times[updates[0]] = t[k] + ts
+                    if projected:
+                        value = min(max(value, lower[p]), upper[p])
+                    elif p >= models and value < 0.0:
+                        value = 0.0
+                    if not (lower[p] <= value <= upper[p]):
+                        status[0], status[1], status[2], status[3] = k + 1, 6, p, value
+                        return
+                    theta[p] = value
+                    history[updates[0], p] = value
+                for p in range(models):
+                    delta[p] = theta[p] - theta_stored[p]
+                update_times[updates[0]] = t[k + 1]
                 updates[0] += 1
 
         # the plant across the sample: ETD2RK, as rtcli.core.plant.etd2_step
@@ -332,6 +386,7 @@ def run_compiled(
     plant: Plant,
     tables: StepTables,
     schedule: Schedule,
+    regressors: PathRegressors,
     initial_state: np.ndarray,
     sensors: Sensors,
     bounds: Bounds,
@@ -341,32 +396,23 @@ def run_compiled(
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled."""
-    kernel: Callable[..., None] = _chunk  # 63 array and scalar arguments
+    kernel: Callable[..., None] = _chunk  # 76 array and scalar arguments
     model = plant.model
     n = plant.n
     N = schedule.t.shape[0]
     ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
-    friction_speed = law.friction_speed if law is not None else None
-    instant = desired_signals(schedule, friction_speed)
-    held = zero_order_hold_average(instant)
     theta_stored = schedule.parameters.astype(np.float64).copy()
-    gains_law = np.zeros(17) if law is None else law.gains.astype(np.float64).copy()
-    if not feedforward:
-        gains_law[MODEL_PARAMETERS] = 0.0
-    is_model = np.zeros(17, dtype=np.bool_)
-    is_model[MODEL_PARAMETERS] = True
-    is_gain = np.zeros(17, dtype=np.bool_)
-    is_gain[FEEDBACK_GAINS] = True
+    count = theta_stored.shape[0]
     update_every = law.update_every if law is not None else 1
-    max_updates = 1 + N // update_every
-    history = np.zeros((max_updates, 17))
+    max_updates = 2 + N // update_every
+    history = np.zeros((max_updates, count))
     history[0] = theta_stored
     update_times = np.zeros(max_updates)
     updates = np.ones(1, dtype=np.int64)
     z = initial_state.astype(np.float64).copy()
-    previous_e = np.zeros(3)
     theta = theta_stored.copy()
     integral = theta_stored.copy()
+    delta = np.zeros(MODEL_COUNT)
     tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
     outputs = [np.zeros((N, 3)) for _ in range(5)] + [np.zeros((N, 2)) for _ in range(4)]
     status = np.zeros(4)
@@ -396,49 +442,55 @@ def run_compiled(
         model.friction_velocities.astype(np.float64),
         sensors.resolution.astype(np.float64),
         tacho_noise,
-        np.ascontiguousarray(schedule.q_d),
-        np.ascontiguousarray(schedule.dq_d),
-        np.ascontiguousarray(schedule.u_stored),
-        instant,
-        held,
+        np.ascontiguousarray(schedule.q_d, dtype=np.float64),
+        np.ascontiguousarray(schedule.dq_d, dtype=np.float64),
+        np.ascontiguousarray(schedule.u_stored, dtype=np.float64),
+        np.ascontiguousarray(regressors.voltage),
+        np.ascontiguousarray(regressors.held),
+        np.ascontiguousarray(regressors.motor_path),
+        np.ascontiguousarray(regressors.motor_rate),
         ts,
         np.ascontiguousarray(schedule.t, dtype=np.float64),
         feedforward,
         bounds.x_min,
         bounds.x_max,
         bounds.max_error.astype(np.float64),
+        RUNAWAY_FACTOR,
         law is not None,
-        gains_law,
-        law.p2 if law is not None else np.zeros((3, 3)),
-        law.p3 if law is not None else np.zeros((3, 3)),
-        law.actuator_map if law is not None else np.zeros((2, 3)),
-        law.leakage if law is not None else 0.0,
-        law.proportional_ratio if law is not None else 0.0,
+        0.0 if law is None else law.windup_weight,
+        np.zeros((count, count)) if law is None else np.ascontiguousarray(law.gain),
+        np.ones(count) if law is None else law.reference.astype(np.float64),
+        False if law is None else law.normalized,
+        np.full(count, -np.inf) if law is None else law.lower.astype(np.float64),
+        np.full(count, np.inf) if law is None else law.upper.astype(np.float64),
+        False if law is None else law.projected,
+        np.zeros(3) if law is None else law.dead_zone.astype(np.float64),
+        np.zeros((3, 3)) if law is None else law.p2,
+        np.zeros((3, 3)) if law is None else law.p3,
+        np.zeros((2, 3)) if law is None else law.actuator_map,
+        np.zeros(count) if law is None else leakage_rates(law),
+        0.0 if law is None else law.proportional_ratio,
         update_every,
-        ACTUATOR.astype(np.int64),
-        SIGNAL.astype(np.int64),
-        is_model,
-        is_gain,
+        GAIN_ACTUATOR.astype(np.int64),
         theta_stored,
     )
     k_done = N
     divergence: Divergence | None = None
+    previous_e = np.zeros(3)
     for k0 in range(0, N, CHUNK):
         k1 = min(k0 + CHUNK, N)
         kernel(
-            k0, k1, *fixed, z, previous_e, theta, integral, history, update_times, updates,
-            *outputs, status,
+            k0, k1, *fixed, z, previous_e, theta, delta, integral, history, update_times,
+            updates, *outputs, status,
         )  # fmt: skip
         if int(status[0]) < k1:
             k_done = int(status[0])
-            divergence = _divergence(status, float(schedule.t[k_done]), bounds)
+            divergence = _divergence(status, schedule, theta, law, bounds, plant)
             break
         if progress is not None:
             progress(k1, N)
-    count = int(updates[0])
-    final = history[count - 1].copy()
-    delta_model = (final - theta_stored)[MODEL_PARAMETERS]
-    stored = schedule.u_stored + regressor_voltage(schedule, delta_model, friction_speed)
+    used = int(updates[0])
+    final = history[used - 1].copy()
     sl = slice(0, k_done)
     q_true, q_meas, dq_meas, e, de, ff, fb, cmd, applied = (o[sl] for o in outputs)
     return RunResult(
@@ -453,21 +505,38 @@ def run_compiled(
         u_command=cmd,
         u_applied=applied,
         saturated=applied != cmd,
-        update_times=update_times[:count].copy(),
-        parameter_history=history[:count].copy(),
+        update_times=update_times[:used].copy(),
+        parameter_history=history[:used].copy(),
         final_parameters=final,
-        stored_voltage=stored,
+        next_schedule=schedule.adapted(regressors, final),
         divergence=divergence,
     )
 
 
-def _divergence(status: np.ndarray, time: float, bounds: Bounds) -> Divergence:
+def _divergence(
+    status: np.ndarray,
+    schedule: Schedule,
+    theta: np.ndarray,
+    law: AdaptationLaw | None,
+    bounds: Bounds,
+    plant: Plant,
+) -> Divergence:
     """The Divergence of the Python loop for a stop code of the compiled one."""
-    code, axis, value = int(status[1]), int(status[2]), float(status[3])
+    k, code, index, value = int(status[0]), int(status[1]), int(status[2]), float(status[3])
+    time = float(schedule.t[k])
     if code == 1:
         return Divergence(time, "rotation_motor", "the state is no longer a finite number")
     if code == 2:
         return Divergence(time, "arm", out_of_stroke(value, bounds))
     if code == 3:
-        return Divergence(time, AXES[axis], error_beyond(axis, value, bounds))
-    return Divergence(time, "rotation_motor" if axis == 0 else "arm", "the voltage is not finite")
+        return Divergence(time, AXES[index], error_beyond(index, value, bounds))
+    motor = "rotation_motor" if index == 0 else "arm"
+    if code == 4:
+        return Divergence(time, motor, "the voltage is not finite")
+    if code == 5:
+        limit = float(plant.motors.voltage_limit[index])
+        return Divergence(time, motor, runaway_voltage(index, value, limit))
+    assert law is not None
+    values = theta.copy()
+    values[index] = value
+    return Divergence(time, *parameter_beyond(index, values, law))

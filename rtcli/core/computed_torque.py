@@ -44,7 +44,7 @@ from rtcli.core.robot_model import (
     slip,
 )
 from rtcli.core.seraji import PARAMETER_NAMES
-from rtcli.core.trajectory import Trajectory
+from rtcli.core.trajectory import Trajectory, zero_order_hold_average
 
 CONTROL_MASTERS: tuple[str, str, str] = (ROTATION_MOTOR, TURNTABLE, ARM)
 WINDUP_ITERATIONS = 4
@@ -87,7 +87,7 @@ class Feedforward:
     """Desired states of the control DOFs and the stored motor voltages, sampled at t.
 
     q_d, dq_d, ddq_d: (N, 3) of [φm, φ, x]; torque, voltage: (N, 2) of [rotation, arm];
-    parameters: (17,) initial control parameters θ0 in `PARAMETER_NAMES` order (V/unit).
+    parameters: (18,) initial control parameters θ0 in `PARAMETER_NAMES` order (V/unit).
     """
 
     t: NDArray[np.float64]
@@ -141,9 +141,10 @@ def motor_angle(
 
 
 def model_parameters(
-    model: MechanicalModel, motors: Motors, x: float, emf_factor: float
+    model: MechanicalModel, motors: Motors, x: float, emf_factor: float, payload: float = 0.0
 ) -> NDArray[np.float64]:
-    """θ (17,) of the control model in volts per unit; the feedback gains are left 0.
+    """θ (18,) of the control model in volts per unit at arm position x, with the payload
+    (kg) it assumes; the feedback gains are left 0.
 
     u = (R/Kt) τ + Ke ω folds the motor equation into the mechanical parameters.
     """
@@ -161,6 +162,7 @@ def model_parameters(
         "a_t": k_t * m.mass[ix, ix] / g,
         "b1_t": k_t * m.damping[ix, ix] / g + ke_t * g,
         "c_t": k_t * m.stiffness[ix, ix] / g,
+        "payload": payload,
     }
     return np.array([values.get(name, 0.0) for name in PARAMETER_NAMES])
 
@@ -214,16 +216,8 @@ def computed_torque(
     )
     voltage = zero_order_hold_average(voltage)
     check_voltage_limits(t, voltage, motors.voltage_limit)
-    parameters = model_parameters(model, motors, float(q_d[0, ix]), emf_factor)
+    parameters = model_parameters(model, motors, float(q_d[0, ix]), emf_factor, model_load)
     return Feedforward(t, q_d, dq_d, ddq_d, torque, voltage, parameters)
-
-
-def zero_order_hold_average(u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The voltage to hold over [t_k, t_k+1): the mean of the continuous u(t) across the
-    sample (trapezoid rule), not u(t_k), which would lag the path by half a sample."""
-    held = u.copy()
-    held[:-1] = 0.5 * (u[:-1] + u[1:])
-    return held
 
 
 MOTOR_NAMES: tuple[str, str] = ("rotation motor", "arm motor")

@@ -49,9 +49,9 @@ from rtcli.core.force_sensor import (
 from rtcli.core.plant import Motors, etd2_step, step_tables
 from rtcli.core.profile import Profile
 from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
-from rtcli.core.replay import plant_of, sensors_of
+from rtcli.core.replay import pd_gains, plant_of, sensors_of
 from rtcli.core.robot_model import rigid_positions, turntable_inertia
-from rtcli.core.seraji import FEEDBACK_GAINS, control_effort, signal_vector
+from rtcli.core.seraji import FEEDBACK_GAINS, paper_effort
 from rtcli.core.skew_sine import PathLimits, StartPosition, cycloid, path_limits
 
 Array = NDArray[np.float64]
@@ -414,11 +414,7 @@ def teach(
     sensors = sensors_of(profile)
     start = np.array([script.start.turntable, script.start.arm])
     theta = model_parameters(control_model(profile), motors, float(start[1]), 1.0)
-    pd = profile.controller.pd
-    theta[FEEDBACK_GAINS] = [
-        pd.kp_rotation_motor, pd.kp_turntable, pd.kp_arm,
-        pd.kd_rotation_motor, pd.kd_turntable, pd.kd_arm,
-    ]  # fmt: skip
+    theta[FEEDBACK_GAINS] = pd_gains(profile)
     k_r = float(motors.resistance[0] / motors.torque_constant[0])
     adm = sensor.admittance
     mass = np.array([adm.turntable_inertia, adm.arm_mass])
@@ -494,7 +490,7 @@ def teach(
         previous_e = e
         out["q_measured"][k] = y
         out["dq_measured"][k] = dq_d - de
-        u = control_effort(theta, signal_vector(q_d, dq_d, ddq_d, e, de))
+        u = paper_effort(theta, q_d, dq_d, ddq_d, e, de)
         u[0] += k_r * turntable_inertia(profile, float(p_c[1]), 0.0) * a_c[0] / gear
         u = np.clip(u, -motors.voltage_limit, motors.voltage_limit)
         # 5. the plant, with the hand pushing on the handle

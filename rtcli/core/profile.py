@@ -10,7 +10,7 @@ Cross-field checks that the per-field bounds cannot express live in `profile_pro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -174,46 +174,53 @@ class ReferenceModel:
     arm: AxisReference
 
 
+ADAPTATION_STRUCTURES = ("paper", "payload")
+"""The adaptation structures (`rtcli.core.seraji.STRUCTURES`): the paper's eqs. 13/15/24, or
+regressors linear in physical parameters that identify the payload."""
+
+
 @dataclass(frozen=True, kw_only=True)
-class AdaptationGains:
-    """Positive adaptation gains of eq. 24, one per adapted parameter (δ for F, β for C,
-    γ for B, λ for A, α for Kp, α1 for Kd). A zero gain freezes its parameter."""
+class ErrorReference:
+    """Tracking errors at which the feedback gains adapt at their full rate: rotation motor
+    (rad), turntable (rad), arm (m); the error rates' references are these × the reference
+    model's frequency."""
 
-    a_r: float = quantity("", NON_NEGATIVE)
-    a_t: float = quantity("", NON_NEGATIVE)
-    b1_r: float = quantity("", NON_NEGATIVE)
-    b2_r: float = quantity("", NON_NEGATIVE)
-    b1_t: float = quantity("", NON_NEGATIVE)
-    b2_t: float = quantity("", NON_NEGATIVE)
-    c1_r: float = quantity("", NON_NEGATIVE)
-    c2_r: float = quantity("", NON_NEGATIVE)
-    c_t: float = quantity("", NON_NEGATIVE)
-    f_r: float = quantity("", NON_NEGATIVE)
-    f_t: float = quantity("", NON_NEGATIVE)
-    kp_rotation_motor: float = quantity("", NON_NEGATIVE)
-    kp_turntable: float = quantity("", NON_NEGATIVE)
-    kp_arm: float = quantity("", NON_NEGATIVE)
-    kd_rotation_motor: float = quantity("", NON_NEGATIVE)
-    kd_turntable: float = quantity("", NON_NEGATIVE)
-    kd_arm: float = quantity("", NON_NEGATIVE)
-
-    def as_array(self) -> np.ndarray:
-        """The 17 gains in the order of `rtcli.core.seraji.PARAMETER_NAMES`."""
-        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
+    rotation_motor: float = quantity("rad")
+    turntable: float = quantity("rad")
+    arm: float = quantity("m")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Adaptation:
-    """Settings of the adaptive loop (paper §3.2–3.3)."""
+    """Settings of the adaptive loop (paper §3.2–3.3); `rtcli.core.seraji.adaptation_law`
+    derives the adaptation gains from them (the rule is in its docstring).
 
+    structure: "paper" or "payload"; time_constant: how fast a model parameter's error
+    decays (s); gain_time_constant: the time in which a feedback gain can at most double
+    its initial value, reached at the `error_reference` (s); gain_limit: the projection
+    bound of the feedback gains, × their initial values; normalization, projection,
+    dead_zone (at the encoders' resolution): switches of the law; update_every N;
+    turntable_weight w; scale: all gains × scale; proportional_ratio ρ (s): Seraji's
+    proportional terms; leakage σ (1/s) of the model parameters and gain_leakage of the
+    feedback gains (σ-modification back to the stored values).
+    """
+
+    structure: str = "payload"
     reference: ReferenceModel
     lyapunov_q: tuple[tuple[float, ...], ...]
-    gains: AdaptationGains
+    time_constant: float = quantity("s")
+    gain_time_constant: float = quantity("s")
+    error_reference: ErrorReference
+    gain_limit: float = quantity("1", Bounds(ge=1.0), default=2.0)
+    normalization: bool = True
+    projection: bool = True
+    dead_zone: bool = False
     update_every: int = 1
     turntable_weight: float = quantity("1", Bounds(ge=0.0, le=1.0), default=0.5)
     scale: float = quantity("1", default=1.0)
     proportional_ratio: float = quantity("s", NON_NEGATIVE, default=0.0)
     leakage: float = quantity("1/s", NON_NEGATIVE, default=0.0)
+    gain_leakage: float = quantity("1/s", NON_NEGATIVE, default=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -293,6 +300,13 @@ def profile_problems(profile: Profile) -> list[tuple[str, str]]:
             )
         )
     problems.extend(force_sensor_problems(profile.force_sensor, "force_sensor"))
+    if adaptation.structure not in ADAPTATION_STRUCTURES:
+        problems.append(
+            (
+                "controller.adaptation.structure",
+                f"{adaptation.structure!r}: expected one of {', '.join(ADAPTATION_STRUCTURES)}",
+            )
+        )
     if adaptation.update_every < 1:
         problems.append(
             (

@@ -14,12 +14,20 @@ import numpy as np
 
 from rtcli.core import compiled_loop
 from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
-from rtcli.core.computed_torque import Feedforward
+from rtcli.core.computed_torque import CONTROL_MASTERS, Feedforward, control_model
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.plant import Motors, Plant, exponential_step, reference_step, step_tables
-from rtcli.core.profile import Profile
+from rtcli.core.profile import ADAPTATION_STRUCTURES, Profile
 from rtcli.core.robot_model import STRIBECK_FRACTION, extended_model, rigid_positions
-from rtcli.core.seraji import FEEDBACK_GAINS, adaptation_law
+from rtcli.core.seraji import (
+    FEEDBACK_GAINS,
+    MODEL_COUNT,
+    PARAMETER_COUNT,
+    PathConstants,
+    PathRegressors,
+    adaptation_law,
+    path_regressors,
+)
 from rtcli.core.simulation_model import simulation_model
 
 PLANTS = ("simulation", "extended")
@@ -36,12 +44,14 @@ class ReplaySettings:
     whether the sensors are ideal (no quantization, no tacho noise), and whether the plant
     is integrated by the slow solve_ivp reference instead of the exponential integrator;
     `compiled` runs the loop compiled by numba when it is installed (the same numbers as
-    the Python loop, `rtcli.core.closed_loop.run`)."""
+    the Python loop, `rtcli.core.closed_loop.run`). `structure`, `update_every` and
+    `adaptation_scale` override the profile's adaptation settings (None: the profile's)."""
 
     load: float = 0.0
     plant: str = "simulation"
     feedforward: bool = True
     adaptive: bool = False
+    structure: str | None = None
     update_every: int | None = None
     adaptation_scale: float | None = None
     seed: int = 0
@@ -50,18 +60,25 @@ class ReplaySettings:
     compiled: bool = True
 
 
-def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
-    """θ0 (17,): the control model's parameters and the profile's PD gains."""
+def pd_gains(profile: Profile) -> np.ndarray:
+    """The profile's six feedback gains (6,) in `FEEDBACK_GAINS` order."""
     pd = profile.controller.pd
+    return np.array(
+        [
+            pd.kp_rotation_motor,
+            pd.kp_turntable,
+            pd.kp_arm,
+            pd.kd_rotation_motor,
+            pd.kd_turntable,
+            pd.kd_arm,
+        ]
+    )
+
+
+def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
+    """θ0 (P,): the control model's parameters and the profile's PD gains."""
     theta = feedforward.parameters.copy()
-    theta[FEEDBACK_GAINS] = [
-        pd.kp_rotation_motor,
-        pd.kp_turntable,
-        pd.kp_arm,
-        pd.kd_rotation_motor,
-        pd.kd_turntable,
-        pd.kd_arm,
-    ]
+    theta[FEEDBACK_GAINS] = pd_gains(profile)
     return theta
 
 
@@ -80,6 +97,35 @@ def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
         tacho_noise=np.array(
             [profile.rotation.motor.tacho_noise, profile.translation.motor.tacho_noise]
         ),
+    )
+
+
+def path_constants(profile: Profile, model_error: float = 0.0) -> PathConstants:
+    """What the regressors need of the control model the stored table came from (the
+    windup of a model `model_error` off is that model's)."""
+    model = control_model(profile, 0.0, model_error)
+    im, it, _ = (model.index(c) for c in CONTROL_MASTERS)
+    coupling = float(model.matrices(0.0).stiffness[it, im])
+    motors = Motors.of(profile)
+    return PathConstants(
+        gear_ratio=profile.rotation.gear_ratio,
+        spindle_ratio=profile.translation.spindle.ratio,
+        volts_per_torque=motors.resistance / motors.torque_constant,
+        tip_offset=profile.arm.tip_offset,
+        motor_windup=1.0 / abs(coupling),
+        friction_speed=friction_speed(profile),
+    )
+
+
+def regressors_of(profile: Profile, schedule: Schedule) -> PathRegressors:
+    """The model parameters' regressors along the schedule's desired path."""
+    return path_regressors(
+        schedule.q_d,
+        schedule.dq_d,
+        schedule.ddq_d,
+        schedule.t,
+        schedule.parameters,
+        path_constants(profile, schedule.model_error),
     )
 
 
@@ -107,11 +153,17 @@ def plant_of(profile: Profile, kind: str, load: float) -> Plant:
 
 
 def check_settings(profile: Profile, settings: ReplaySettings) -> None:
-    """Refuse a load beyond the arm's rating, N < 1, a non-positive scale."""
+    """Refuse a load beyond the arm's rating, an unknown structure, N < 1, a non-positive
+    scale."""
     if not 0.0 <= settings.load <= profile.arm.max_load:
         raise InvalidInputError(
             f"--load {settings.load:g} kg: expected 0 to {profile.arm.max_load:g} kg "
             "(the arm's maximum load)"
+        )
+    if settings.structure is not None and settings.structure not in ADAPTATION_STRUCTURES:
+        raise InvalidInputError(
+            f"--structure {settings.structure!r}: expected one of "
+            f"{', '.join(ADAPTATION_STRUCTURES)}"
         )
     if settings.update_every is not None and settings.update_every < 1:
         raise InvalidInputError(f"--update-every {settings.update_every}: expected an integer >= 1")
@@ -144,29 +196,41 @@ def replay(
     z0[: plant.n] = rigid_positions(
         profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
     )
+    regressors = regressors_of(profile, schedule)
+    sensors = sensors_of(profile, settings.ideal_sensors)
     law = None
     if settings.adaptive:
         law = adaptation_law(
             profile.controller.adaptation,
+            regressors,
+            pd_gains(profile),
+            schedule.parameters[FEEDBACK_GAINS],
             profile.rotation.gear_ratio,
-            friction_speed(profile),
+            profile.arm.max_load,
+            sensors_of(profile).resolution,
+            structure=settings.structure,
             scale=settings.adaptation_scale,
             update_every=settings.update_every,
         )
+        if not settings.feedforward:
+            # Without the stored voltages the model part never reaches the motors: adapting
+            # the model parameters then learns nothing true, so only the gains adapt.
+            law = law.frozen(np.arange(PARAMETER_COUNT) < MODEL_COUNT)
     bounds = Bounds(
         profile.arm.stroke_min - STROKE_OVERRUN, profile.arm.stroke_max + STROKE_OVERRUN, MAX_ERROR
     )
-    sensors = sensors_of(profile, settings.ideal_sensors)
     rng = np.random.default_rng(settings.seed)
     if tables is not None and settings.compiled and compiled_loop.available():
         return compiled_loop.run_compiled(
-            plant, tables, schedule, z0, sensors, bounds, law, rng, settings.feedforward, progress
-        )
+            plant, tables, schedule, regressors, z0, sensors, bounds, law, rng,
+            settings.feedforward, progress,
+        )  # fmt: skip
     step = reference_step(plant, ts) if tables is None else exponential_step(plant, tables)
     return run(
         plant,
         step,
         schedule,
+        regressors,
         z0,
         sensors,
         bounds,

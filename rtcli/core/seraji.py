@@ -1,120 +1,260 @@
-"""Model reference adaptive control of the 17 control parameters (paper §3.2–3.3, after Seraji).
+"""Model reference adaptive control of the control parameters (paper §3.2–3.3, after Seraji).
 
 Control law (eqs. 12, 14, 17 with the errata of DESIGN.md fixed):
 
     u = u_model + Kp e + Kd ė,   e = q_d − q,   q = [φm, φ, x]
-    u_model = A q̈_d + B q̇_d + C q_d + F                       (eq. 12 on the *desired* path)
+    u_model = u_stored + Σ_p (θ_p − θ_stored,p) φ_p(t)          (on the *desired* path)
 
 The paper's minus signs in eqs. 7, 14, 17 are a typo: with e = q_d − q only
-u_PD = +Kp e + Kd ė yields the error equation 18 (and a stable loop).
+u_PD = +Kp e + Kd ė yields the error equation 18 (and a stable loop). Eq. 17's q̈(t) is
+the desired q̈_d.
 
-Structure (eqs. 13, 15, read with their typos resolved): actuator 0 is the rotation
-motor, actuator 1 the arm motor.
+The stored voltage table holds the full computed torque of the control model; the
+adaptive part acts on top of it, each model parameter p through its regressor φ_p(t)
+(N, 2): the voltage per unit of p on [rotation motor, arm motor] along the desired path.
+With θ = θ_stored that is the non-adaptive controller exactly, so both start alike.
 
-    A = [[A_R, 0, 0], [0, 0, A_T]]
-    B = [[B1_R, B2_R, 0], [0, B2_T, B1_T]]       B2_R multiplies φ̇ (eq. 10 writes φ: typo)
-                                                  B2_T multiplies φ̇_d² (see below)
-    C = [[C1_R, C2_R, 0], [0, 0, C_T]]
-    F = [F_R, F_T]                                multiplies the direction of motion (below)
-    Kp = [[Kp_rotation_motor, Kp_turntable, 0], [0, 0, Kp_arm]], Kd alike.
+Parameters (`PARAMETER_NAMES`, V per unit unless said): the paper's eleven model
+parameters A^R, A^T, B1^R, B2^R, B1^T, B2^T, C1^R, C2^R, C^T, F^R, F^T, the payload m_L
+(kg) and the six feedback gains of eq. 15. Two structures choose which adapt and with
+which regressors (`STRUCTURES`):
 
-All parameters are in volts per unit (the DC-motor equation folded in). The stored
-voltage table holds the full computed torque of the control model — including what
-this linear structure cannot express (Coulomb friction, the centrifugal force, the
-Guyan inertia coupling between motor and table); the adaptive part acts on top of it:
-u_model = u_stored + (θ − θ_stored) · regressor. With θ = θ_stored that is the
-non-adaptive controller exactly, so both start from the same parameters.
+* ``paper`` — eqs. 13/15/24 as written: the 17 adapt; the payload stays the model's.
+    A = [[A_R, 0, 0], [0, 0, A_T]] on φ̈m_d, ẍ_d; B = [[B1_R, B2_R, 0], [0, B2_T, B1_T]]
+    on φ̇m_d, φ̇_d | φ̇_d², ẋ_d (B2_R multiplies φ̇: eq. 10 writes φ, a typo; B2_T carries
+    the centrifugal coupling −½ ∂J2/∂x φ̇ · φ̇, so B2_T(t) = b2_t φ̇_d); C = [[C1_R, C2_R,
+    0], [0, 0, C_T]] on φm_d, φ_d | x_d; F = [F_R, F_T] on the direction of motion
+    σ = tanh(q̇_d / v) of the motor's axis (a Coulomb friction level: the control model
+    knows none, and a constant offset cannot follow a friction that reverses every
+    stroke). These constant parameters can express only part of a payload's voltage
+    (its ΔJ2 = m_L (x + l)² varies ~8× over the stroke; its Coriolis torque has no
+    regressor at all).
+* ``payload`` — regressors linear in physical parameters, from the control model's
+    dynamics (`path_regressors`): the payload mass on both motors, the inertias A_R,
+    A_T, the back-EMF/viscous terms B1_R, B1_T and the Coulomb levels F_R, F_T; the
+    feedback gains adapt as in the paper. The position and centrifugal terms B2, C, whose
+    place the payload takes, stay frozen. A torque on the turntable also winds up the
+    gear train: the motor must lead the table by the windup τ / |K_φφm| (the control
+    model's coupling stiffness). So the payload also moves the desired motor path,
+    φm_d += Δm_L ψ(t); without that, the motor-angle feedback would hold the table off by
+    the windup it does not know (≈ 2.6e-4 rad at 50 kg and 1 rad/s²). The table's own
+    Coulomb friction winds the train up too (≈ 3e-5 rad at its 3 N m), but from one
+    adaptation signal R_rot it cannot be told from the motor's (both are a voltage in
+    the direction of motion): F_R carries both, and where R_rot weighs the turntable's
+    error (w near 1) F_R settles where that windup no longer shows at the table.
 
-Reference model (eqs. 20–22): ë_i + 2ξ_i ω_i ė_i + ω_i² e_i = 0, z = (e, ė),
-ż = D z with D = [[0, I], [−D1, −D2]]; P solves P D + Dᵀ P = −Q (eq. 23) and the
-adaptation signal is R = P2 e + P3 ė (3,).
+Reference model (eqs. 20–22): ë_i + 2ξ_i ω_i ė_i + ω_i² e_i = 0, z = (e, ė), ż = D z
+with D = [[0, I], [−D1, −D2]]; P solves P D + Dᵀ P = −Q (eq. 23) and the adaptation
+signal is R = P2 e + P3 ė (3,), mapped to the two actuators (the paper leaves this
+open): the arm motor takes R_x; the rotation motor R_rot = (1 − w) R_φm + w i^R R_φ, a
+blend of the motor encoder's and the turntable encoder's view of the motor-side error
+(w = `turntable_weight`). The motor's own error is collocated: at the gear train's 18 Hz
+mode motor and table move in antiphase, and a law that sees only the table (w = 1)
+feeds that mode; one that sees the motor can drive a non-collocated gain down.
 
-Mapping R to the two actuators (the paper leaves it open): the arm motor takes R_x; the
-rotation motor takes R_rot = (1 − w) R_φm + w i^R R_φ, a blend of the two estimates of
-the motor-side error, the motor encoder's and the turntable encoder's referred to the
-motor (w = `turntable_weight`, 1 in the default profile). The turntable's error is the
-one that matters, and the stored motor path φm_d was computed with the model's load:
-with a heavier payload the motor must lead φm_d by the extra windup, so R_φm is biased
-and w < 1 settles the adaptation at a fraction (1 − w) of the turntable's load error.
+Integral laws (eq. 24, each parameter its gain Γ_p; `adaptation_law` derives the gains):
 
-B2_T (the paper's garbled eq. 11) multiplies φ̇_d²: B(t) is time-dependent in eq. 13,
-and the arm's row of B carries the centrifugal coupling −½ ∂J2/∂x φ̇ · φ̇, so B2_T(t) =
-b2_t φ̇_d. The stored table holds the model's centrifugal force; b2_t adapts the rest
-(an unknown payload's m_L r φ̇²). Its model value is therefore 0, as is C_T (the
-control model's arm has no spring).
+    θ̇_p = Γ_p w_p / n − σ (θ_p − θ_stored,p),    w_p = Σ_a R_a φ_p,a (model parameters),
+                                                   w_g = R_a(g) · e_g or ė_g (gains),
 
-F: the paper's F is a constant offset; here it multiplies the direction of motion
-σ = tanh(q̇_d / v) of its motor's axis, so that it is the level of the Coulomb friction
-that the control model does not know (DESIGN.md). A constant F cannot follow a friction
-that reverses with every stroke except by adapting as fast as the strokes — which a
-7 ms loop updated every 20 samples cannot do stably; a friction level is constant, and
-adapts at leisure. Its model value is 0.
-
-Integral laws (eq. 24), each parameter with its own gain:
-F += δ ∫R_u, C += β ∫R_u q_dᵀ, B += γ ∫R_u q̇_dᵀ, A += λ ∫R_u q̈_dᵀ, Kp += α ∫R_u eᵀ,
-Kd += α1 ∫R_u ėᵀ — only on the structural non-zeros above. Options: Seraji's proportional
-terms (θ += ρ Γ w on top of the integral), σ-modification (leakage back to the initial
-values), and the feedback gains kept non-negative (paper §4.2).
+with, each switched in the profile: the normalisation n = 1 + Σ (φ_p / φ̄_p)² (the
+regressors over their reference sizes φ̄), so that no regressor spike, and no large
+error through the gains' regressors e, ė, makes the adaptation faster than its design
+rate; projection of θ onto physical bounds (payload 0 … 1.2 × the arm's rating, feedback
+gains 0 … `gain_limit` × their initial values, inertias, back-EMF terms and friction
+levels ≥ 0; the paper's "restricts the feedback gains to become negative" is the lower
+bound of the gains); a dead zone of the encoders' resolution on e (an error the encoders
+cannot see teaches nothing); σ-modification (leakage back to θ_stored); Seraji's
+proportional terms θ += ρ Γ w / n on top of the integral. The law integrates every
+sample and the controller takes the new parameters every N samples.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.chain import Matrix, Vector
 from rtcli.core.profile import Adaptation, ReferenceModel
+from rtcli.core.trajectory import zero_order_hold_average
 
-PARAMETER_NAMES: tuple[str, ...] = (
+Array = NDArray[np.float64]
+
+MODEL_NAMES: tuple[str, ...] = (
     "a_r", "a_t", "b1_r", "b2_r", "b1_t", "b2_t", "c1_r", "c2_r", "c_t", "f_r", "f_t",
+    "payload",
+)  # fmt: skip
+GAIN_NAMES: tuple[str, ...] = (
     "kp_rotation_motor", "kp_turntable", "kp_arm",
     "kd_rotation_motor", "kd_turntable", "kd_arm",
 )  # fmt: skip
-MODEL_PARAMETERS = slice(0, 11)
-FEEDBACK_GAINS = slice(11, 17)
+PARAMETER_NAMES: tuple[str, ...] = MODEL_NAMES + GAIN_NAMES
+"""θ: the model parameters, then the six feedback gains (P = 18 in all)."""
+PARAMETER_COUNT = len(PARAMETER_NAMES)
+MODEL_COUNT = len(MODEL_NAMES)
+MODEL_PARAMETERS = slice(0, MODEL_COUNT)
+FEEDBACK_GAINS = slice(MODEL_COUNT, PARAMETER_COUNT)
+PAYLOAD = PARAMETER_NAMES.index("payload")
 
-# (actuator, regressor signal) of each parameter; signals index the vector
-# [φm_d, φ_d, x_d, φ̇m_d, φ̇_d, ẋ_d, φ̈m_d, φ̈_d, ẍ_d, σ_φm, σ_x, e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x,
-#  φ̇_d²], with σ = tanh(q̇_d / v) the direction of motion (v: `friction_speed`).
-_SIGNAL = {
-    "a_r": (0, 6), "a_t": (1, 8),
-    "b1_r": (0, 3), "b2_r": (0, 4), "b1_t": (1, 5), "b2_t": (1, 17),
-    "c1_r": (0, 0), "c2_r": (0, 1), "c_t": (1, 2),
-    "f_r": (0, 9), "f_t": (1, 10),
-    "kp_rotation_motor": (0, 11), "kp_turntable": (0, 12), "kp_arm": (1, 13),
-    "kd_rotation_motor": (0, 14), "kd_turntable": (0, 15), "kd_arm": (1, 16),
+PARAMETER_UNITS: dict[str, str] = {
+    "a_r": "V s²/rad", "a_t": "V s²/m", "b1_r": "V s/rad", "b2_r": "V s/rad",
+    "b1_t": "V s/m", "b2_t": "V s²/rad²", "c1_r": "V/rad", "c2_r": "V/rad", "c_t": "V/m",
+    "f_r": "V", "f_t": "V", "payload": "kg",
+    "kp_rotation_motor": "V/rad", "kp_turntable": "V/rad", "kp_arm": "V/m",
+    "kd_rotation_motor": "V s/rad", "kd_turntable": "V s/rad", "kd_arm": "V s/m",
 }  # fmt: skip
-ACTUATOR = np.array([_SIGNAL[p][0] for p in PARAMETER_NAMES])
-"""(17,) actuator (0 rotation motor, 1 arm motor) each parameter acts on."""
-SIGNAL = np.array([_SIGNAL[p][1] for p in PARAMETER_NAMES])
-"""(17,) index of each parameter's regressor in the signal vector."""
-SIGNALS = 18
-ERROR_SIGNALS = slice(11, 17)
-"""Where e (3,) and ė (3,) sit in the signal vector."""
-_ON_ACTUATOR = np.zeros((2, 17))
-_ON_ACTUATOR[ACTUATOR, np.arange(17)] = 1.0
+
+STRUCTURES: dict[str, frozenset[str]] = {
+    "paper": frozenset(PARAMETER_NAMES) - {"payload"},
+    "payload": frozenset(PARAMETER_NAMES) - {"b2_r", "b2_t", "c1_r", "c2_r", "c_t"},
+}
+"""The parameters each structure adapts (the others keep their stored values)."""
+
+ACTUATOR_OF = np.array([0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 1, 1, 0, 0, 1, 0, 0, 1])
+"""(P,) the actuator each parameter mainly acts on (0 rotation motor, 1 arm motor; the
+payload: the arm, where it sits)."""
+GAIN_ACTUATOR = ACTUATOR_OF[FEEDBACK_GAINS]
+"""Actuator of each feedback gain (0 rotation motor, 1 arm motor), eq. 15's structure."""
+GAIN_SIGNAL = np.array([0, 1, 2, 3, 4, 5])
+"""Index of each gain's signal in [e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x]."""
+NON_NEGATIVE = frozenset({"a_r", "a_t", "b1_r", "b1_t", "f_r", "f_t", "payload"})
+"""Model parameters that are physical magnitudes (inertia, back-EMF, friction, mass)."""
+PAYLOAD_LIMIT = 1.2
+"""The payload's projection bound, × the arm's rated load."""
 
 
-def signal_vector(
-    q_d: Vector,
-    dq_d: Vector,
-    ddq_d: Vector,
-    e: Vector,
-    de: Vector,
-    friction_speed: Vector | None = None,
-) -> NDArray[np.float64]:
-    """The 18 signals that the 17 parameters multiply, from 3-vectors of the control DOFs;
-    friction_speed (2,) smooths the direction of motion of [φm, x] (None: an exact sign)."""
-    moving = dq_d[[0, 2]]
-    direction = np.sign(moving) if friction_speed is None else np.tanh(moving / friction_speed)
-    return np.concatenate([q_d, dq_d, ddq_d, direction, e, de, [dq_d[1] ** 2]])
+def adapted_mask(structure: str) -> NDArray[np.bool_]:
+    """(P,) True for the parameters that `structure` adapts."""
+    if structure not in STRUCTURES:
+        raise ValueError(f"unknown adaptation structure {structure!r}")
+    return np.array([name in STRUCTURES[structure] for name in PARAMETER_NAMES])
 
 
-def control_effort(theta: Vector, signals: Vector) -> Vector:
-    """u (2,) = Σ θ_p · signal_p on each parameter's actuator (the structure of eqs. 13, 15)."""
-    return np.asarray(_ON_ACTUATOR @ (theta * signals[SIGNAL]), dtype=np.float64)
+# --------------------------------------------------------------------------- regressors
+
+
+@dataclass(frozen=True)
+class PathConstants:
+    """What the regressors need from the control model: gear ratio i^R, spindle ratio i^T
+    (rad/m), R/Kt of [rotation motor, arm motor] (V/(N m)), the payload's radius offset l
+    (m: the payload sits at x + l), the motor-side windup per unit table torque 1/|K_φφm|
+    (rad/(N m)), and the speeds of [φm, x] over which F's direction of motion is smoothed
+    (m/s, rad/s)."""
+
+    gear_ratio: float
+    spindle_ratio: float
+    volts_per_torque: Vector
+    tip_offset: float
+    motor_windup: float
+    friction_speed: Vector
+
+
+@dataclass(frozen=True)
+class PathRegressors:
+    """The model parameters' regressors along a desired path of N samples.
+
+    voltage (N, M, 2), M = `MODEL_COUNT`: V per unit parameter on [rotation motor, arm motor]
+    at t_k, the signals the adaptation law multiplies R with; held (N, M, 2): the same
+    averaged over [t_k, t_k+1) like the stored voltages, the part the zero-order hold
+    applies; motor_path, motor_rate, motor_acceleration (N, M): how each parameter
+    moves the desired motor angle φm_d (rad per unit) and its rates (the windup).
+    """
+
+    voltage: Array
+    held: Array
+    motor_path: Array
+    motor_rate: Array
+    motor_acceleration: Array
+
+
+def direction_of_motion(dq_d: Array, friction_speed: Vector | None) -> Array:
+    """σ (N, 2) = tanh(q̇_d / v) of [φm, x] (an exact sign when `friction_speed` is None)."""
+    moving = dq_d[:, [0, 2]]
+    if friction_speed is None:
+        return np.asarray(np.sign(moving), dtype=np.float64)
+    return np.asarray(np.tanh(moving / friction_speed), dtype=np.float64)
+
+
+def paper_regressors(q_d: Array, dq_d: Array, ddq_d: Array, friction_speed: Vector | None) -> Array:
+    """(N, M, 2) the voltage regressors of eq. 13's eleven model parameters (the payload's
+    and the table friction's columns left 0), from the desired path q_d, dq_d, ddq_d
+    (N, 3) of [φm, φ, x]."""
+    phi = np.zeros((q_d.shape[0], MODEL_COUNT, 2))
+    sigma = direction_of_motion(dq_d, friction_speed)
+    columns = {
+        "a_r": (0, ddq_d[:, 0]), "b1_r": (0, dq_d[:, 0]), "b2_r": (0, dq_d[:, 1]),
+        "c1_r": (0, q_d[:, 0]), "c2_r": (0, q_d[:, 1]), "f_r": (0, sigma[:, 0]),
+        "a_t": (1, ddq_d[:, 2]), "b1_t": (1, dq_d[:, 2]), "b2_t": (1, dq_d[:, 1] ** 2),
+        "c_t": (1, q_d[:, 2]), "f_t": (1, sigma[:, 1]),
+    }  # fmt: skip
+    for name, (actuator, values) in columns.items():
+        phi[:, PARAMETER_NAMES.index(name), actuator] = values
+    return phi
+
+
+def path_regressors(
+    q_d: Array, dq_d: Array, ddq_d: Array, t: Array, theta: Vector, constants: PathConstants
+) -> PathRegressors:
+    """The regressors of every model parameter along the desired path q_d, dq_d, ddq_d
+    (N, 3) of [φm, φ, x] at times t (N,), for both structures (each adapts its own);
+    θ (P,) the parameters the path's table was computed with.
+
+    The payload's: the table torque per kg τ = (x_d + l)² φ̈_d + 2 (x_d + l) ẋ_d φ̇_d (its
+    inertia and Coriolis torque, rigid motion) winds the gear train up by the motor-side
+    ψ = τ / |K_φφm|, which the desired motor path must add; it costs the rotation motor
+    the windup's spring force (R/Kt) τ / i^R plus what moving the motor by ψ costs (its
+    inertia and back-EMF/viscous terms, a_r ψ̈ + b1_r ψ̇: without the back-EMF of the
+    windup rate the regressor misses a quarter of the payload's voltage), and the arm
+    motor (R/Kt) / i^T · (ẍ_d − (x_d + l) φ̇_d²).
+    """
+    phi = paper_regressors(q_d, dq_d, ddq_d, constants.friction_speed)
+    radius = q_d[:, 2] + constants.tip_offset
+    table_torque = radius**2 * ddq_d[:, 1] + 2.0 * radius * dq_d[:, 2] * dq_d[:, 1]
+    motor_path = np.zeros((q_d.shape[0], MODEL_COUNT))
+    motor_path[:, PAYLOAD] = constants.motor_windup * table_torque
+    rate, acceleration = _derivatives(motor_path, t)
+    k_r, k_t = constants.volts_per_torque
+    a_r, b1_r = theta[PARAMETER_NAMES.index("a_r")], theta[PARAMETER_NAMES.index("b1_r")]
+    phi[:, PAYLOAD, 0] = (
+        k_r * table_torque / constants.gear_ratio
+        + a_r * acceleration[:, PAYLOAD]
+        + b1_r * rate[:, PAYLOAD]
+    )
+    carriage_force = ddq_d[:, 2] - radius * dq_d[:, 1] ** 2
+    phi[:, PAYLOAD, 1] = k_t * carriage_force / constants.spindle_ratio
+    return PathRegressors(phi, zero_order_hold_average(phi), motor_path, rate, acceleration)
+
+
+def _derivatives(y: Array, t: Array) -> tuple[Array, Array]:
+    if y.shape[0] < 3:
+        return np.zeros_like(y), np.zeros_like(y)
+    dy = np.asarray(np.gradient(y, t, axis=0, edge_order=2), dtype=np.float64)
+    ddy = np.asarray(np.gradient(dy, t, axis=0, edge_order=2), dtype=np.float64)
+    return dy, ddy
+
+
+def paper_effort(
+    theta: Vector, q_d: Vector, dq_d: Vector, ddq_d: Vector, e: Vector, de: Vector
+) -> Vector:
+    """u (2,) of the paper's law at one instant, A q̈_d + B q̇_d + C q_d + F sign(q̇_d) +
+    Kp e + Kd ė, with θ (P,) (the payload unused): the position loops of a moving setpoint
+    (`rtcli teach`); each argument a 3-vector of [φm, φ, x]."""
+    phi = paper_regressors(q_d[None, :], dq_d[None, :], ddq_d[None, :], None)[0]
+    u = phi.T @ theta[MODEL_PARAMETERS]
+    return np.asarray(u + feedback_effort(theta[FEEDBACK_GAINS], e, de), dtype=np.float64)
+
+
+def feedback_effort(gains: Vector, e: Vector, de: Vector) -> Vector:
+    """u_PD (2,) = Kp e + Kd ė with eq. 15's structure; gains (6,) in `FEEDBACK_GAINS` order."""
+    signals = np.concatenate([e, de])
+    u = np.zeros(2)
+    np.add.at(u, GAIN_ACTUATOR, gains * signals[GAIN_SIGNAL])
+    return u
+
+
+# --------------------------------------------------------------------------- the law
 
 
 def reference_matrix(reference: ReferenceModel) -> Matrix:
@@ -137,59 +277,240 @@ def lyapunov_p(reference: ReferenceModel, q: Matrix) -> Matrix:
 
 @dataclass(frozen=True)
 class AdaptationLaw:
-    """The adaptation law, ready to run: P's lower blocks, the actuator map and the gains.
+    """The adaptation law, ready to run.
 
-    p2, p3: (3, 3); actuator_map S (2, 3) with R_u = S R; gains (17,) already × scale;
-    proportional_ratio ρ (s); leakage σ (1/s); update_every N (samples); friction_speed
-    (2,) the speeds of [φm, x] over which F's direction of motion is smoothed.
+    p2, p3: (3, 3) blocks of P; actuator_map S (2, 3) with R_u = S R; windup_weight κ (V/rad):
+    the rotation-motor voltage that one rad of windup missing from the desired motor path
+    is worth to R (`learning_regressors`); gain Γ (P, P), the
+    matrix adaptation gain (eq. 24's δ, β, γ, λ, α, α1 are matrices), already × scale:
+    full over the model parameters, diagonal over the feedback gains, 0 in the rows and
+    columns of a parameter the structure does not adapt; reference (P,) the sizes φ̄
+    the normalisation divides the regressors by (model parameters: V per unit, inf where
+    not adapted; gains: the error levels, rad, m, rad/s, m/s) and `normalized` whether it
+    does; lower, upper (P,)
+    the projection bounds (±inf: none) and `projected` whether θ is held inside them (when
+    not, leaving them stops the run as runaway adaptation); dead_zone (3,) |e| below which
+    an axis teaches nothing (rad, rad, m); leakage σ (1/s) of the model parameters and
+    gain_leakage of the feedback gains; proportional_ratio ρ (s);
+    update_every N (samples).
     """
 
     p2: Matrix
     p3: Matrix
     actuator_map: Matrix
-    gains: Vector
-    proportional_ratio: float
+    windup_weight: float
+    gain: Matrix
+    reference: Vector
+    normalized: bool
+    lower: Vector
+    upper: Vector
+    projected: bool
+    dead_zone: Vector
     leakage: float
+    gain_leakage: float
+    proportional_ratio: float
     update_every: int
-    friction_speed: Vector
+
+    def frozen(self, mask: NDArray[np.bool_]) -> AdaptationLaw:
+        """The same law with the parameters of `mask` (P,) no longer adapted."""
+        keep = (~mask).astype(np.float64)
+        return replace(
+            self,
+            gain=self.gain * keep[:, None] * keep[None, :],
+            reference=np.where(mask, np.inf, self.reference),
+        )
+
+    @property
+    def adapted(self) -> NDArray[np.bool_]:
+        """(P,) the parameters this law adapts."""
+        return np.asarray(np.any(self.gain != 0.0, axis=1))
 
     def error_signal(self, e: Vector, de: Vector) -> Vector:
-        """R (3,) = P2 e + P3 ė."""
-        return np.asarray(self.p2 @ e + self.p3 @ de, dtype=np.float64)
+        """R_u (2,) = S (P2 e_dz + P3 ė), e_dz the error outside the dead zone."""
+        beyond = np.abs(e) - self.dead_zone
+        e_dz = np.where(beyond > 0.0, np.sign(e) * beyond, 0.0)
+        return np.asarray(self.actuator_map @ (self.p2 @ e_dz + self.p3 @ de), dtype=np.float64)
 
-    def integrand(self, e: Vector, de: Vector, signals: Vector) -> Vector:
-        """w (17,): R_u of each parameter's actuator times that parameter's regressor."""
-        r_u = self.actuator_map @ self.error_signal(e, de)
-        return np.asarray(r_u[ACTUATOR] * signals[SIGNAL], dtype=np.float64)
+    def integrand(
+        self, r_u: Vector, voltage: Array, motor_path: Vector, e: Vector, de: Vector
+    ) -> Vector:
+        """Γ w / n (P,) at one sample: voltage (M, 2) and motor_path (M,) the regressors at
+        t_k. The model parameters share one normaliser, n = 1 + Σ_p (‖g_p‖ / ḡ_p)²; each
+        feedback gain has its own, n_g = 1 + (ε_g / ε̄_g)² (a large error makes no gain
+        faster than its design rate, and does not slow the model's learning)."""
+        learning = voltage.copy()
+        learning[:, 0] += self.windup_weight * motor_path
+        w = np.empty(PARAMETER_COUNT)
+        w[MODEL_PARAMETERS] = learning @ r_u
+        signals = np.concatenate([e, de])
+        w[FEEDBACK_GAINS] = r_u[GAIN_ACTUATOR] * signals[GAIN_SIGNAL]
+        norm = np.ones(PARAMETER_COUNT)
+        if self.normalized:
+            sizes = np.linalg.norm(learning, axis=1) / self.reference[MODEL_PARAMETERS]
+            norm[MODEL_PARAMETERS] += float(np.sum(sizes**2))
+            norm[FEEDBACK_GAINS] += (signals / self.reference[FEEDBACK_GAINS]) ** 2
+        return np.asarray(self.gain @ (w / norm), dtype=np.float64)
+
+    def project(self, theta: Vector) -> Vector:
+        """θ held inside [lower, upper] when the law projects; the feedback gains are kept
+        non-negative in any case (the paper's clamp, §4.2)."""
+        if self.projected:
+            return np.asarray(np.clip(theta, self.lower, self.upper), dtype=np.float64)
+        out = theta.copy()
+        out[FEEDBACK_GAINS] = np.maximum(out[FEEDBACK_GAINS], 0.0)
+        return out
+
+
+@dataclass(frozen=True)
+class StaticSensitivity:
+    """How R_u answers, in slow motion, to what a parameter error leaves out: voltage (2,)
+    R_u per volt the model lacks on [rotation motor, arm motor], and motor_path: R_u of the
+    rotation motor per rad of windup the desired motor path lacks.
+
+    A voltage the model lacks is balanced by the PD: on the arm kp_x e_x = Δu; on the
+    rotation motor kp_φm e_φm + kp_φ e_φ = Δu with e_φm = i^R e_φ (the train rigid at low
+    frequency). A windup ψ the desired motor path lacks needs no voltage: the table lags
+    by Δφ where the PD settles, kp_φm (i^R Δφ − ψ) + kp_φ Δφ = 0. Then R_u = S P2 e (ė ≈ 0).
+    """
+
+    voltage: Vector
+    motor_path: float
+
+
+def static_sensitivity(
+    p2: Matrix, actuator_map: Matrix, gains: Vector, gear_ratio: float
+) -> StaticSensitivity:
+    """The quasi-static R_u per volt and per rad of motor path, for PD gains (6,)."""
+    kp_m, kp_t, kp_x = gains[:3]
+    stiffness = gear_ratio * kp_m + kp_t
+    e_rot = np.array([gear_ratio, 1.0, 0.0]) / stiffness
+    e_arm = np.array([0.0, 0.0, 1.0]) / kp_x
+    e_path = np.array([-kp_t, kp_m, 0.0]) / stiffness
+    rot = actuator_map[0] @ p2
+    return StaticSensitivity(
+        voltage=np.array([rot @ e_rot, (actuator_map[1] @ p2) @ e_arm]),
+        motor_path=float(rot @ e_path),
+    )
+
+
+def learning_regressors(regressors: PathRegressors, windup_weight: float) -> Array:
+    """g (N, M, 2): the regressors the law multiplies R with, the voltage regressors with
+    the windup each parameter moves the motor path by, as the voltage it is worth:
+    g_p = φ_p + κ ψ_p on the rotation motor (κ = `windup_weight`; only the payload has a
+    windup). A windup the motor path lacks shows in R as much as a voltage the model
+    lacks does (at 50 kg and w = 0.5, more); with it, R's static answer to any parameter
+    error is s ⊙ g, the paper's gradient law points the right way for every parameter,
+    and the matrix gain is the inverse of ⟨g hᵀ⟩ = ⟨g (s ⊙ g)ᵀ⟩."""
+    g = regressors.voltage.copy()
+    g[:, :, 0] += windup_weight * regressors.motor_path
+    return g
+
+
+RIDGE = 1.0
+"""Relative regularisation of the excitation matrix ⟨φ hᵀ⟩ before it is inverted: a
+direction of the parameters that the path excites less than this share of its own
+diagonal is learnt correspondingly slower, not amplified without bound."""
 
 
 def adaptation_law(
     adaptation: Adaptation,
+    regressors: PathRegressors,
+    reference_gains: Vector,
+    initial_gains: Vector,
     gear_ratio: float,
-    friction_speed: Vector,
+    max_load: float,
+    resolution: Vector,
+    *,
+    structure: str | None = None,
     scale: float | None = None,
     update_every: int | None = None,
 ) -> AdaptationLaw:
-    """The law of a profile's settings; `scale` and `update_every` override the profile's."""
+    """The law of a profile's settings on one path; the keyword arguments override them.
+
+    reference_gains (6,): the feedback gains the rule scales with (the profile's PD);
+    initial_gains (6,): those the run starts from; the gains' projection bound is
+    `gain_limit` × the larger of the two. resolution (3,): the encoders' (rad, rad, m), the
+    dead zone when it is on.
+
+    The rule (nothing tuned on a path; the path only enters through its regressors):
+
+    * the model parameters: a parameter error Δθ changes R_u by Σ_q h_q Δθ_q in slow motion,
+      h = s ⊙ g (`static_sensitivity`, `learning_regressors`); the law θ̇ = Γ Gᵀ R_u / n then
+      moves Δθ by −Γ ⟨g hᵀ⟩ Δθ / n̄ on average over the path (n̄ the mean normaliser). The
+      matrix gain Γ = (n̄ / τ) ⟨g hᵀ⟩⁻¹ (`RIDGE`-regularised) makes every direction of the
+      parameter error decay with the time constant τ = `time_constant`, however correlated
+      the regressors (the payload's and the inertias' are). The normalisation's reference
+      sizes are the regressors' RMS over the path.
+    * a feedback gain g on the error signal ε (e or ė of its axis): w_g ≈ s'_g ε²; the
+      diagonal Γ_g = k_g / (τ_g s'_g ε̄²) lets it grow at most by its reference value k_g per
+      `gain_time_constant` τ_g, at the error ε̄ (`error_reference`, × the reference model's
+      frequency for rates); larger errors do not make it faster (the normaliser).
+    """
+    name = adaptation.structure if structure is None else structure
+    adapted = adapted_mask(name)
     P = lyapunov_p(adaptation.reference, np.array(adaptation.lyapunov_q, dtype=float))
-    s = adaptation.scale if scale is None else scale
-    n = adaptation.update_every if update_every is None else update_every
+    p2, p3 = P[3:, :3], P[3:, 3:]
     w = adaptation.turntable_weight
     actuator_map = np.array([[1.0 - w, w * gear_ratio, 0.0], [0.0, 0.0, 1.0]])
+    sensitivity = static_sensitivity(p2, actuator_map, reference_gains, gear_ratio)
+    windup_weight = sensitivity.motor_path / float(sensitivity.voltage[0])
+    learning = learning_regressors(regressors, windup_weight)
+
+    sizes = np.linalg.norm(learning, axis=2)  # (N, M)
+    rms = np.sqrt(np.mean(sizes**2, axis=0))
+    adapted[MODEL_PARAMETERS] &= rms > 0.0
+    model = np.flatnonzero(adapted[MODEL_PARAMETERS])
+    axes = (adaptation.reference.rotation_motor, adaptation.reference.turntable,
+            adaptation.reference.arm)  # fmt: skip
+    er = adaptation.error_reference
+    e_ref = np.array([er.rotation_motor, er.turntable, er.arm])
+    rate_ref = e_ref * np.array([a.frequency for a in axes])
+    reference = np.concatenate([np.where(adapted[MODEL_PARAMETERS], rms, np.inf), e_ref, rate_ref])
+    mean_norm = 1.0 + model.size if adaptation.normalization else 1.0
+
+    gain = np.zeros((PARAMETER_COUNT, PARAMETER_COUNT))
+    if model.size:
+        h = learning * sensitivity.voltage
+        excitation = np.einsum("kpa,kqa->pq", learning, h) / h.shape[0]
+        sub = excitation[np.ix_(model, model)]
+        sub = sub + RIDGE * np.diag(np.abs(np.diag(sub)))
+        gain[np.ix_(model, model)] = mean_norm / adaptation.time_constant * np.linalg.inv(sub)
+
+    # s'_g: R_u per unit signal² of each gain (e_φm ≈ i^R e_φ on the rotation motor)
+    motor_side = np.array([1.0, 1.0 / gear_ratio, 0.0])
+    rot_e = actuator_map[0] @ (p2 @ motor_side)
+    rot_de = actuator_map[0] @ (p3 @ motor_side)
+    per_signal = np.array([
+        rot_e, rot_e * gear_ratio, p2[2, 2], rot_de, rot_de * gear_ratio, p3[2, 2],
+    ])  # fmt: skip
+    signal_ref = np.concatenate([e_ref, rate_ref])
+    diagonal = reference_gains / (adaptation.gain_time_constant * per_signal * signal_ref**2)
+    gains_index = np.arange(MODEL_COUNT, PARAMETER_COUNT)
+    gain[gains_index, gains_index] = np.where(adapted[FEEDBACK_GAINS], diagonal, 0.0)
+    gain *= adaptation.scale if scale is None else scale
+
+    lower = np.full(PARAMETER_COUNT, -np.inf)
+    upper = np.full(PARAMETER_COUNT, np.inf)
+    for i, p in enumerate(PARAMETER_NAMES[:MODEL_COUNT]):
+        if p in NON_NEGATIVE:
+            lower[i] = 0.0
+    upper[PAYLOAD] = PAYLOAD_LIMIT * max_load
+    lower[FEEDBACK_GAINS] = 0.0
+    upper[FEEDBACK_GAINS] = adaptation.gain_limit * np.maximum(reference_gains, initial_gains)
     return AdaptationLaw(
-        p2=P[3:, :3],
-        p3=P[3:, 3:],
+        p2=p2,
+        p3=p3,
         actuator_map=actuator_map,
-        gains=adaptation.gains.as_array() * s,
-        proportional_ratio=adaptation.proportional_ratio,
+        windup_weight=windup_weight,
+        gain=gain,
+        reference=reference,
+        normalized=adaptation.normalization,
+        lower=lower,
+        upper=upper,
+        projected=adaptation.projection,
+        dead_zone=np.asarray(resolution, dtype=np.float64) if adaptation.dead_zone else np.zeros(3),
         leakage=adaptation.leakage,
-        update_every=n,
-        friction_speed=friction_speed,
+        gain_leakage=adaptation.gain_leakage,
+        proportional_ratio=adaptation.proportional_ratio,
+        update_every=adaptation.update_every if update_every is None else update_every,
     )
-
-
-def clamp_feedback_gains(theta: Vector) -> Vector:
-    """θ with negative feedback gains set to zero (paper §4.2)."""
-    out = theta.copy()
-    out[FEEDBACK_GAINS] = np.maximum(out[FEEDBACK_GAINS], 0.0)
-    return out

@@ -40,3 +40,12 @@ class Trajectory:
     def samples(self) -> int:
         """Number of samples N."""
         return int(self.t.shape[0])
+
+
+def zero_order_hold_average(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The value to hold over [t_k, t_k+1) of samples u (N, ...) of a continuous signal:
+    the mean across the sample (trapezoid rule), not u(t_k), which would lag the signal by
+    half a sample (the last sample is held as it is)."""
+    held = u.copy()
+    held[:-1] = 0.5 * (u[:-1] + u[1:])
+    return held
