@@ -107,18 +107,24 @@ controller:
       rotation_motor: {damping: 1.0, frequency: 30.0}   # -, rad/s
       turntable: {damping: 1.0, frequency: 30.0}
       arm: {damping: 1.0, frequency: 40.0}
-    lyapunov_q:                # Q of P D + D^T P = -Q (symmetric positive definite). The
-                               # velocity weights are 1/w_i^2 of the position weights, so that
-                               # R = P2 e + P3 e' = p2 (e + e'/(xi w)): a position error seen
-                               # through the reference model's time constant
+    lyapunov_q:                # Q of P D + D^T P = -Q (symmetric positive definite): the
+                               # rates weigh 0.01/w_i^2 of the positions. R then is mostly
+                               # the position error: the motor's tacho rate carries the gear
+                               # train's 18 Hz ringing and the zero-order hold's lag of a
+                               # motor whose back-EMF time constant is about one sample
+                               # (0.9 ms x its acceleration); weighted 1/w_i^2, it drove a_r
+                               # 16 % off on an exact model (rtcli/core/seraji.py)
       - [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
       - [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
       - [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
-      - [0.0, 0.0, 0.0, 0.0011111111111111111, 0.0, 0.0]
-      - [0.0, 0.0, 0.0, 0.0, 0.0011111111111111111, 0.0]
-      - [0.0, 0.0, 0.0, 0.0, 0.0, 0.000625]
+      - [0.0, 0.0, 0.0, 1.1111111111111112e-05, 0.0, 0.0]
+      - [0.0, 0.0, 0.0, 0.0, 1.1111111111111112e-05, 0.0]
+      - [0.0, 0.0, 0.0, 0.0, 0.0, 6.25e-06]
     structure: payload         # or paper (eqs. 13/15/24 as written); see rtcli/core/seraji.py
-    time_constant: 1.0         # s: a model parameter's error decays with it, on any path
+    time_constant:             # s: a model parameter's error decays with it, on any path
+      rotation: 1.0            # a_r, b1_r, f_r, ... and the payload, which both motors see
+      arm: 0.25                # a_t, b1_t, f_t, ...: the arm is stiff to 110 Hz; the gear
+                               # train's 18 Hz mode bounds the rotation (unstable at 0.1 s)
     gain_time_constant: 20.0   # s: a feedback gain at most doubles in it (at error_reference)
     error_reference:           # errors at which the feedback gains adapt at full rate
       rotation_motor: 0.02     # rad (the turntable's, x i^R)

@@ -78,19 +78,14 @@ def schedule_for(
 
     p = profile or default_profile()
     ff = computed_torque(p, trajectory, model_load, model_error)
-    return Schedule(ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(p, ff))
+    return Schedule(
+        ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(p, ff), model_error
+    )
 
 
 def with_adaptation(profile: Profile, **changes: object) -> Profile:
-    """The profile with some adaptation settings or gains (names of AdaptationGains) changed."""
-    adaptation = profile.controller.adaptation
-    gain_names = {f.name for f in dataclasses.fields(adaptation.gains)}
-    gains = dataclasses.replace(
-        adaptation.gains, **{k: v for k, v in changes.items() if k in gain_names}
-    )
-    adaptation = dataclasses.replace(
-        adaptation, gains=gains, **{k: v for k, v in changes.items() if k not in gain_names}
-    )
+    """The profile with some adaptation settings (fields of `Adaptation`) changed."""
+    adaptation = dataclasses.replace(profile.controller.adaptation, **changes)  # type: ignore[arg-type]
     return dataclasses.replace(
         profile, controller=dataclasses.replace(profile.controller, adaptation=adaptation)
     )

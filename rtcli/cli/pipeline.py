@@ -172,10 +172,27 @@ def resolve_replay_input(
     )
 
 
-def schedule_of(stored: StoredControl) -> Schedule:
+def model_error_of(source: Source) -> float:
+    """The relative error of the control model the source's table was computed with."""
+    text = source.carried.get("feedforward", {}).get("model_error", "")
+    try:
+        return float(text) if text else 0.0
+    except ValueError:
+        raise InvalidInputError(
+            f"metadata 'feedforward.model_error' = {text!r} is not a number"
+        ) from None
+
+
+def schedule_of(stored: StoredControl, model_error: float = 0.0) -> Schedule:
     """The controller's replay table."""
     return Schedule(
-        stored.t, stored.q_d, stored.dq_d, stored.ddq_d, stored.u_stored, stored.parameters
+        stored.t,
+        stored.q_d,
+        stored.dq_d,
+        stored.ddq_d,
+        stored.u_stored,
+        stored.parameters,
+        model_error,
     )
 
 
@@ -214,13 +231,14 @@ def write_run_file(
     """A run file: everything a voltages file holds (with the updated table and the
     parameter history) and the run's signals."""
     limit = Motors.of(source.profile.profile).voltage_limit
+    following = result.next_schedule
     stored = StoredControl(
-        source.stored.t,
-        source.stored.q_d,
-        source.stored.dq_d,
-        source.stored.ddq_d,
-        result.stored_voltage,
-        result.final_parameters,
+        following.t,
+        following.q_d,
+        following.dq_d,
+        following.ddq_d,
+        following.u_stored,
+        following.parameters,
     )
     with McapOutput(output, force=force) as out:
         records = {k: v for k, v in source.carried.items() if k == "feedforward"}

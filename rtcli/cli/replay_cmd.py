@@ -6,6 +6,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 import typer
 
 from rtcli.cli.common import (
@@ -32,6 +33,18 @@ class PlantName(StrEnum):
     extended = "extended"
 
 
+class StructureName(StrEnum):
+    """The adaptation structure (rtcli.core.seraji)."""
+
+    payload = "payload"
+    paper = "paper"
+
+
+WORSENING = 3.0
+"""An adaptive run whose last wave's RMS error is this many times its first wave's is
+reported with a warning: its adaptation made things worse."""
+
+
 def replay(
     ctx: typer.Context,
     source: Path | None = typer.Argument(
@@ -49,6 +62,15 @@ def replay(
         PlantName.simulation, "--plant", help="5-DOF simulation model or 11-DOF extended model."
     ),
     no_feedforward: bool = typer.Option(False, "--no-feedforward", help="PD control only."),
+    structure: StructureName | None = typer.Option(
+        None, "--structure", help="Adaptation structure (profile's: payload)."
+    ),
+    generations: int = typer.Option(
+        1,
+        "--generations",
+        help="Successive replays, each starting from the last one's voltages and "
+        "parameters; writes OUT-1 … OUT-N.",
+    ),
     update_every: int | None = typer.Option(
         None, "--update-every", min=1, help="Samples between parameter updates (profile's: 1)."
     ),
@@ -71,12 +93,18 @@ def replay(
     Examples: rtcli replay -o run.mcap;  rtcli replay voltages.mcap -o run.mcap --adaptive --load 50
     """
     with user_errors():
-        from rtcli.cli.pipeline import resolve_replay_input, schedule_of, write_run_file
+        from rtcli.cli.pipeline import (
+            Source,
+            model_error_of,
+            resolve_replay_input,
+            schedule_of,
+            write_run_file,
+        )
+        from rtcli.core.errors import InvalidInputError
         from rtcli.core.replay import ReplaySettings, check_settings
         from rtcli.core.replay import replay as run_replay
-        from rtcli.core.statistics import rms
         from rtcli.io.atomic import check_target
-        from rtcli.io.robot_files import Provenance
+        from rtcli.io.robot_files import Provenance, StoredControl
 
         src = resolve_replay_input(source, profile, model_error, model_load)
         settings = ReplaySettings(
@@ -84,30 +112,95 @@ def replay(
             plant=plant.value,
             feedforward=not no_feedforward,
             adaptive=adaptive,
+            structure=None if structure is None else structure.value,
             update_every=update_every,
             adaptation_scale=adaptation_scale,
             seed=seed,
         )
         check_settings(src.profile.profile, settings)
-        check_target(output, force)  # before the simulation, not after it
-        with progress_bar("replay", quiet) as progress:
-            result = run_replay(src.profile.profile, schedule_of(src.stored), settings, progress)
-        generation = int(src.carried.get("lineage", {}).get("generation", "0")) + 1
-        record = run_record(settings, result, generation, src.profile.profile.controller)
-        provenance = Provenance("run", command_of(ctx), options_of(ctx), seed, src.profile)
-        write_run_file(output, force, src, result, provenance, record)
-        if result.divergence is not None:
-            d = result.divergence
-            raise DivergedError(
-                f"the run diverged at t = {d.time:.3f} s on the {d.axis}: {d.reason}; "
-                f"the {result.samples} samples before are kept in {output} (marked diverged)",
-                hint="lower the PD gains or the adaptation gains, or check the model error",
+        if generations < 1:
+            raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
+        outputs = generation_outputs(output, generations)
+        for out in outputs:
+            check_target(out, force)  # before the simulation, not after it
+        schedule = schedule_of(src.stored, model_error_of(src))
+        first = int(src.carried.get("lineage", {}).get("generation", "0")) + 1
+        controller = src.profile.profile.controller
+        for k, out in enumerate(outputs):
+            with progress_bar("replay" if generations == 1 else f"replay {k + 1}", quiet) as bar:
+                result = run_replay(src.profile.profile, schedule, settings, bar)
+            record = run_record(settings, result, first + k, controller)
+            provenance = Provenance("run", command_of(ctx), options_of(ctx), seed, src.profile)
+            write_run_file(out, force, src, result, provenance, record)
+            if result.divergence is not None:
+                d = result.divergence
+                raise DivergedError(
+                    f"the run diverged at t = {d.time:.3f} s on the {d.axis}: {d.reason}; "
+                    f"the {result.samples} samples before are kept in {out} (marked diverged)",
+                    hint="lower the PD gains or the adaptation gains, or check the model error",
+                )
+            typer.echo(summary_line(out, result))
+            warning = worsening(result, src.trajectory.waves) if adaptive else None
+            if warning:
+                typer.echo(f"Warning: {out}: {warning}", err=True)
+            following = result.next_schedule
+            stored = StoredControl(
+                following.t,
+                following.q_d,
+                following.dq_d,
+                following.ddq_d,
+                following.u_stored,
+                following.parameters,
             )
-        e = rms(result.e)
-        typer.echo(
-            f"{output}: {result.samples} samples, RMS error turntable {e[1]:.3g} rad, "
-            f"arm {e[2]:.3g} m, rotation motor {e[0]:.3g} rad"
-        )
+            src = Source(src.trajectory, stored, src.profile, src.carried, src.spec_text)
+            schedule = following
+
+
+def generation_outputs(output: Path, generations: int) -> list[Path]:
+    """OUT for one replay; OUT-1 … OUT-N (before the suffix) for N successive ones."""
+    if generations == 1:
+        return [output]
+    return [
+        output.with_name(f"{output.stem}-{k}{output.suffix}") for k in range(1, generations + 1)
+    ]
+
+
+def summary_line(output: Path, result: RunResult) -> str:
+    """'run.mcap: 3401 samples, RMS error turntable … rad, arm … m, rotation motor … rad'."""
+    from rtcli.core.seraji import PAYLOAD
+    from rtcli.core.statistics import rms
+
+    e = rms(result.e)
+    line = (
+        f"{output}: {result.samples} samples, RMS error turntable {e[1]:.3g} rad, "
+        f"arm {e[2]:.3g} m, rotation motor {e[0]:.3g} rad"
+    )
+    if result.parameter_history.shape[0] > 1:
+        line += f", payload {result.final_parameters[PAYLOAD]:.1f} kg"
+    return line
+
+
+def worsening(result: RunResult, waves: np.ndarray) -> str | None:
+    """A warning when the last wave's RMS error is `WORSENING` × the first's, else None."""
+    import numpy as np
+
+    from rtcli.core.statistics import span_rms
+
+    if waves.shape[0] < 2:
+        return None
+    per_wave = span_rms(result.t, result.e, waves)
+    worse = []
+    for axis, column, unit in (("turntable", 1, "rad"), ("arm", 2, "m")):
+        first, last = per_wave[0, column], per_wave[-1, column]
+        if np.isfinite(first) and np.isfinite(last) and last > WORSENING * first:
+            worse.append(f"{axis} {first:.3g} → {last:.3g} {unit}")
+    if not worse:
+        return None
+    return (
+        "the adaptive run ends worse than it began (RMS of the first and the last wave: "
+        + ", ".join(worse)
+        + "); its adaptation gains may be too high for this path"
+    )
 
 
 def run_record(
@@ -121,6 +214,7 @@ def run_record(
         "plant": settings.plant,
         "feedforward": str(settings.feedforward).lower(),
         "adaptive": str(settings.adaptive).lower(),
+        "structure": settings.structure or adaptation.structure,
         "update_every": str(settings.update_every or adaptation.update_every),
         "adaptation_scale": repr(settings.adaptation_scale or adaptation.scale),
         "seed": str(settings.seed),

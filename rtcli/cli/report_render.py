@@ -138,19 +138,22 @@ def path_table(
 
 
 def parameter_table(s: FileSummary) -> Table | None:
-    """Initial and final control parameters of an adaptive run, and their change."""
+    """Initial and final control parameters of an adaptive run, their units and change."""
     if s.parameters is None or not s.adaptive:
         return None
-    from rtcli.core.seraji import PARAMETER_NAMES
+    from rtcli.core.seraji import PARAMETER_NAMES, PARAMETER_UNITS
 
     p = s.parameters
-    table = Table(title=f"Adapted control parameters ({p.updates} updates, V per unit)")
-    for column in ("parameter", "initial", "final", "change", "change (%)"):
-        table.add_column(column, justify="left" if column == "parameter" else "right")
+    structure = s.settings.get("structure")
+    how = f"structure {structure}, " if isinstance(structure, str) else ""
+    table = Table(title=f"Adapted control parameters ({how}{p.updates} updates)")
+    for column in ("parameter", "unit", "initial", "final", "change", "change (%)"):
+        table.add_column(column, justify="left" if column in ("parameter", "unit") else "right")
     for i, name in enumerate(PARAMETER_NAMES):
         relative = p.relative[i]
         table.add_row(
             name,
+            PARAMETER_UNITS[name],
             fmt(p.initial[i], 4),
             fmt(p.final[i], 4),
             fmt(p.change[i]),

@@ -15,6 +15,7 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from rtcli.core.seraji import PARAMETER_NAMES
 from rtcli.io.cdr import PRIMITIVES, Field, FixedLayout, LayoutBuilder, MsgDef
 
 _SEPARATOR = "=" * 80
@@ -160,31 +161,11 @@ MOTOR_VOLTAGE = flat_type(
 )
 """Motor voltages (V): model part, PD part, their sum, after amplifier saturation."""
 
-CONTROL_PARAMETERS = flat_type(
-    "rtcli_msgs/msg/ControlParameters",
-    _float64(
-        "a_r",
-        "a_t",
-        "b1_r",
-        "b2_r",
-        "b1_t",
-        "b2_t",
-        "c1_r",
-        "c2_r",
-        "c_t",
-        "f_r",
-        "f_t",
-        "kp_rotation_motor",
-        "kp_turntable",
-        "kp_arm",
-        "kd_rotation_motor",
-        "kd_turntable",
-        "kd_arm",
-    ),
-)
-"""The 17 adapted control parameters: model A, B, C, F (R rotation, T translation) and the
-feedback gains Kp, Kd. ROS 2 field names are lower case (rosidl rejects ``A_R``), so the
-paper's ``A_R`` is ``a_r`` and ``Kp_arm`` is ``kp_arm``."""
+CONTROL_PARAMETERS = flat_type("rtcli_msgs/msg/ControlParameters", _float64(*PARAMETER_NAMES))
+"""The control parameters (`rtcli.core.seraji.PARAMETER_NAMES`): the paper's 17 — model
+A, B, C, F (R rotation, T translation) and the feedback gains Kp, Kd — and the payload
+(kg). ROS 2 field names are lower case (rosidl rejects ``A_R``), so the paper's ``A_R``
+is ``a_r`` and ``Kp_arm`` is ``kp_arm``."""
 
 CONTROL_STATE = flat_type(
     "rtcli_msgs/msg/ControlState",

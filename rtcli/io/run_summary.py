@@ -191,7 +191,7 @@ def settings_of(data: FileData) -> dict[str, Setting]:
     """The settings a file was made with, typed; keys absent from its kind are omitted.
 
     profile, profile_digest; model_error, model_load (kg) of the feedforward; for a run:
-    load (kg), plant, feedforward, adaptive, update_every, adaptation_scale, seed,
+    load (kg), plant, feedforward, adaptive, structure, update_every, adaptation_scale, seed,
     generation, diverged, diverged_time (s), diverged_axis, diverged_reason.
     """
     out: dict[str, Setting] = {
@@ -207,6 +207,7 @@ def settings_of(data: FileData) -> dict[str, Setting]:
         out["plant"] = run.get("plant") or None
         out["feedforward"] = _flag(data, "run", "feedforward")
         out["adaptive"] = _flag(data, "run", "adaptive")
+        out["structure"] = run.get("structure") or None
         out["update_every"] = _number(data, "run", "update_every", int)
         out["adaptation_scale"] = _number(data, "run", "adaptation_scale", float)
         out["seed"] = _number(data, "run", "seed", int)
@@ -450,7 +451,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         }
     parameters = None
     if s.parameters is not None:
-        from rtcli.core.seraji import PARAMETER_NAMES
+        from rtcli.core.seraji import PARAMETER_NAMES, PARAMETER_UNITS
 
         p = s.parameters
         parameters = {
@@ -459,6 +460,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
             "largest_relative_change": number(p.largest_relative),
             "values": {
                 name: {
+                    "unit": PARAMETER_UNITS[name],
                     "initial": number(p.initial[i]),
                     "final": number(p.final[i]),
                     "change": number(p.change[i]),

@@ -12,6 +12,7 @@ import yaml
 from typer.testing import CliRunner
 
 from rtcli.cli.app import app
+from rtcli.core.seraji import FEEDBACK_GAINS
 from rtcli.core.skew_sine import sample
 from rtcli.io.mcap_file import read_mcap
 from rtcli.io.profile_yaml import load_profile, shipped_file
@@ -193,7 +194,7 @@ def test_feedforward_needs_a_trajectory(files: dict[str, Path], tmp_path: Path) 
 def test_voltages_hold_the_control_states_and_initial_parameters(files: dict[str, Path]) -> None:
     stored = read_stored_control(read_mcap(files["voltages"]))
     p = load_profile().profile
-    assert stored.parameters[11:].tolist() == [
+    assert stored.parameters[FEEDBACK_GAINS].tolist() == [
         p.controller.pd.kp_rotation_motor,
         p.controller.pd.kp_turntable,
         p.controller.pd.kp_arm,

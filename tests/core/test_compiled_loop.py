@@ -8,7 +8,13 @@ import pytest
 from rtcli.core import compiled_loop
 from rtcli.core.replay import ReplaySettings, replay
 from rtcli.core.statistics import rms
-from tests.physics import default_profile, schedule_for, shipped_path, with_feedback_gains
+from tests.physics import (
+    default_profile,
+    schedule_for,
+    shipped_path,
+    with_adaptation,
+    with_feedback_gains,
+)
 
 pytestmark = pytest.mark.skipif(not compiled_loop.available(), reason="numba is not installed")
 
@@ -21,6 +27,7 @@ pytestmark = pytest.mark.skipif(not compiled_loop.available(), reason="numba is 
         ReplaySettings(plant="extended", adaptive=True, update_every=20),
         ReplaySettings(adaptive=True, feedforward=False),
         ReplaySettings(load=20.0, adaptive=True, ideal_sensors=True),
+        ReplaySettings(load=50.0, adaptive=True, structure="paper", update_every=7),
     ],
 )
 def test_compiled_and_python_loops_agree(settings: ReplaySettings) -> None:
@@ -37,6 +44,9 @@ def test_compiled_and_python_loops_agree(settings: ReplaySettings) -> None:
     )
     np.testing.assert_array_equal(fast.update_times, slow.update_times)
     np.testing.assert_allclose(fast.stored_voltage, slow.stored_voltage, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        fast.next_schedule.q_d, slow.next_schedule.q_d, rtol=1e-12, atol=1e-12
+    )
     assert np.array_equal(fast.saturated, slow.saturated)
 
 
@@ -49,3 +59,15 @@ def test_both_loops_stop_alike_when_a_run_diverges() -> None:
     slow = replay(profile, schedule, ReplaySettings(compiled=False))
     assert fast.divergence == slow.divergence
     assert fast.samples == slow.samples
+
+
+def test_both_loops_stop_alike_on_runaway_adaptation() -> None:
+    schedule = schedule_for(shipped_path("four-waves.yaml"))
+    for projection in (True, False):
+        profile = with_adaptation(default_profile(), projection=projection)
+        settings = ReplaySettings(load=50.0, adaptive=True, adaptation_scale=200.0)
+        fast = replay(profile, schedule, settings)
+        slow = replay(profile, schedule, ReplaySettings(**{**settings.__dict__, "compiled": False}))
+        assert fast.divergence is not None
+        assert fast.divergence == slow.divergence
+        assert fast.samples == slow.samples
