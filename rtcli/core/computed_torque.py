@@ -36,12 +36,13 @@ from rtcli.core.robot_model import (
     ARM,
     ROTATION_MOTOR,
     TURNTABLE,
+    MatrixTable,
     MechanicalModel,
     ModelMatrices,
     extended_model,
     generalized_forces,
-    interpolated,
     slip,
+    tabulate,
 )
 from rtcli.core.seraji import PARAMETER_NAMES
 from rtcli.core.trajectory import Trajectory, zero_order_hold_average
@@ -104,32 +105,27 @@ def _derivative(y: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.fl
 
 
 def motor_angle(
-    model: MechanicalModel, trajectory: Trajectory
+    model: MechanicalModel, table: MatrixTable, trajectory: Trajectory
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """φm_d, φ̇m_d, φ̈m_d (N,) that hold the flexible turntable on the desired path."""
+    """φm_d, φ̇m_d, φ̈m_d (N,) that hold the flexible turntable on the desired path, with the
+    model's matrices from `table` at all the path's positions at once."""
     im, it, ix = (model.index(c) for c in CONTROL_MASTERS)
     t = trajectory.t
     phi, dphi, ddphi = trajectory.q[:, 0], trajectory.dq[:, 0], trajectory.ddq[:, 0]
     dx = trajectory.dq[:, 1]
-    m0 = model.matrices(float(trajectory.q[0, 1]))
+    m0 = table.at(float(trajectory.q[0, 1]))
     c = -m0.stiffness[it, it] / m0.stiffness[it, im]
-    rhs = np.empty_like(t)
-    k_tm = np.empty_like(t)
-    d_tm = np.empty_like(t)
-    m_tm = np.empty_like(t)
-    directions, levels = model.friction_directions, model.friction_levels
-    for k in range(t.shape[0]):
-        m = model.matrices(float(trajectory.q[k, 1]))
-        dq_rigid = np.zeros(3)
-        dq_rigid[[im, it, ix]] = (c * dphi[k], dphi[k], dx[k])
-        coulomb = float((levels * slip(model, dq_rigid)) @ directions[:, it])
-        rhs[k] = (
-            -(m.mass[it, im] * c + m.mass[it, it]) * ddphi[k]
-            - (m.damping[it, im] * c + m.damping[it, it] + dx[k] * m.mass_dx[it, it]) * dphi[k]
-            - (m.stiffness[it, im] * c + m.stiffness[it, it]) * phi[k]
-            - coulomb
-        )
-        k_tm[k], d_tm[k], m_tm[k] = m.stiffness[it, im], m.damping[it, im], m.mass[it, im]
+    m = table.at(trajectory.q[:, 1])
+    dq_rigid = np.zeros((t.shape[0], 3))
+    dq_rigid[:, [im, it, ix]] = np.column_stack([c * dphi, dphi, dx])
+    coulomb = (model.friction_levels * slip(model, dq_rigid)) @ model.friction_directions[:, it]
+    rhs = (
+        -(m.mass[:, it, im] * c + m.mass[:, it, it]) * ddphi
+        - (m.damping[:, it, im] * c + m.damping[:, it, it] + dx * m.mass_dx[:, it, it]) * dphi
+        - (m.stiffness[:, it, im] * c + m.stiffness[:, it, it]) * phi
+        - coulomb
+    )
+    k_tm, d_tm, m_tm = m.stiffness[:, it, im], m.damping[:, it, im], m.mass[:, it, im]
     delta = rhs / k_tm
     for _ in range(WINDUP_ITERATIONS):
         d_delta = _derivative(delta, t)
@@ -176,16 +172,14 @@ def computed_torque(
     """The feedforward of a path on the profile's control model; refuses voltages beyond
     the amplifier limit (LimitViolation naming when, which motor and by how much)."""
     x_path = trajectory.q[:, 1]
-    model = interpolated(
-        control_model(profile, model_load, model_error),
-        float(x_path.min()),
-        float(x_path.max()),
-    )
+    model = control_model(profile, model_load, model_error)
+    table = tabulate(model, float(x_path.min()), float(x_path.max()))
+    model = dataclasses.replace(model, matrices=table.at)
     motors = Motors.of(profile)
     im, it, ix = (model.index(c) for c in CONTROL_MASTERS)
     t = trajectory.t
     n_samples = t.shape[0]
-    phi_m, dphi_m, ddphi_m = motor_angle(model, trajectory)
+    phi_m, dphi_m, ddphi_m = motor_angle(model, table, trajectory)
     q_d = np.zeros((n_samples, 3))
     dq_d = np.zeros((n_samples, 3))
     ddq_d = np.zeros((n_samples, 3))
@@ -199,13 +193,14 @@ def computed_torque(
         strict=True,
     ):
         q_d[:, col], dq_d[:, col], ddq_d[:, col] = pos, vel, acc
+    m = table.at(q_d[:, ix])
+    # M q̈ = f(q, q̇) + G τ  ⇒  G τ = M q̈ − f(q, q̇) with τ = 0 in f; G (3, 2) is constant,
+    # so the least-squares τ of every sample is one product with its pseudo-inverse.
+    needed = np.einsum("kij,kj->ki", m.mass, ddq_d) - generalized_forces(
+        model, m, q_d, dq_d, np.zeros((n_samples, 2))
+    )
     G: Matrix = model.input_matrix
-    torque = np.empty((n_samples, 2))
-    for k in range(n_samples):
-        m = model.matrices(float(q_d[k, ix]))
-        # M q̈ = f(q, q̇) + G τ  ⇒  G τ = M q̈ − f(q, q̇) with τ = 0 in f.
-        needed = m.mass @ ddq_d[k] - generalized_forces(model, m, q_d[k], dq_d[k], np.zeros(2))
-        torque[k] = np.linalg.lstsq(G, needed, rcond=None)[0]
+    torque = needed @ np.linalg.pinv(G).T
     emf_factor = 1.0 + model_error
     current = torque / motors.torque_constant
     speeds = dq_d @ G

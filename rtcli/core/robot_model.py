@@ -268,32 +268,65 @@ def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
     )
 
 
+@dataclass(frozen=True)
+class MatrixTable:
+    """M, D, K and their x-derivatives of a model tabulated at arm positions `x_grid` (G,),
+    each (G, n, n), interpolated linearly in between (clamped at the ends)."""
+
+    x_grid: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    mass_dx: NDArray[np.float64]
+    damping: NDArray[np.float64]
+    stiffness: NDArray[np.float64]
+    stiffness_dx: NDArray[np.float64]
+
+    def at(self, x: float | NDArray[np.float64]) -> ModelMatrices:
+        """The matrices at x: a scalar gives (n, n) arrays, positions (N,) give (N, n, n)."""
+        grid = self.x_grid
+        step = float(grid[1] - grid[0])
+        position = np.clip((np.asarray(x, dtype=np.float64) - grid[0]) / step, 0.0, grid.size - 1.0)
+        j = np.minimum(position.astype(np.int64), grid.size - 2)
+        w = (position - j)[..., None, None]
+        return ModelMatrices(
+            *(
+                (1.0 - w) * values[j] + w * values[j + 1]
+                for values in (
+                    self.mass,
+                    self.mass_dx,
+                    self.damping,
+                    self.stiffness,
+                    self.stiffness_dx,
+                )
+            )
+        )
+
+
+def tabulate(
+    model: MechanicalModel, x_min: float, x_max: float, spacing: float = 1e-3
+) -> MatrixTable:
+    """The model's matrices every `spacing` m over [x_min, x_max] (at least two points)."""
+    x_max = max(x_max, x_min + spacing)  # an arm at rest still needs a table of two points
+    count = math.ceil((x_max - x_min) / spacing) + 1
+    grid = np.linspace(x_min, x_max, count)
+    rows = [model.matrices(float(x)) for x in grid]
+    return MatrixTable(
+        grid, *(np.array([getattr(m, f.name) for m in rows]) for f in fields(ModelMatrices))
+    )
+
+
 def interpolated(
     model: MechanicalModel, x_min: float, x_max: float, spacing: float = 1e-3
 ) -> MechanicalModel:
     """The model with M, D, K and their x-derivatives tabulated every `spacing` m over
     [x_min, x_max] and interpolated linearly: for paths, where the same smooth matrices
-    are asked for at thousands of positions (error O(spacing²), clamped at the ends)."""
-    x_max = max(x_max, x_min + spacing)  # an arm at rest still needs a table of two points
-    count = math.ceil((x_max - x_min) / spacing) + 1
-    grid = np.linspace(x_min, x_max, count)
-    names = [f.name for f in fields(ModelMatrices)]
-    table = {name: np.empty((count, model.dof, model.dof)) for name in names}
-    for j, x in enumerate(grid):
-        m = model.matrices(float(x))
-        for name in names:
-            table[name][j] = getattr(m, name)
-    step = float(grid[1] - grid[0])
+    are asked for at thousands of positions (error O(spacing²), clamped at the ends);
+    its `matrices` also takes positions (N,) and then gives (N, n, n) arrays."""
+    return dataclasses.replace(model, matrices=tabulate(model, x_min, x_max, spacing).at)
 
-    def matrices(x: float) -> ModelMatrices:
-        position = min(max((x - x_min) / step, 0.0), count - 1.0)
-        j = min(int(position), count - 2)
-        w = position - j
-        return ModelMatrices(
-            *((1.0 - w) * table[name][j] + w * table[name][j + 1] for name in names)
-        )
 
-    return dataclasses.replace(model, matrices=matrices)
+def _mv(a: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a v for one (n, n) matrix and (n,) vector, or stacks (..., n, n) and (..., n)."""
+    return np.asarray(np.einsum("...ij,...j->...i", a, v), dtype=np.float64)
 
 
 def generalized_forces(
@@ -304,26 +337,32 @@ def generalized_forces(
     tau: Vector,
 ) -> Vector:
     """Right-hand side of M q̈ = f: motor torques τ (2,), springs, dampers, Coriolis,
-    centrifugal, the stiffness gradient and Coulomb friction.
+    centrifugal, the stiffness gradient and Coulomb friction; q, dq (n,) with m's (n, n)
+    matrices, or stacks q, dq (N, n), τ (N, 2) with (N, n, n) matrices.
     """
     xi = model.x_index
-    dx = dq[xi]
-    f = model.input_matrix @ tau - m.damping @ dq - m.stiffness @ q - dx * (m.mass_dx @ dq)
-    f[xi] += 0.5 * (dq @ m.mass_dx @ dq - q @ m.stiffness_dx @ q)
+    dx = dq[..., xi, None]
+    f = tau @ model.input_matrix.T - _mv(m.damping, dq) - _mv(m.stiffness, q)
+    f = f - dx * _mv(m.mass_dx, dq)
+    f[..., xi] += 0.5 * (
+        np.einsum("...i,...i->...", dq, _mv(m.mass_dx, dq))
+        - np.einsum("...i,...i->...", q, _mv(m.stiffness_dx, q))
+    )
     if model.friction_levels.size:
-        f -= model.friction_directions.T @ (model.friction_levels * slip(model, dq))
+        f -= (model.friction_levels * slip(model, dq)) @ model.friction_directions
     return np.asarray(f, dtype=np.float64)
 
 
 def slip(model: MechanicalModel, dq: Vector) -> Vector:
-    """tanh(d_j · q̇ / v_j) (f,) of each rubbing body; sign(d_j · q̇) where v_j = 0."""
-    v = model.friction_directions @ dq
+    """tanh(d_j · q̇ / v_j) (f,) of each rubbing body, (N, f) for velocities (N, n);
+    sign(d_j · q̇) where v_j = 0."""
+    v = dq @ model.friction_directions.T
     speeds = model.friction_velocities
     if np.all(speeds > 0.0):
         return np.asarray(np.tanh(v / speeds), dtype=np.float64)
     smooth = speeds > 0.0
     out = np.sign(v)
-    out[smooth] = np.tanh(v[smooth] / speeds[smooth])
+    out[..., smooth] = np.tanh(v[..., smooth] / speeds[smooth])
     return np.asarray(out, dtype=np.float64)
 
 
