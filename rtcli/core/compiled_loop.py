@@ -160,6 +160,7 @@ def _chunk(
     adaptive: bool,
     windup_weight: float,
     gain: Any,
+    adapted: Any,
     reference: Any,
     normalized: bool,
     lower: Any,
@@ -215,7 +216,7 @@ def _chunk(
     u = np.empty(2)
     count = theta.shape[0]
     w = np.empty(count)
-    step_w = np.empty(count)
+    step_w = np.zeros(count)
     r = np.empty(3)
     r_u = np.empty(2)
     for k in range(k0, k1):
@@ -323,11 +324,11 @@ def _chunk(
                 w[models + g] = r_u[gain_actuator[g]] * sig[g]
                 if normalized:
                     w[models + g] /= 1.0 + (sig[g] / reference[models + g]) ** 2
-            for p in range(count):
+            for i in range(adapted.shape[0]):
                 acc = 0.0
-                for q in range(count):
-                    acc += gain[p, q] * w[q]
-                step_w[p] = acc
+                for j in range(adapted.shape[0]):
+                    acc += gain[adapted[i], adapted[j]] * w[adapted[j]]
+                step_w[adapted[i]] = acc
             for p in range(count):
                 w[p] = step_w[p]
                 value = integral[p] + ts * (w[p] - sigma[p] * (integral[p] - theta_stored[p]))
@@ -361,6 +362,8 @@ def _chunk(
             jj, z, n, xi, x_grid0, spacing, inverse_mass, drift, stiffness_dx, mass_dx,
             directions, levels, speeds, g0, work,
         )  # fmt: skip
+        # the remainder g acts on the accelerations only, the voltages on the currents:
+        # `forced` is zero on the positions, g1 − g0 outside the accelerations
         for c in range(s):
             forced[c] = g0[c]
         forced[2 * n] = u[0] / inductance[0]
@@ -368,7 +371,9 @@ def _chunk(
         for row in range(s):
             acc = 0.0
             for c in range(s):
-                acc += phi[jj, row, c] * z[c] + phi1[jj, row, c] * forced[c]
+                acc += phi[jj, row, c] * z[c]
+            for c in range(n, s):
+                acc += phi1[jj, row, c] * forced[c]
             predicted[row] = acc
         _remainder(
             jj, predicted, n, xi, x_grid0, spacing, inverse_mass, drift, stiffness_dx,
@@ -376,7 +381,7 @@ def _chunk(
         )  # fmt: skip
         for row in range(s):
             acc = predicted[row]
-            for c in range(s):
+            for c in range(n, 2 * n):
                 acc += phi2[jj, row, c] * (g1[c] - g0[c])
             z[row] = acc
     status[0] = k1
@@ -396,7 +401,7 @@ def run_compiled(
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled."""
-    kernel: Callable[..., None] = _chunk  # 76 array and scalar arguments
+    kernel: Callable[..., None] = _chunk  # 77 array and scalar arguments
     model = plant.model
     n = plant.n
     N = schedule.t.shape[0]
@@ -459,6 +464,7 @@ def run_compiled(
         law is not None,
         0.0 if law is None else law.windup_weight,
         np.zeros((count, count)) if law is None else np.ascontiguousarray(law.gain),
+        np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted),
         np.ones(count) if law is None else law.reference.astype(np.float64),
         False if law is None else law.normalized,
         np.full(count, -np.inf) if law is None else law.lower.astype(np.float64),

@@ -17,6 +17,7 @@ mode, is propagated exactly by e^{A_j h}; only the small remainder is approximat
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -66,9 +67,10 @@ class Motors:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Plant:
-    """A mechanical model with its motors; `measured` indexes q at [φm, φ, x]."""
+    """A mechanical model with its motors; `measured` indexes q at [φm, φ, x]. Compared and
+    hashed by identity (its step tables are cached per plant)."""
 
     model: MechanicalModel
     motors: Motors
@@ -150,52 +152,54 @@ class StepTables:
 
 
 def exponential_functions(A: Matrix, h: float) -> tuple[Matrix, Matrix, Matrix]:
-    """e^{Ah}, h φ1(Ah), h φ2(Ah) from one matrix exponential of a 3s × 3s block matrix.
+    """e^{Ah}, h φ1(Ah), h φ2(Ah) from one matrix exponential of a 3s × 3s block matrix;
+    A (s, s) or a stack (G, s, s) (one batched exponential), the results alike.
 
     φ1(Z) = Z⁻¹(e^Z − I), φ2(Z) = Z⁻²(e^Z − I − Z); singular A (rigid-body modes) is fine.
     """
     import scipy.linalg
 
-    s = A.shape[0]
-    W = np.zeros((3 * s, 3 * s))
-    W[:s, :s] = A * h
-    W[:s, s : 2 * s] = np.eye(s)
-    W[s : 2 * s, 2 * s :] = np.eye(s)
+    s = A.shape[-1]
+    W = np.zeros((*A.shape[:-2], 3 * s, 3 * s))
+    W[..., :s, :s] = A * h
+    W[..., :s, s : 2 * s] = np.eye(s)
+    W[..., s : 2 * s, 2 * s :] = np.eye(s)
     E = scipy.linalg.expm(W)
-    return E[:s, :s], h * E[:s, s : 2 * s], h * E[:s, 2 * s :]
+    return E[..., :s, :s], h * E[..., :s, s : 2 * s], h * E[..., :s, 2 * s :]
 
 
 def step_tables(plant: Plant, x_min: float, x_max: float, h: float) -> StepTables:
-    """Tabulate the propagators over [x_min, x_max] (widened to whole grid steps)."""
+    """Tabulate the propagators over [x_min, x_max] (widened to whole grid steps); cached
+    per plant, grid and step, so that replays of one plant share them."""
+    lo = math.floor(x_min / GRID_SPACING)
+    count = math.ceil((x_max - lo * GRID_SPACING) / GRID_SPACING) + 1
+    return _step_tables(plant, lo, count, h)
+
+
+@functools.lru_cache(maxsize=64)
+def _step_tables(plant: Plant, lo: int, count: int, h: float) -> StepTables:
+    """The tables of `plant` at x = (lo + j) · GRID_SPACING, j < count."""
+    # scipy.linalg carries its own OpenBLAS: import it before the limit, which reaches only
+    # the libraries already loaded (else its 2 threads make small expm 15-35× slower).
+    import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_limits
 
-    lo = math.floor(x_min / GRID_SPACING) * GRID_SPACING
-    count = math.ceil((x_max - lo) / GRID_SPACING) + 1
-    x_grid = np.asarray(lo + GRID_SPACING * np.arange(count), dtype=np.float64)
-    s, n = plant.state_size, plant.n
-    phi = np.empty((count, s, s))
-    phi1 = np.empty((count, s, s))
-    phi2 = np.empty((count, s, s))
-    inverse_mass = np.empty((count, n, n))
-    drift = np.empty((count, n, s))
-    mats = []
+    x_grid = np.asarray(GRID_SPACING * (lo + np.arange(count)), dtype=np.float64)
+    mats = tuple(plant.model.matrices(float(x)) for x in x_grid)
+    mass = np.array([m.mass for m in mats])
+    mass_dx = np.array([m.mass_dx for m in mats])
+    stiffness = np.array([m.stiffness for m in mats])
+    damping = np.array([m.damping for m in mats])
     # Small dense matrices: BLAS threads only add overhead (and, measured, sometimes 100×).
     with threadpool_limits(limits=1, user_api="blas"):
-        for j, x in enumerate(x_grid):
-            m = plant.model.matrices(float(x))
-            A, _ = linear_part(plant, m)
-            phi[j], phi1[j], phi2[j] = exponential_functions(A, h)
-            inverse_mass[j] = np.linalg.inv(m.mass)
-            forces = np.hstack(
-                [
-                    -m.stiffness,
-                    -m.damping,
-                    plant.model.input_matrix * plant.motors.torque_constant,
-                ]
-            )
-            drift[j] = inverse_mass[j] @ m.mass_dx @ inverse_mass[j] @ forces
-            mats.append(m)
-    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, tuple(mats), h)
+        A = np.array([linear_part(plant, m)[0] for m in mats])
+        phi, phi1, phi2 = exponential_functions(A, h)
+        inverse_mass = np.linalg.inv(mass)
+        g = np.broadcast_to(plant.model.input_matrix * plant.motors.torque_constant,
+                            (count, plant.n, 2))  # fmt: skip
+        forces = np.concatenate([-stiffness, -damping, g], axis=2)
+        drift = inverse_mass @ mass_dx @ inverse_mass @ forces
+    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, mats, h)
 
 
 def remainder(

@@ -7,6 +7,7 @@ runs the closed loop (`rtcli.core.closed_loop.run`).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -100,6 +101,7 @@ def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
     )
 
 
+@functools.lru_cache(maxsize=64)
 def path_constants(profile: Profile, model_error: float = 0.0) -> PathConstants:
     """What the regressors need of the control model the stored table came from (the
     windup of a model `model_error` off is that model's)."""
@@ -141,8 +143,10 @@ def friction_speed(profile: Profile) -> np.ndarray:
     )
 
 
+@functools.lru_cache(maxsize=64)
 def plant_of(profile: Profile, kind: str, load: float) -> Plant:
-    """The 5-DOF simulation model or the 11-DOF extended model with payload `load`."""
+    """The 5-DOF simulation model or the 11-DOF extended model with payload `load`; cached
+    (the same plant, and so its step tables, for every replay of the same robot)."""
     if kind == "simulation":
         model = simulation_model(profile, load)
     elif kind == "extended":

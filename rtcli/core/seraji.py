@@ -212,15 +212,15 @@ def path_regressors(
     phi = paper_regressors(q_d, dq_d, ddq_d, constants.friction_speed)
     radius = q_d[:, 2] + constants.tip_offset
     table_torque = radius**2 * ddq_d[:, 1] + 2.0 * radius * dq_d[:, 2] * dq_d[:, 1]
-    motor_path = np.zeros((q_d.shape[0], MODEL_COUNT))
-    motor_path[:, PAYLOAD] = constants.motor_windup * table_torque
-    rate, acceleration = _derivatives(motor_path, t)
+    windup = constants.motor_windup * table_torque
+    windup_rate, windup_acceleration = _derivatives(windup, t)
+    motor_path, rate, acceleration = (np.zeros((q_d.shape[0], MODEL_COUNT)) for _ in range(3))
+    motor_path[:, PAYLOAD], rate[:, PAYLOAD] = windup, windup_rate
+    acceleration[:, PAYLOAD] = windup_acceleration
     k_r, k_t = constants.volts_per_torque
     a_r, b1_r = theta[PARAMETER_NAMES.index("a_r")], theta[PARAMETER_NAMES.index("b1_r")]
     phi[:, PAYLOAD, 0] = (
-        k_r * table_torque / constants.gear_ratio
-        + a_r * acceleration[:, PAYLOAD]
-        + b1_r * rate[:, PAYLOAD]
+        k_r * table_torque / constants.gear_ratio + a_r * windup_acceleration + b1_r * windup_rate
     )
     carriage_force = ddq_d[:, 2] - radius * dq_d[:, 1] ** 2
     phi[:, PAYLOAD, 1] = k_t * carriage_force / constants.spindle_ratio
@@ -475,7 +475,8 @@ def adaptation_law(
     gain = np.zeros((PARAMETER_COUNT, PARAMETER_COUNT))
     if model.size:
         h = learning * sensitivity.voltage
-        excitation = np.einsum("kpa,kqa->pq", learning, h) / h.shape[0]
+        flat = learning.transpose(1, 0, 2).reshape(MODEL_COUNT, -1)  # (M, N · 2)
+        excitation = flat @ h.transpose(1, 0, 2).reshape(MODEL_COUNT, -1).T / h.shape[0]
         sub = excitation[np.ix_(model, model)]
         sub = sub + RIDGE * np.diag(np.abs(np.diag(sub)))
         tc = adaptation.time_constant
