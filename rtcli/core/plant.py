@@ -21,6 +21,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -247,11 +248,24 @@ def etd2_step(
     return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)
 
 
+@dataclass(frozen=True)
+class SolveIvp:
+    """A solve_ivp setting for the reference integrator: method and rtol (= atol)."""
+
+    method: Literal["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"] = "DOP853"
+    rtol: float = 1e-10
+
+
+TIGHT = SolveIvp()
+"""DOP853 at rtol = atol = 1e-10: the accuracy reference."""
+
+
 def reference_step(
-    plant: Plant, h: float, rtol: float = 1e-10, atol: float = 1e-10
+    plant: Plant, h: float, setting: SolveIvp = TIGHT
 ) -> Callable[[Vector, Vector], Vector]:
-    """A step that integrates the exact continuous plant across [0, h] with solve_ivp's
-    DOP853, restarted at every sample: the accuracy reference for `etd2_step`. Slow."""
+    """A step that integrates the exact continuous plant across [0, h] with solve_ivp,
+    restarted at every sample: the accuracy reference for `etd2_step` (`TIGHT`), or a
+    cheaper setting to compare costs with. Slow."""
     from scipy.integrate import solve_ivp
 
     def step(z: Vector, u: Vector) -> Vector:
@@ -259,9 +273,9 @@ def reference_step(
             lambda _t, y: state_derivative(plant, y, u),
             (0.0, h),
             z,
-            method="DOP853",
-            rtol=rtol,
-            atol=atol,
+            method=setting.method,
+            rtol=setting.rtol,
+            atol=setting.rtol,
         )
         return np.asarray(sol.y[:, -1], dtype=np.float64)
 

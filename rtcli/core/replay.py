@@ -17,7 +17,14 @@ from rtcli.core import compiled_loop
 from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
 from rtcli.core.computed_torque import CONTROL_MASTERS, Feedforward, control_model
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.plant import Motors, Plant, exponential_step, reference_step, step_tables
+from rtcli.core.plant import (
+    Motors,
+    Plant,
+    SolveIvp,
+    exponential_step,
+    reference_step,
+    step_tables,
+)
 from rtcli.core.profile import ADAPTATION_STRUCTURES, Profile
 from rtcli.core.robot_model import STRIBECK_FRACTION, extended_model, rigid_positions
 from rtcli.core.seraji import (
@@ -42,8 +49,9 @@ MAX_ERROR = np.array([100.0, 0.5, 0.2])
 class ReplaySettings:
     """What `rtcli replay` was asked: the real payload (kg), the plant, with or without the
     stored feedforward, adaptive or not (with the N and scale overrides), the noise seed,
-    whether the sensors are ideal (no quantization, no tacho noise), and whether the plant
-    is integrated by the slow solve_ivp reference instead of the exponential integrator;
+    whether the sensors are ideal (no quantization, no tacho noise), and the solve_ivp
+    setting that integrates the plant instead of the exponential integrator (slow; None:
+    the exponential integrator);
     `compiled` runs the loop compiled by numba when it is installed (the same numbers as
     the Python loop, `rtcli.core.closed_loop.run`). `structure`, `update_every` and
     `adaptation_scale` override the profile's adaptation settings (None: the profile's)."""
@@ -57,7 +65,7 @@ class ReplaySettings:
     adaptation_scale: float | None = None
     seed: int = 0
     ideal_sensors: bool = False
-    reference_integrator: bool = False
+    reference_integrator: SolveIvp | None = None
     compiled: bool = True
 
 
@@ -195,7 +203,8 @@ def replay(
         plant = plant_of(profile, settings.plant, settings.load)
     x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
     x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
-    tables = None if settings.reference_integrator else step_tables(plant, x_lo, x_hi, ts)
+    reference = settings.reference_integrator
+    tables = None if reference is not None else step_tables(plant, x_lo, x_hi, ts)
     z0 = np.zeros(plant.state_size)
     z0[: plant.n] = rigid_positions(
         profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
@@ -229,7 +238,11 @@ def replay(
             plant, tables, schedule, regressors, z0, sensors, bounds, law, rng,
             settings.feedforward, progress,
         )  # fmt: skip
-    step = reference_step(plant, ts) if tables is None else exponential_step(plant, tables)
+    if reference is not None:
+        step = reference_step(plant, ts, reference)
+    else:
+        assert tables is not None
+        step = exponential_step(plant, tables)
     return run(
         plant,
         step,

@@ -71,6 +71,7 @@ sample and the controller takes the new parameters every N samples.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -267,11 +268,16 @@ def reference_matrix(reference: ReferenceModel) -> Matrix:
 
 def lyapunov_p(reference: ReferenceModel, q: Matrix) -> Matrix:
     """P (6, 6), symmetric positive definite, with P D + Dᵀ P = −Q (eq. 23)."""
+    return _lyapunov_p(reference, tuple(map(tuple, np.asarray(q, dtype=float).tolist())))
+
+
+@functools.lru_cache(maxsize=16)
+def _lyapunov_p(reference: ReferenceModel, q: tuple[tuple[float, ...], ...]) -> Matrix:
     import scipy.linalg
 
     D = reference_matrix(reference)
     # solve_continuous_lyapunov(a, b) solves a X + X aᴴ = b; with a = Dᵀ: Dᵀ P + P D = −Q.
-    P = scipy.linalg.solve_continuous_lyapunov(D.T, -q)
+    P = scipy.linalg.solve_continuous_lyapunov(D.T, -np.array(q))
     return np.asarray(0.5 * (P + P.T), dtype=np.float64)
 
 

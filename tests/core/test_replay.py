@@ -9,7 +9,7 @@ import pytest
 
 from rtcli.core.computed_torque import computed_torque, control_model
 from rtcli.core.errors import LimitViolation
-from rtcli.core.plant import Motors, Plant
+from rtcli.core.plant import TIGHT, Motors, Plant
 from rtcli.core.replay import ReplaySettings, replay
 from rtcli.core.statistics import rms
 from tests.physics import (
@@ -43,7 +43,10 @@ def test_exponential_integrator_matches_the_solve_ivp_reference(plant: str, load
     runs = {}
     for reference in (False, True):
         settings = ReplaySettings(
-            load=load, plant=plant, ideal_sensors=True, reference_integrator=reference
+            load=load,
+            plant=plant,
+            ideal_sensors=True,
+            reference_integrator=TIGHT if reference else None,
         )
         result = replay(profile, schedule, settings)
         runs[reference] = schedule.q_d - result.q_true
