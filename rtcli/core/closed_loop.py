@@ -64,12 +64,14 @@ class Sensors:
         return np.asarray(np.where(exact, y, np.round(y / step) * step), dtype=np.float64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Schedule:
     """What the controller replays, at the sample times t (N,): desired states (N, 3) of
     [φm, φ, x], the stored voltages (N, 2), the parameters θ_stored (P,) they were
     computed with, and the relative error of the control model they came from
-    (`--model-error`: the windup the controller expects is the model's)."""
+    (`--model-error`: the windup the controller expects is the model's). Compared and
+    hashed by identity (its regressors are cached per schedule); never change its arrays
+    in place."""
 
     t: Array
     q_d: Array
@@ -95,6 +97,8 @@ class Schedule:
         """The table the next replay starts from: the model part of θ (P,) folded into the
         stored voltages and the desired motor path, θ its parameters."""
         delta = (theta - self.parameters)[MODEL_PARAMETERS]
+        if not delta.any():
+            return replace(self, parameters=theta)
         q_d, dq_d, ddq_d = self.q_d.copy(), self.dq_d.copy(), self.ddq_d.copy()
         q_d[:, 0] += regressors.motor_path @ delta
         dq_d[:, 0] += regressors.motor_rate @ delta

@@ -161,6 +161,7 @@ def _chunk(
     windup_weight: float,
     gain: Any,
     adapted: Any,
+    moving: Any,
     reference: Any,
     normalized: bool,
     lower: Any,
@@ -222,7 +223,8 @@ def _chunk(
     for k in range(k0, k1):
         path_offset = 0.0
         rate_offset = 0.0
-        for p in range(models):
+        for i in range(moving.shape[0]):
+            p = moving[i]
             path_offset += motor_path[k, p] * delta[p]
             rate_offset += motor_rate[k, p] * delta[p]
         for i in range(3):
@@ -268,8 +270,8 @@ def _chunk(
         if feedforward:
             for a in range(2):
                 acc = u_stored[k, a]
-                for p in range(models):
-                    acc += held[k, p, a] * delta[p]
+                for i in range(moving.shape[0]):
+                    acc += held[k, moving[i], a] * delta[moving[i]]
                 u_ff[a] = acc
         for g in range(6):
             u_fb[gain_actuator[g]] += theta[models + g] * sig[g]
@@ -312,14 +314,15 @@ def _chunk(
                     acc += actuator_map[a, c] * r[c]
                 r_u[a] = acc
             norm = 1.0
-            for p in range(models):
+            for i in range(moving.shape[0]):
+                p = moving[i]
                 learning = voltage[k, p, 0] + windup_weight * motor_path[k, p]
                 w[p] = learning * r_u[0] + voltage[k, p, 1] * r_u[1]
                 if normalized:
                     size = learning**2 + voltage[k, p, 1] ** 2
                     norm += size / reference[p] ** 2
-            for p in range(models):
-                w[p] /= norm
+            for i in range(moving.shape[0]):
+                w[moving[i]] /= norm
             for g in range(6):
                 w[models + g] = r_u[gain_actuator[g]] * sig[g]
                 if normalized:
@@ -329,7 +332,8 @@ def _chunk(
                 for j in range(adapted.shape[0]):
                     acc += gain[adapted[i], adapted[j]] * w[adapted[j]]
                 step_w[adapted[i]] = acc
-            for p in range(count):
+            for i in range(adapted.shape[0]):
+                p = adapted[i]
                 w[p] = step_w[p]
                 value = integral[p] + ts * (w[p] - sigma[p] * (integral[p] - theta_stored[p]))
                 if projected:
@@ -339,7 +343,8 @@ def _chunk(
                 integral[p] = value
             last = k == samples - 2
             if (k + 1) % update_every == 0 or last:
-                for p in range(count):
+                for i in range(adapted.shape[0]):
+                    p = adapted[i]
                     value = integral[p] + proportional_ratio * w[p]
                     if projected:
                         value = min(max(value, lower[p]), upper[p])
@@ -349,9 +354,10 @@ def _chunk(
                         status[0], status[1], status[2], status[3] = k + 1, 6, p, value
                         return
                     theta[p] = value
-                    history[updates[0], p] = value
-                for p in range(models):
-                    delta[p] = theta[p] - theta_stored[p]
+                for p in range(count):
+                    history[updates[0], p] = theta[p]
+                for i in range(moving.shape[0]):
+                    delta[moving[i]] = theta[moving[i]] - theta_stored[moving[i]]
                 update_times[updates[0]] = t[k + 1]
                 updates[0] += 1
 
@@ -401,7 +407,7 @@ def run_compiled(
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled."""
-    kernel: Callable[..., None] = _chunk  # 77 array and scalar arguments
+    kernel: Callable[..., None] = _chunk  # 78 array and scalar arguments
     model = plant.model
     n = plant.n
     N = schedule.t.shape[0]
@@ -421,9 +427,6 @@ def run_compiled(
     tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
     outputs = [np.zeros((N, 3)) for _ in range(5)] + [np.zeros((N, 2)) for _ in range(4)]
     status = np.zeros(4)
-    matrices = tables.matrices
-    stiffness_dx = np.array([m.stiffness_dx for m in matrices])
-    mass_dx = np.array([m.mass_dx for m in matrices])
     zero_row = np.zeros((0, n))
     directions = model.friction_directions if model.friction_levels.size else zero_row
     fixed = (
@@ -440,8 +443,8 @@ def run_compiled(
         tables.phi2,
         tables.inverse_mass,
         tables.drift,
-        stiffness_dx,
-        mass_dx,
+        tables.stiffness_dx,
+        tables.mass_dx,
         np.ascontiguousarray(directions, dtype=np.float64),
         model.friction_levels.astype(np.float64),
         model.friction_velocities.astype(np.float64),
@@ -465,6 +468,7 @@ def run_compiled(
         0.0 if law is None else law.windup_weight,
         np.zeros((count, count)) if law is None else np.ascontiguousarray(law.gain),
         np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted),
+        np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted[:MODEL_COUNT]),
         np.ones(count) if law is None else law.reference.astype(np.float64),
         False if law is None else law.normalized,
         np.full(count, -np.inf) if law is None else law.lower.astype(np.float64),

@@ -134,7 +134,8 @@ class StepTables:
     phi: (G, s, s) e^{A h}; phi1: (G, s, s) h φ1(A h); phi2: (G, s, s) h φ2(A h);
     inverse_mass: (G, n, n) M_j⁻¹; drift: (G, n, s) M_j⁻¹ M'_j M_j⁻¹ F_j, how the
     accelerations of the linear forces F_j z = G Kt i − D q̇ − K_j q change with x;
-    matrices: the model's M, D, K at each grid point; h: the step, s.
+    matrices: the model's M, D, K at each grid point, and stiffness_dx, mass_dx (G, n, n)
+    K' and M' stacked; h: the step, s.
     """
 
     x_grid: NDArray[np.float64]
@@ -144,6 +145,8 @@ class StepTables:
     inverse_mass: NDArray[np.float64]
     drift: NDArray[np.float64]
     matrices: tuple[ModelMatrices, ...]
+    stiffness_dx: NDArray[np.float64]
+    mass_dx: NDArray[np.float64]
     h: float
 
     def nearest(self, x: float) -> int:
@@ -200,7 +203,8 @@ def _step_tables(plant: Plant, lo: int, count: int, h: float) -> StepTables:
                             (count, plant.n, 2))  # fmt: skip
         forces = np.concatenate([-stiffness, -damping, g], axis=2)
         drift = inverse_mass @ mass_dx @ inverse_mass @ forces
-    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, mats, h)
+    stiffness_dx = np.array([m.stiffness_dx for m in mats])
+    return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, mats, stiffness_dx, mass_dx, h)
 
 
 def remainder(

@@ -31,6 +31,7 @@ from rtcli.core.seraji import (
     FEEDBACK_GAINS,
     MODEL_COUNT,
     PARAMETER_COUNT,
+    AdaptationLaw,
     PathConstants,
     PathRegressors,
     adaptation_law,
@@ -127,8 +128,10 @@ def path_constants(profile: Profile, model_error: float = 0.0) -> PathConstants:
     )
 
 
+@functools.lru_cache(maxsize=16)
 def regressors_of(profile: Profile, schedule: Schedule) -> PathRegressors:
-    """The model parameters' regressors along the schedule's desired path."""
+    """The model parameters' regressors along the schedule's desired path (cached per
+    schedule: a sweep replays one schedule under many settings)."""
     return path_regressors(
         schedule.q_d,
         schedule.dq_d,
@@ -137,6 +140,36 @@ def regressors_of(profile: Profile, schedule: Schedule) -> PathRegressors:
         schedule.parameters,
         path_constants(profile, schedule.model_error),
     )
+
+
+@functools.lru_cache(maxsize=64)
+def law_of(
+    profile: Profile,
+    schedule: Schedule,
+    structure: str | None,
+    scale: float | None,
+    update_every: int | None,
+    feedforward: bool,
+) -> AdaptationLaw:
+    """The adaptation law of a profile on a schedule, with the replay's overrides (cached:
+    a sweep replays one schedule under many loads and seeds)."""
+    law = adaptation_law(
+        profile.controller.adaptation,
+        regressors_of(profile, schedule),
+        pd_gains(profile),
+        schedule.parameters[FEEDBACK_GAINS],
+        profile.rotation.gear_ratio,
+        profile.arm.max_load,
+        sensors_of(profile).resolution,
+        structure=structure,
+        scale=scale,
+        update_every=update_every,
+    )
+    if not feedforward:
+        # Without the stored voltages the model part never reaches the motors: adapting
+        # the model parameters then learns nothing true, so only the gains adapt.
+        law = law.frozen(np.arange(PARAMETER_COUNT) < MODEL_COUNT)
+    return law
 
 
 def friction_speed(profile: Profile) -> np.ndarray:
@@ -213,22 +246,14 @@ def replay(
     sensors = sensors_of(profile, settings.ideal_sensors)
     law = None
     if settings.adaptive:
-        law = adaptation_law(
-            profile.controller.adaptation,
-            regressors,
-            pd_gains(profile),
-            schedule.parameters[FEEDBACK_GAINS],
-            profile.rotation.gear_ratio,
-            profile.arm.max_load,
-            sensors_of(profile).resolution,
-            structure=settings.structure,
-            scale=settings.adaptation_scale,
-            update_every=settings.update_every,
+        law = law_of(
+            profile,
+            schedule,
+            settings.structure,
+            settings.adaptation_scale,
+            settings.update_every,
+            settings.feedforward,
         )
-        if not settings.feedforward:
-            # Without the stored voltages the model part never reaches the motors: adapting
-            # the model parameters then learns nothing true, so only the gains adapt.
-            law = law.frozen(np.arange(PARAMETER_COUNT) < MODEL_COUNT)
     bounds = Bounds(
         profile.arm.stroke_min - STROKE_OVERRUN, profile.arm.stroke_max + STROKE_OVERRUN, MAX_ERROR
     )
