@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from rtcli.core.force_sensor import force_sensor_of
 from rtcli.core.hand_guiding import teach
 from rtcli.core.skew_sine import path_limits
 from rtcli.core.teach_path import nominal_path
@@ -24,7 +23,7 @@ SCRIPT = Path(__file__).resolve().parents[1] / "trajectories" / "operator-four-p
 
 def main() -> None:
     profile = load_profile().profile
-    sensor = force_sensor_of(profile)
+    sensor = profile.force_sensor
     script = load_script(SCRIPT, path_limits(profile), sensor).script
     ts = profile.controller.sample_time
     sim, smooth = [], []

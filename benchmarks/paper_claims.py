@@ -122,7 +122,7 @@ def main() -> None:
             change = (other[0] / base[0] - 1.0, other[1] / base[1] - 1.0)
             row(
                 f"{label} ({case})",
-                f"{paper} (issue: < 20 %)",
+                f"{paper} (criterion: < 20 % change)",
                 f"{base[0]:.2e}/{base[1]:.2e} → {other[0]:.2e}/{other[1]:.2e} "
                 f"({change[0]:+.0%}, {change[1]:+.0%})",
                 abs(change[0]) < 0.2 and abs(change[1]) < 0.2,

@@ -1,6 +1,6 @@
 # A teach session driven by a recorded force profile instead of the hand model: the
 # forces an operator applied to the handle, as the sensor frame sees them, replayed open
-# loop through the sensor and the admittance (the alternative input of issue 6).
+# loop through the sensor and the admittance (an alternative to the hand model).
 #
 #   rtcli teach trajectories/operator-recorded-force.yaml -o teach.mcap
 #

@@ -33,7 +33,6 @@ def teach(
     with user_errors():
         import numpy as np
 
-        from rtcli.core.force_sensor import force_sensor_of
         from rtcli.core.hand_guiding import teach as run_teach
         from rtcli.core.skew_sine import path_limits
         from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
@@ -45,7 +44,7 @@ def teach(
 
         loaded_profile = load_profile(profile)
         p = loaded_profile.profile
-        sensor = force_sensor_of(p)
+        sensor = p.force_sensor
         limits = path_limits(p)
         loaded = load_script(script, limits, sensor)
         check_target(output, force)  # before the session, not after it

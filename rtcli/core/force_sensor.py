@@ -20,24 +20,21 @@ pseudo-inverse ŵ = C⁺ (v − v̂0), subtract the handle's weight (and its mom
 low-pass filter (first order, cutoff `filter_cutoff`). The handle's inertial force
 (m_h · a_tip, below 0.5 N at the design accelerations) is not compensated.
 
-`ForceSensor` is the profile's `force_sensor` block; `force_sensor_of(profile)` returns it,
-or `DEFAULT_SENSOR` for a profile written before the block existed.
+`ForceSensor` is the profile's `force_sensor` block (`Profile.force_sensor`, `DEFAULT_SENSOR`
+when a profile leaves it out). This module sits below `rtcli.core.profile` and does not
+import it: the layering is one-way.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.quantity import NON_NEGATIVE, Bounds, quantity
-
-if TYPE_CHECKING:
-    from rtcli.core.profile import Profile
 
 Array = NDArray[np.float64]
 
@@ -186,13 +183,6 @@ DEFAULT_SENSOR = ForceSensor(
     ),
 )
 """The sensor of the default profile (the numbers of its `force_sensor` block)."""
-
-
-def force_sensor_of(profile: Profile) -> ForceSensor:
-    """The profile's force sensor, or `DEFAULT_SENSOR` for a profile without one."""
-    sensor = getattr(profile, "force_sensor", DEFAULT_SENSOR)
-    assert isinstance(sensor, ForceSensor)
-    return sensor
 
 
 # --------------------------------------------------------------------------- the signals

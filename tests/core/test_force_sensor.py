@@ -17,7 +17,6 @@ from rtcli.core.force_sensor import (
     calibration_matrix,
     dead_zone,
     estimate_wrench,
-    force_sensor_of,
     force_sensor_problems,
     low_pass,
     tare,
@@ -77,7 +76,7 @@ def test_profile_block_is_the_default_sensor() -> None:
 
 def test_profile_gives_its_sensor_or_the_default() -> None:
     profile = load_profile().profile
-    assert force_sensor_of(profile) == DEFAULT_SENSOR  # the shipped profile's numbers
+    assert profile.force_sensor == DEFAULT_SENSOR  # the shipped profile's numbers
 
 
 def _readings(sensor: ForceSensor, force: np.ndarray, t: np.ndarray, seed: int = 0) -> np.ndarray:
