@@ -1,12 +1,16 @@
 """The ROS 2 message types rtcli writes and reads: definitions, schema texts, fixed layouts.
 
 Standard types (`sensor_msgs/msg/JointState`, `trajectory_msgs/msg/JointTrajectory`,
-`geometry_msgs/msg/WrenchStamped`) and the "flat" rtcli types: `rtcli_msgs/msg/<Name>` is a
-`std_msgs/Header header` followed by named scalar fields. A flat type is one `flat_type(...)`
-declaration; it registers itself.
+`geometry_msgs/msg/WrenchStamped` and the types they use) are defined by their `.msg`
+files, copied verbatim with their comments into ``rtcli/io/interfaces/`` (see the README
+there). The "flat" rtcli types: `rtcli_msgs/msg/<Name>` is a `std_msgs/Header header`
+followed by named scalar fields. A flat type is one `flat_type(...)` declaration; it
+registers itself.
 
-Schema texts are in the `ros2msg` form that `ros2 bag`, mcap_ros2 and rosbags parse: the
-message definition, then each dependency after a line of 80 ``=`` and ``MSG: pkg/msg/Type``.
+Schema texts are the `ros2msg` form exactly as rosbag2 records it (`schema_text`), which
+Foxglove, `ros2 bag`, mcap_ros2 and rosbags parse. The reader (`known_schema`) compares
+definitions, not texts: it also accepts them without comments or with ``MSG: pkg/msg/Type``
+lines, as rtcli wrote them before it followed rosbag2 (so older files still read).
 """
 
 from __future__ import annotations
@@ -14,240 +18,29 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
+from importlib import resources
 
 from rtcli.io.cdr import PRIMITIVES, Field, FixedLayout, LayoutBuilder, MsgDef
 
 _SEPARATOR = "=" * 80
-
-
-def _msg(name: str, *fields: tuple[str, str] | tuple[str, str, bool]) -> MsgDef:
-    return MsgDef(name, tuple(Field(*f) for f in fields))
-
-
-TIME = _msg("builtin_interfaces/msg/Time", ("sec", "int32"), ("nanosec", "uint32"))
-DURATION = _msg("builtin_interfaces/msg/Duration", ("sec", "int32"), ("nanosec", "uint32"))
-HEADER = _msg("std_msgs/msg/Header", ("stamp", TIME.name), ("frame_id", "string"))
-JOINT_STATE = _msg(
-    "sensor_msgs/msg/JointState",
-    ("header", HEADER.name),
-    ("name", "string", True),
-    ("position", "float64", True),
-    ("velocity", "float64", True),
-    ("effort", "float64", True),
-)
-JOINT_TRAJECTORY_POINT = _msg(
-    "trajectory_msgs/msg/JointTrajectoryPoint",
-    ("positions", "float64", True),
-    ("velocities", "float64", True),
-    ("accelerations", "float64", True),
-    ("effort", "float64", True),
-    ("time_from_start", DURATION.name),
-)
-JOINT_TRAJECTORY = _msg(
-    "trajectory_msgs/msg/JointTrajectory",
-    ("header", HEADER.name),
-    ("joint_names", "string", True),
-    ("points", JOINT_TRAJECTORY_POINT.name, True),
-)
-VECTOR3 = _msg("geometry_msgs/msg/Vector3", ("x", "float64"), ("y", "float64"), ("z", "float64"))
-WRENCH = _msg("geometry_msgs/msg/Wrench", ("force", VECTOR3.name), ("torque", VECTOR3.name))
-WRENCH_STAMPED = _msg(
-    "geometry_msgs/msg/WrenchStamped", ("header", HEADER.name), ("wrench", WRENCH.name)
-)
-
-MSG_DEFS: dict[str, MsgDef] = {
-    m.name: m
-    for m in (
-        TIME,
-        DURATION,
-        HEADER,
-        JOINT_STATE,
-        JOINT_TRAJECTORY_POINT,
-        JOINT_TRAJECTORY,
-        VECTOR3,
-        WRENCH,
-        WRENCH_STAMPED,
-    )
-}
-"""Every message definition rtcli knows, by full name; flat types add themselves."""
-
-
-# --- flat rtcli types -------------------------------------------------------------------------
-
-FLAT_SCALARS = frozenset(PRIMITIVES) - {"char", "byte"}
-
-
-@dataclass(frozen=True)
-class FlatType:
-    """`rtcli_msgs/msg/<Name>`: a header, then `fields` as ordered (name, primitive type)."""
-
-    name: str
-    fields: tuple[tuple[str, str], ...]
-
-    @property
-    def field_names(self) -> tuple[str, ...]:
-        return tuple(f for f, _ in self.fields)
-
-    @property
-    def msgdef(self) -> MsgDef:
-        return MsgDef(
-            self.name, (Field("header", HEADER.name), *(Field(f, t) for f, t in self.fields))
-        )
-
-
-_ROS2_FIELD_NAME = re.compile(r"(?!.*__)(?!.*_$)[a-z][a-z0-9_]*")
-"""rosidl's rule for field names: lower case, no double or trailing underscore."""
-
-FLAT_TYPES: dict[str, FlatType] = {}
-"""Every flat type, by full name."""
-
-
-def flat_type(name: str, fields: Iterable[tuple[str, str]]) -> FlatType:
-    """Declare and register a flat type.
-
-    Field names follow rosidl (lower case, e.g. ``kp_arm``); field types are ROS 2 primitives
-    (no strings), so that every message of the type has one fixed byte layout.
-    """
-    declared = FlatType(name, tuple(fields))
-    if not re.fullmatch(r"rtcli_msgs/msg/[A-Z][A-Za-z0-9]*", name):
-        raise ValueError(f"flat type name {name!r} is not rtcli_msgs/msg/CamelCase")
-    names = declared.field_names
-    if len(set(names)) != len(names) or "header" in names:
-        raise ValueError(f"{name}: field names must be unique and not 'header'")
-    for field, ftype in declared.fields:
-        if not _ROS2_FIELD_NAME.fullmatch(field) or ftype not in FLAT_SCALARS:
-            raise ValueError(f"{name}: bad field {field!r} of type {ftype!r}")
-    if name in MSG_DEFS:
-        raise ValueError(f"{name} is declared twice")
-    FLAT_TYPES[name] = declared
-    MSG_DEFS[name] = declared.msgdef
-    return declared
-
-
-def _float64(*names: str) -> list[tuple[str, str]]:
-    return [(n, "float64") for n in names]
-
-
-TRACKING_ERROR = flat_type(
-    "rtcli_msgs/msg/TrackingError",
-    _float64(
-        "rotation_motor",
-        "turntable",
-        "arm",
-        "rotation_motor_velocity",
-        "turntable_velocity",
-        "arm_velocity",
-    ),
-)
-"""e = q_d - q (rad, rad, m) and its derivative (rad/s, rad/s, m/s)."""
-
-MOTOR_VOLTAGE = flat_type(
-    "rtcli_msgs/msg/MotorVoltage",
-    [
-        *_float64(
-            "rotation_feedforward",
-            "rotation_feedback",
-            "rotation_command",
-            "rotation_applied",
-            "arm_feedforward",
-            "arm_feedback",
-            "arm_command",
-            "arm_applied",
-        ),
-        ("rotation_saturated", "bool"),
-        ("arm_saturated", "bool"),
-    ],
-)
-"""Motor voltages (V): model part, PD part, their sum, after amplifier saturation."""
-
-CONTROL_PARAMETERS = flat_type(
-    "rtcli_msgs/msg/ControlParameters",
-    _float64(
-        "a_r",
-        "a_t",
-        "b1_r",
-        "b2_r",
-        "b1_t",
-        "b2_t",
-        "c1_r",
-        "c2_r",
-        "c_t",
-        "f_r",
-        "f_t",
-        "kp_rotation_motor",
-        "kp_turntable",
-        "kp_arm",
-        "kd_rotation_motor",
-        "kd_turntable",
-        "kd_arm",
-    ),
-)
-"""The 17 adapted control parameters: model A, B, C, F (R rotation, T translation) and the
-feedback gains Kp, Kd. ROS 2 field names are lower case (rosidl rejects ``A_R``), so the
-paper's ``A_R`` is ``a_r`` and ``Kp_arm`` is ``kp_arm``."""
-
-CONTROL_STATE = flat_type(
-    "rtcli_msgs/msg/ControlState",
-    _float64(
-        "rotation_motor",
-        "turntable",
-        "arm",
-        "rotation_motor_velocity",
-        "turntable_velocity",
-        "arm_velocity",
-        "rotation_motor_acceleration",
-        "turntable_acceleration",
-        "arm_acceleration",
-    ),
-)
-"""Control-model coordinates (rad, rad, m) and their first two derivatives."""
-
-BRIDGE_VOLTAGES = flat_type(
-    "rtcli_msgs/msg/BridgeVoltages", _float64(*(f"bridge_{i}" for i in range(1, 7)))
-)
-"""The six strain-gauge bridge voltages of the force sensor (V)."""
-
-
-# --- schema texts -----------------------------------------------------------------------------
-
-
-def _ref(type_name: str) -> str:
-    """How a field's type is written in .msg text (``pkg/Type`` for message types)."""
-    if type_name in PRIMITIVES or type_name == "string":
-        return type_name
-    package, _, message = type_name.split("/")
-    return f"{package}/{message}"
-
-
-def _definition(msgdef: MsgDef) -> str:
-    return "".join(f"{_ref(f.type)}{'[]' if f.sequence else ''} {f.name}\n" for f in msgdef.fields)
-
-
-def _dependencies(msgdef: MsgDef) -> list[MsgDef]:
-    """Message types used by `msgdef`, depth first, each once, in first-use order."""
-    found: list[MsgDef] = []
-
-    def visit(m: MsgDef) -> None:
-        for f in m.fields:
-            dep = MSG_DEFS.get(f.type)
-            if dep is not None and dep not in found:
-                found.append(dep)
-                visit(dep)
-
-    visit(msgdef)
-    return found
-
-
-def schema_text(type_name: str) -> str:
-    """The `ros2msg` schema of a known type, dependencies included."""
-    msgdef = MSG_DEFS[type_name]
-    parts = [_definition(msgdef)]
-    for dep in _dependencies(msgdef):
-        parts.append(f"{_SEPARATOR}\nMSG: {dep.name}\n{_definition(dep)}")
-    return "".join(parts)
-
-
+_HEADER = "std_msgs/msg/Header"
 _BUILTIN_TYPES = frozenset(PRIMITIVES) | {"string", "wstring"}
+
+STANDARD_TYPES = (
+    "builtin_interfaces/msg/Time",
+    "builtin_interfaces/msg/Duration",
+    "std_msgs/msg/Header",
+    "sensor_msgs/msg/JointState",
+    "trajectory_msgs/msg/JointTrajectoryPoint",
+    "trajectory_msgs/msg/JointTrajectory",
+    "geometry_msgs/msg/Vector3",
+    "geometry_msgs/msg/Wrench",
+    "geometry_msgs/msg/WrenchStamped",
+)
+"""The standard types rtcli knows, each defined by its `.msg` file."""
+
+
+# --- .msg texts -------------------------------------------------------------------------------
 
 
 def _normal_type(token: str, package: str) -> str:
@@ -285,6 +78,222 @@ def normalize_schema(type_name: str, text: str) -> dict[str, tuple[str, ...]]:
             raise ValueError(f"{name} is defined twice, differently")
         blocks[name] = body
     return blocks
+
+
+def parse_msg(type_name: str, text: str) -> MsgDef:
+    """The fields of one `.msg` text, types spelled in full. Only what rtcli's codec handles:
+    primitives, strings, message types and unbounded sequences of them."""
+    fields = []
+    for line in normalize_schema(type_name, text)[type_name]:
+        words = line.split()
+        base = words[0].removesuffix("[]")
+        if len(words) != 2 or "[" in base or "<=" in base:
+            raise ValueError(f"{type_name}: {line!r} is beyond rtcli's codec")
+        fields.append(Field(words[1], base, words[0].endswith("[]")))
+    return MsgDef(type_name, tuple(fields))
+
+
+def _interface_file(type_name: str) -> str:
+    """The `.msg` text of a standard type, e.g. interfaces/std_msgs/msg/Header.msg."""
+    package, _, message = type_name.split("/")
+    folder = resources.files("rtcli.io") / "interfaces" / package / "msg"
+    return (folder / f"{message}.msg").read_text(encoding="utf-8")
+
+
+MSG_TEXTS: dict[str, str] = {name: _interface_file(name) for name in STANDARD_TYPES}
+"""The `.msg` text of every type rtcli knows, by full name; flat types add theirs."""
+
+MSG_DEFS: dict[str, MsgDef] = {name: parse_msg(name, MSG_TEXTS[name]) for name in STANDARD_TYPES}
+"""Every message definition rtcli knows, by full name; flat types add themselves."""
+
+
+# --- flat rtcli types -------------------------------------------------------------------------
+
+FLAT_SCALARS = frozenset(PRIMITIVES) - {"char", "byte"}
+
+
+@dataclass(frozen=True)
+class FlatType:
+    """`rtcli_msgs/msg/<Name>`: a header, then `fields` as ordered (name, primitive type);
+    `comment` heads its `.msg` text (what the fields are, their units)."""
+
+    name: str
+    fields: tuple[tuple[str, str], ...]
+    comment: str = ""
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        return tuple(f for f, _ in self.fields)
+
+    @property
+    def msgdef(self) -> MsgDef:
+        return MsgDef(self.name, (Field("header", _HEADER), *(Field(f, t) for f, t in self.fields)))
+
+    @property
+    def msg_text(self) -> str:
+        """The type's `.msg` text: the comment, then ``std_msgs/Header header`` and the fields."""
+        lines = [f"# {line}".rstrip() for line in self.comment.splitlines()]
+        lines += [""] if lines else []
+        lines += ["std_msgs/Header header", *(f"{t} {f}" for f, t in self.fields)]
+        return "\n".join(lines) + "\n"
+
+
+_ROS2_FIELD_NAME = re.compile(r"(?!.*__)(?!.*_$)[a-z][a-z0-9_]*")
+"""rosidl's rule for field names: lower case, no double or trailing underscore."""
+
+FLAT_TYPES: dict[str, FlatType] = {}
+"""Every flat type, by full name."""
+
+
+def flat_type(name: str, fields: Iterable[tuple[str, str]], comment: str = "") -> FlatType:
+    """Declare and register a flat type.
+
+    Field names follow rosidl (lower case, e.g. ``kp_arm``); field types are ROS 2 primitives
+    (no strings), so that every message of the type has one fixed byte layout. `comment`
+    (lines) heads the schema text, where Foxglove and `ros2 interface` users read it.
+    """
+    declared = FlatType(name, tuple(fields), comment)
+    if not re.fullmatch(r"rtcli_msgs/msg/[A-Z][A-Za-z0-9]*", name):
+        raise ValueError(f"flat type name {name!r} is not rtcli_msgs/msg/CamelCase")
+    names = declared.field_names
+    if len(set(names)) != len(names) or "header" in names:
+        raise ValueError(f"{name}: field names must be unique and not 'header'")
+    for field, ftype in declared.fields:
+        if not _ROS2_FIELD_NAME.fullmatch(field) or ftype not in FLAT_SCALARS:
+            raise ValueError(f"{name}: bad field {field!r} of type {ftype!r}")
+    if name in MSG_DEFS:
+        raise ValueError(f"{name} is declared twice")
+    FLAT_TYPES[name] = declared
+    MSG_DEFS[name] = declared.msgdef
+    MSG_TEXTS[name] = declared.msg_text
+    return declared
+
+
+def _float64(*names: str) -> list[tuple[str, str]]:
+    return [(n, "float64") for n in names]
+
+
+TRACKING_ERROR = flat_type(
+    "rtcli_msgs/msg/TrackingError",
+    _float64(
+        "rotation_motor",
+        "turntable",
+        "arm",
+        "rotation_motor_velocity",
+        "turntable_velocity",
+        "arm_velocity",
+    ),
+    "Tracking error e = q_d - q of the control model's coordinates: rotation_motor (rad,\n"
+    "motor side), turntable (rad), arm (m); *_velocity: its derivative (rad/s, m/s).",
+)
+
+MOTOR_VOLTAGE = flat_type(
+    "rtcli_msgs/msg/MotorVoltage",
+    [
+        *_float64(
+            "rotation_feedforward",
+            "rotation_feedback",
+            "rotation_command",
+            "rotation_applied",
+            "arm_feedforward",
+            "arm_feedback",
+            "arm_command",
+            "arm_applied",
+        ),
+        ("rotation_saturated", "bool"),
+        ("arm_saturated", "bool"),
+    ],
+    "Motor voltages (V) of the rotation and the arm motor: the model part (feedforward),\n"
+    "the PD part (feedback), their sum (command), what the amplifier applies (applied);\n"
+    "*_saturated: whether the amplifier clipped the command.",
+)
+
+CONTROL_PARAMETERS = flat_type(
+    "rtcli_msgs/msg/ControlParameters",
+    _float64(
+        "a_r",
+        "a_t",
+        "b1_r",
+        "b2_r",
+        "b1_t",
+        "b2_t",
+        "c1_r",
+        "c2_r",
+        "c_t",
+        "f_r",
+        "f_t",
+        "kp_rotation_motor",
+        "kp_turntable",
+        "kp_arm",
+        "kd_rotation_motor",
+        "kd_turntable",
+        "kd_arm",
+    ),
+    "The 17 adapted control parameters (V per unit of what they multiply): the control\n"
+    "model's A, B, C, F (_r rotation, _t translation) and the feedback gains Kp, Kd.",
+)
+"""ROS 2 field names are lower case (rosidl rejects ``A_R``), so the paper's ``A_R`` is
+``a_r`` and ``Kp_arm`` is ``kp_arm``."""
+
+CONTROL_STATE = flat_type(
+    "rtcli_msgs/msg/ControlState",
+    _float64(
+        "rotation_motor",
+        "turntable",
+        "arm",
+        "rotation_motor_velocity",
+        "turntable_velocity",
+        "arm_velocity",
+        "rotation_motor_acceleration",
+        "turntable_acceleration",
+        "arm_acceleration",
+    ),
+    "Desired control-model coordinates: rotation_motor, turntable (rad), arm (m), and their\n"
+    "first two derivatives (/s, /s^2).",
+)
+
+BRIDGE_VOLTAGES = flat_type(
+    "rtcli_msgs/msg/BridgeVoltages",
+    _float64(*(f"bridge_{i}" for i in range(1, 7))),
+    "The six strain-gauge bridge voltages of the 3-D force sensor, V.",
+)
+
+
+# --- schema texts -----------------------------------------------------------------------------
+
+_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+"""rosbag2's MSG_FIELD_TYPE_REGEX: the type of each field line of a `.msg` text."""
+
+_ROSBAG2_PRIMITIVES = frozenset(PRIMITIVES) | {"string"}
+
+
+def _dependency_names(text: str, package: str) -> list[str]:
+    """The message types a `.msg` text uses, as rosbag2's parse_msg_dependencies reads them:
+    spelled as the field does (``std_msgs/Header``), a bare ``Type`` prefixed with the text's
+    own package; sorted, once each (rosbag2 keeps them in a std::set)."""
+    found = {m.group(1) for m in _FIELD_TYPE.finditer(text)} - _ROSBAG2_PRIMITIVES
+    return sorted(t if "/" in t else f"{package}/{t}" for t in found)
+
+
+def schema_text(type_name: str) -> str:
+    """The `ros2msg` schema of a known type, as rosbag2 records it.
+
+    rosbag2's LocalMessageDefinitionSource::get_full_text: the type's `.msg` text, then,
+    depth first and each once, every dependency after a newline, a line of 80 ``=`` and
+    ``MSG: <name>`` with the name the field uses (``MSG: std_msgs/Header``): Foxglove's
+    parser matches field types against that line.
+    """
+    seen: set[str] = set()
+
+    def expand(full_name: str) -> str:
+        text = MSG_TEXTS[full_name]
+        for dep in _dependency_names(text, full_name.partition("/")[0]):
+            if dep not in seen:
+                seen.add(dep)
+                text += f"\n{_SEPARATOR}\nMSG: {dep}\n" + expand(_normal_type(dep, ""))
+        return text
+
+    return expand(type_name)
 
 
 def known_schema(type_name: str, encoding: str, text: str) -> bool:
