@@ -1,12 +1,11 @@
 """The `rtcli` command line: one typer app, one thin module per command.
 
 Heavy modules (scipy, mcap, matplotlib) are imported inside the commands that use them,
-so that `rtcli --help` starts fast.
+so that `rtcli --help` starts fast. How errors become exit codes and how help reads:
+`rtcli.cli.command_line`.
 """
 
 from __future__ import annotations
-
-import sys
 
 import typer
 
@@ -23,16 +22,21 @@ from rtcli.cli import (
     teach_cmd,
     trajectory_cmd,
 )
+from rtcli.cli.command_line import CONTEXT_SETTINGS, RtcliCommand, RtcliGroup
 
 app = typer.Typer(
     name="rtcli",
+    cls=RtcliGroup,
     help=(
-        "Teach-and-replay and adaptive control of a rotation-translation robot, in simulation.\n\n"
-        "Example: rtcli replay -o run.mcap  (the paper's four-wave path on the default robot)"
+        "Teach, replay and adaptively control a rotation-translation robot, in simulation.\n\n"
+        "Every file rtcli writes is ROS 2 MCAP. Start with 'rtcli replay -o run.mcap' (the "
+        "paper's four-wave path on the paper's robot), then 'rtcli report run.mcap'."
     ),
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings=CONTEXT_SETTINGS,
 )
 
 
@@ -54,16 +58,17 @@ def _root(
 app.add_typer(profile_cmd.app, name="profile")
 app.add_typer(model_cmd.app, name="model")
 app.add_typer(trajectory_cmd.app, name="trajectory")
-app.command("inspect")(inspect_cmd.inspect)
-app.command("feedforward")(feedforward_cmd.feedforward)
-app.command("teach")(teach_cmd.teach)
-app.command("replay")(replay_cmd.replay)
-app.command("report")(report_cmd.report)
+app.command("inspect", cls=RtcliCommand, short_help="Show what an MCAP file holds.")(
+    inspect_cmd.inspect
+)
+app.command("feedforward", cls=RtcliCommand)(feedforward_cmd.feedforward)
+app.command("teach", cls=RtcliCommand)(teach_cmd.teach)
+app.command("replay", cls=RtcliCommand)(replay_cmd.replay)
+app.command("report", cls=RtcliCommand)(report_cmd.report)
 app.add_typer(compare_cmd.app, name="compare")
-app.command("plot")(plot_cmd.plot)
+app.command("plot", cls=RtcliCommand)(plot_cmd.plot)
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (exits with the command's code)."""
     app(prog_name="rtcli")
-    sys.exit(0)

@@ -9,13 +9,38 @@ from typing import Any
 
 import typer
 
-PROFILE_HELP = "Robot profile YAML (default: the robot of the paper, profiles/rt-robot.yaml)."
-FORCE_HELP = "Overwrite OUT if it exists."
+from rtcli.cli.command_line import integer
+from rtcli.core.errors import InvalidInputError
 
-ProfileOption = typer.Option(None, "--profile", "-p", help=PROFILE_HELP, show_default=False)
+PROFILE_HELP = "Robot profile YAML. Default: the paper's robot (profiles/rt-robot.yaml)."
+FORCE_HELP = "Overwrite the output file if it exists."
+
+ProfileOption = typer.Option(
+    None, "--profile", "-p", metavar="PROFILE.yaml", help=PROFILE_HELP, show_default=False
+)
 ForceOption = typer.Option(False, "--force", "-f", help=FORCE_HELP)
-OutputOption = typer.Option(..., "--output", "-o", help="The MCAP file to write.")
-QuietOption = typer.Option(False, "--quiet", "-q", help="No progress bar.")
+OutputOption = typer.Option(
+    ...,
+    "--output",
+    "-o",
+    metavar="OUT.mcap",
+    help="The MCAP file to write (required).",
+    show_default=False,
+)
+QuietOption = typer.Option(False, "--quiet", "-q", help="Show no progress bar.")
+
+
+def seed_option(what: str) -> Any:
+    """``--seed N``: the seed of `what` (checked by `check_seed`)."""
+    return typer.Option(
+        0, "--seed", metavar="N", parser=integer, help=f"Seed of {what}, >= 0. Default: 0."
+    )
+
+
+def check_seed(seed: int) -> None:
+    """A seed must be >= 0 (numpy's generators refuse others); exit 1 otherwise."""
+    if seed < 0:
+        raise InvalidInputError(f"--seed {seed}: expected an integer >= 0")
 
 
 NOT_RECORDED = frozenset({"force", "quiet"})

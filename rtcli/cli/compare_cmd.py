@@ -4,7 +4,7 @@ ratio to the base run, the settings that differ, and the CI gate `--fail-if-wors
 Ratios are other / base (below 1: the other run is better). Runs of different paths
 (/trajectory differs) or profiles (digest differs) are compared with a warning on stderr.
 Exit codes: 0; 4 when `--fail-if-worse` finds an RMS more than PCT % above the base's (or a
-diverged run); 1 a bad file or a file that is not a run; 2 an unknown `--axis`.
+diverged run); 1 a bad file, a file that is not a run, a negative PCT; 2 an unknown `--axis`.
 """
 
 from __future__ import annotations
@@ -16,13 +16,14 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from rtcli.cli.command_line import RtcliCommand, RtcliGroup, number
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
 if TYPE_CHECKING:
     from rtcli.io.run_summary import FileSummary, Setting
 
-app = typer.Typer(help="Compare runs against a base run.", no_args_is_help=True)
+app = typer.Typer(cls=RtcliGroup, help="Compare runs against a base run.", no_args_is_help=True)
 
 AXES = ("turntable", "arm", "rotation_motor")
 UNITS = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
@@ -186,11 +187,17 @@ def comparison_document(
     }
 
 
-@app.command("runs")
+@app.command("runs", cls=RtcliCommand)
 def runs(
-    base: Annotated[Path, typer.Argument(metavar="BASE.mcap", help="The run to compare against.")],
+    base: Annotated[
+        Path,
+        typer.Argument(metavar="BASE.mcap", help="The run to compare against.", show_default=False),
+    ],
     others: Annotated[
-        list[Path], typer.Argument(metavar="OTHER.mcap...", help="Runs to compare with BASE.")
+        list[Path],
+        typer.Argument(
+            metavar="OTHER.mcap...", help="The runs to compare with BASE.", show_default=False
+        ),
     ],
     json_output: Annotated[
         bool, typer.Option("--json", help="Print one JSON document (schema rtcli.compare/1).")
@@ -200,8 +207,9 @@ def runs(
         typer.Option(
             "--fail-if-worse",
             metavar="PCT",
-            min=0.0,
-            help="Exit 4 if any run's RMS error on an axis is more than PCT % above BASE's.",
+            parser=number,
+            help="Exit 4 if any run's RMS error on an axis is more than PCT % above BASE's "
+            "(PCT >= 0).",
             show_default=False,
         ),
     ] = None,
@@ -209,20 +217,27 @@ def runs(
         list[str] | None,
         typer.Option(
             "--axis",
-            help="Axes that --fail-if-worse checks (repeatable; default: all three).",
+            metavar="AXIS",
+            help="An axis that --fail-if-worse checks: turntable, arm or rotation_motor; "
+            "repeatable. Default: all three.",
             show_default=False,
         ),
     ] = None,
 ) -> None:
-    """Compare runs with a base run: tracking-error statistics side by side, ratios to the
-    base ("… is 6.3× better on the arm"), and the settings that differ.
+    """Compare runs with a base run, side by side.
 
-    Runs of another path or profile than the base are compared with a warning.
+    The tracking-error statistics of each run as ratios to the base's ("... is 6.3x
+    better on the arm"), the control effort and the settings that differ. Runs of
+    another path or profile than the base are compared with a warning.
 
-    Examples: rtcli compare runs base.mcap adaptive.mcap;
-    rtcli compare runs base.mcap new.mcap --fail-if-worse 5 --axis arm --axis turntable
+    \b
+    Examples:
+      rtcli compare runs base.mcap adaptive.mcap
+      rtcli compare runs base.mcap new.mcap --fail-if-worse 5 --axis arm
     """
     with user_errors():
+        if fail_if_worse is not None and fail_if_worse < 0.0:
+            raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
         axes = list(dict.fromkeys(axis)) if axis else list(AXES)
         unknown = [a for a in axes if a not in AXES]
         if unknown:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from rtcli.cli.command_line import number
 from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
 from rtcli.cli.errors import user_errors
 
@@ -14,20 +15,38 @@ def feedforward(
     ctx: typer.Context,
     trajectory: Path = typer.Argument(
         ...,
-        help="A file with /trajectory (from `trajectory skew-sine` or `teach`).",
+        metavar="TRAJECTORY.mcap",
+        help="A file with /trajectory: from 'rtcli trajectory skew-sine' or 'rtcli teach'.",
         show_default=False,
     ),
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
     model_error: float = typer.Option(
-        0.0, "--model-error", help="Control-model parameters × (1 + F); -0.3: 30 % low."
+        0.0,
+        "--model-error",
+        metavar="F",
+        parser=number,
+        help="The control model's parameters times (1 + F), -0.9 to 1; -0.3 is 30 % low, "
+        "the paper's robustness test. Default: 0.",
     ),
-    model_load: float = typer.Option(0.0, "--model-load", help="Payload the model assumes, kg."),
+    model_load: float = typer.Option(
+        0.0,
+        "--model-load",
+        metavar="KG",
+        parser=number,
+        help="The payload the control model assumes, kg. Default: 0.",
+    ),
     force: bool = ForceOption,
 ) -> None:
-    """Computed-torque feedforward of the 3-DOF control model, as motor voltages.
+    """Compute a path's motor voltages by computed torque.
 
-    Example: rtcli feedforward path.mcap -o voltages.mcap --model-error -0.3
+    The feedforward of the 3-DOF control model along the path (eqs. 2-5, 10-13), turned
+    into motor voltages by the motor equation, with the initial control parameters: the
+    voltages file that 'rtcli replay' takes.
+
+    \b
+    Example:
+      rtcli feedforward path.mcap -o voltages.mcap --model-error -0.3
     """
     with user_errors():
         from rtcli.cli.pipeline import source_from_trajectory_file, write_voltages_file

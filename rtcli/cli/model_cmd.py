@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import json
+import math
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import typer
 
+from rtcli.cli.command_line import RtcliCommand, RtcliGroup, choice, number
 from rtcli.cli.common import ProfileOption
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError
 
-app = typer.Typer(help="The robot's lumped-parameter models.", no_args_is_help=True)
+app = typer.Typer(cls=RtcliGroup, help="The robot's lumped-parameter models.", no_args_is_help=True)
 
 
 class ModelName(StrEnum):
@@ -24,23 +26,44 @@ class ModelName(StrEnum):
     control = "control"
 
 
-@app.command("modes")
+@app.command("modes", cls=RtcliCommand)
 def modes_command(
-    model: ModelName = typer.Option(ModelName.extended, "--model", "-m", help="Which model."),
-    x: list[float] = typer.Option(
-        None, "--x", help="Arm position(s), m (default: stroke start, 0, stroke end)."
+    model: ModelName = typer.Option(
+        ModelName.extended,
+        "--model",
+        "-m",
+        metavar="MODEL",
+        parser=choice(ModelName),
+        help="The model: extended (11 DOF, the default), simulation (5 DOF) or control (3 DOF).",
     ),
-    load: float = typer.Option(0.0, "--load", help="Payload at the arm's tip, kg."),
-    as_json: bool = typer.Option(False, "--json", help="A JSON document instead of a table."),
+    x: list[float] = typer.Option(
+        None,
+        "--x",
+        metavar="X",
+        parser=number,
+        help="Arm position x, m; repeatable. Default: the stroke's start, 0 and its end.",
+    ),
+    load: float = typer.Option(
+        0.0, "--load", metavar="KG", parser=number, help="Payload at the arm's tip, kg. Default: 0."
+    ),
+    as_json: bool = typer.Option(
+        False, "--json", help="Print one JSON document, with the mode shapes, instead of a table."
+    ),
     profile: Path | None = ProfileOption,
 ) -> None:
-    """Eigenfrequencies (Hz) and mode shapes at arm positions x.
+    """Show a model's undamped eigenfrequencies at arm positions x.
 
-    Example: rtcli model modes --model simulation --x -0.27 --x 0.365 --load 50
+    The table lists every mode's frequency (Hz) per position and the axis it belongs to;
+    --json adds per position the mode shapes and the lowest flexible mode of each axis
+    (lowest_rotation_hz, lowest_translation_hz; null when the model has none).
+
+    \b
+    Example:
+      rtcli model modes --model simulation --x -0.27 --x 0.365 --load 50
     """
     with user_errors():
         from rtcli.core.derived import model_of, stroke_points
-        from rtcli.core.modal import modes
+        from rtcli.core.modal import lowest_flexible, modes
         from rtcli.io.profile_yaml import load_profile
 
         p = load_profile(profile).profile
@@ -56,21 +79,26 @@ def modes_command(
                     f"[{p.arm.stroke_min:g}, {p.arm.stroke_max:g}] m"
                 )
         m = model_of(p, model.value, load)
-        result: list[dict[str, Any]] = [
-            {
-                "x": xi,
-                "modes": [
-                    {
-                        "frequency": md.frequency,
-                        "axis": md.axis,
-                        "rigid": md.rigid,
-                        "shape": dict(zip(m.coordinates, md.shape.tolist(), strict=True)),
-                    }
-                    for md in modes(m, xi)
-                ],
-            }
-            for xi in positions
-        ]
+        result: list[dict[str, Any]] = []
+        for xi in positions:
+            found = modes(m, xi)
+            lowest = {a: lowest_flexible(found, a) for a in ("rotation", "translation")}
+            flexible = {f"lowest_{a}_hz": None if math.isnan(f) else f for a, f in lowest.items()}
+            result.append(
+                {
+                    "x": xi,
+                    **flexible,
+                    "modes": [
+                        {
+                            "frequency": md.frequency,
+                            "axis": md.axis,
+                            "rigid": md.rigid,
+                            "shape": dict(zip(m.coordinates, md.shape.tolist(), strict=True)),
+                        }
+                        for md in found
+                    ],
+                }
+            )
         if as_json:
             typer.echo(
                 json.dumps(

@@ -15,7 +15,7 @@ from rtcli.core.plant import Motors
 from rtcli.core.replay import initial_parameters
 from rtcli.core.trajectory import Trajectory
 from rtcli.io.mcap_file import McapContents, McapOutput, read_mcap
-from rtcli.io.profile_yaml import LoadedProfile, load_profile, parse_profile, shipped_file
+from rtcli.io.profile_yaml import LoadedProfile, load_profile, parse_profile
 from rtcli.io.robot_files import (
     SPEC_ATTACHMENT,
     STORED_VOLTAGE,
@@ -31,6 +31,7 @@ from rtcli.io.robot_files import (
     write_stored_control,
     write_trajectory,
 )
+from rtcli.io.shipped import resolve, shipped_file
 
 DEFAULT_PATH = "four-waves.yaml"
 """The paper's four-wave path (§4.3), replayed when `rtcli replay` gets no input."""
@@ -38,14 +39,16 @@ DEFAULT_PATH = "four-waves.yaml"
 
 @dataclass(frozen=True)
 class Source:
-    """A path to replay: the trajectory, what a replay starts from, the profile, and the
-    metadata records carried along from upstream files (feedforward settings, lineage)."""
+    """A path to replay: the trajectory, what a replay starts from, the profile, the
+    metadata records carried along from upstream files (feedforward settings, lineage),
+    and warnings about the input for the user."""
 
     trajectory: Trajectory
     stored: StoredControl
     profile: LoadedProfile
     carried: dict[str, dict[str, str]]
     spec_text: str | None
+    warnings: tuple[str, ...] = ()
 
 
 def profile_for_file(contents: McapContents, option: Path | None, strict: bool) -> LoadedProfile:
@@ -124,20 +127,26 @@ def resolve_replay_input(
     nothing (the paper's four-wave path on the profile)."""
     error = 0.0 if model_error is None else model_error
     load = 0.0 if model_load is None else model_load
-    if path is None or path.suffix.lower() in (".yaml", ".yml"):
-        from rtcli.core.skew_sine import sample
+    spec_file = shipped_file("trajectories", DEFAULT_PATH) if path is None else path
+    spec_file = resolve(spec_file, "trajectories")  # a shipped spec by its name
+    if spec_file.suffix.lower() in (".yaml", ".yml"):
+        from rtcli.core.skew_sine import off_sample_boundaries, sample
         from rtcli.io.trajectory_spec import load_skew_sine
 
         profile = load_profile(profile_option)
-        spec = load_skew_sine(
-            path if path is not None else shipped_file("trajectories", DEFAULT_PATH),
-            profile.profile,
-        )
+        spec = load_skew_sine(spec_file, profile.profile)
         trajectory = sample(spec.path)
         stored = feedforward_control(trajectory, profile, error, load)
+        warning = off_sample_boundaries(spec.path)
         return Source(
-            trajectory, stored, profile, {"feedforward": feedforward_record(error, load)}, spec.text
+            trajectory,
+            stored,
+            profile,
+            {"feedforward": feedforward_record(error, load)},
+            spec.text,
+            () if warning is None else (warning,),
         )
+    assert path is not None
     contents = read_mcap(path)
     if not contents.has_topic(STORED_VOLTAGE):
         if not contents.has_topic(TRAJECTORY):

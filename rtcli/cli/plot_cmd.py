@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from rtcli.cli.command_line import choice
 from rtcli.cli.common import ForceOption
 from rtcli.cli.errors import user_errors
-from rtcli.core.errors import InvalidInputError, UsageError
+from rtcli.core.errors import InvalidInputError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -46,10 +47,11 @@ class What(StrEnum):
 
 
 def output_format(output: Path) -> str:
-    """The image format of `output` from its extension; UsageError (exit 2) otherwise."""
+    """The image format of `output` from its extension; InvalidInputError (exit 1: the
+    value is read but cannot be used) otherwise."""
     fmt = FORMATS.get(output.suffix.lower())
     if fmt is None:
-        raise UsageError(
+        raise InvalidInputError(
             f"-o {output}: unknown image format {output.suffix or '(no extension)'!r}; "
             f"expected one of {', '.join(FORMATS)}"
         )
@@ -264,21 +266,44 @@ def render(fig: Figure, fmt: str) -> bytes:
 
 def plot(
     files: Annotated[
-        list[Path], typer.Argument(metavar="FILE.mcap...", help="rtcli files to plot, overlaid.")
+        list[Path],
+        typer.Argument(
+            metavar="FILE.mcap...", help="rtcli files to plot, overlaid.", show_default=False
+        ),
     ],
     output: Annotated[
         Path,
-        typer.Option("--output", "-o", metavar="FIG", help="The image: .png, .svg or .pdf."),
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="FIG.png",
+            help="The image to write (required): .png, .svg or .pdf.",
+            show_default=False,
+        ),
     ],
-    what: Annotated[What, typer.Option("--what", help="What to plot.")] = What.errors,
+    what: Annotated[
+        What,
+        typer.Option(
+            "--what",
+            metavar="WHAT",
+            parser=choice(What),
+            help="What to plot: errors (the tracking errors, the default), path (the desired "
+            "path), voltages (the motor voltages) or parameters (the adapted parameters).",
+        ),
+    ] = What.errors,
     force: bool = ForceOption,
 ) -> None:
-    """Plot tracking errors (the paper's Figs. 7–11), the desired path (Fig. 6), motor
-    voltages or adapted parameters of one or more files, overlaid with a legend from
-    their settings.
+    """Plot tracking errors, paths, voltages or parameters.
 
-    Examples: rtcli plot run.mcap -o errors.png;
-    rtcli plot fixed.mcap adaptive.mcap -o cmp.svg;  rtcli plot run.mcap --what path -o p.pdf
+    The tracking errors are the paper's Figs. 7-11, the desired path its Fig. 6; several
+    files are overlaid, each labelled by its settings. Every other wave (or segment) of
+    the path is shaded; a run that diverged is marked where it stopped.
+
+    \b
+    Examples:
+      rtcli plot run.mcap -o errors.png
+      rtcli plot fixed.mcap adaptive.mcap -o compare.svg
+      rtcli plot run.mcap --what path -o path.pdf
     """
     with user_errors():
         from rtcli.io.atomic import check_target, write_atomically

@@ -7,21 +7,35 @@ from pathlib import Path
 
 import typer
 
+from rtcli.cli.command_line import RtcliCommand, RtcliGroup
 from rtcli.cli.errors import print_error, user_errors
 from rtcli.core.errors import RtcliError
 
 app = typer.Typer(
-    help="Validate robot profiles and show their derived figures.", no_args_is_help=True
+    cls=RtcliGroup,
+    help="Validate robot profiles and show their derived figures.",
+    no_args_is_help=True,
 )
 
 
-@app.command("check")
+@app.command("check", cls=RtcliCommand)
 def check(
-    profiles: list[Path] = typer.Argument(..., help="Profile YAML files.", show_default=False),
+    profiles: list[Path] = typer.Argument(
+        ...,
+        metavar="PROFILE.yaml...",
+        help="Profile files, or shipped ones by their names (rt-robot.yaml).",
+        show_default=False,
+    ),
 ) -> None:
-    """Validate profiles and list every problem found (exit 0 all valid, 1 otherwise).
+    """Validate robot profiles and list every problem found.
 
-    Example: rtcli profile check profiles/rt-robot.yaml
+    Each problem is one line naming the file and the key path: unknown, missing and
+    mistyped keys, non-finite and non-physical values. Exit 0 when every profile is valid,
+    1 otherwise.
+
+    \b
+    Example:
+      rtcli profile check profiles/rt-robot.yaml
     """
     from rtcli.io.profile_yaml import load_profile
 
@@ -38,14 +52,26 @@ def check(
         raise typer.Exit(1)
 
 
-@app.command("show")
+@app.command("show", cls=RtcliCommand)
 def show(
-    profile: Path | None = typer.Argument(None, help="Profile YAML (default: the paper's robot)."),
-    as_json: bool = typer.Option(False, "--json", help="A JSON document instead of a table."),
+    profile: Path | None = typer.Argument(
+        None,
+        metavar="PROFILE.yaml",
+        help="A profile file, or a shipped one by its name. Default: the paper's robot.",
+        show_default=False,
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead."),
 ) -> None:
-    """Parameters and derived figures: J2(x) over stroke and load, ratios, eigenfrequencies.
+    """Show a profile's derived figures and every parameter with its unit.
 
-    Example: rtcli profile show --json
+    The derived figures first: transmissions, the turntable inertia J2(x) over stroke
+    and load, the extended model's lowest eigenfrequencies, the control model's
+    parameters; then the parameters, one per line.
+
+    \b
+    Examples:
+      rtcli profile show
+      rtcli profile show --json
     """
     with user_errors():
         from rtcli.cli.render import print_profile

@@ -8,13 +8,16 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from rtcli.cli.command_line import choice, integer, number
 from rtcli.cli.common import (
     ForceOption,
     ProfileOption,
     QuietOption,
+    check_seed,
     command_of,
     options_of,
     progress_bar,
+    seed_option,
 )
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import DivergedError
@@ -36,39 +39,88 @@ def replay(
     ctx: typer.Context,
     source: Path | None = typer.Argument(
         None,
-        help="Voltages or run file, trajectory file, or trajectory spec (.yaml). "
-        "Default: the paper's four-wave path.",
+        metavar="INPUT",
+        help="A voltages or run file, a trajectory or teach file, or a trajectory spec "
+        "(.yaml; a shipped one by its name, e.g. four-waves.yaml). Default: the paper's "
+        "four-wave path.",
         show_default=False,
     ),
-    output: Path = typer.Option(Path("run.mcap"), "--output", "-o", help="The run file to write."),
+    output: Path = typer.Option(
+        Path("run.mcap"),
+        "--output",
+        "-o",
+        metavar="OUT.mcap",
+        help="The run file to write. Default: run.mcap.",
+    ),
     adaptive: bool = typer.Option(
-        False, "--adaptive", help="Adapt the 17 control parameters (MRAC)."
+        False, "--adaptive", help="Adapt the 17 control parameters on-line (MRAC)."
     ),
-    load: float = typer.Option(0.0, "--load", help="Real payload at the arm's tip, kg."),
+    load: float = typer.Option(
+        0.0,
+        "--load",
+        metavar="KG",
+        parser=number,
+        help="Real payload at the arm's tip, kg. Default: 0.",
+    ),
     plant: PlantName = typer.Option(
-        PlantName.simulation, "--plant", help="5-DOF simulation model or 11-DOF extended model."
+        PlantName.simulation,
+        "--plant",
+        metavar="PLANT",
+        parser=choice(PlantName),
+        help="The robot to run on: simulation (the 5-DOF model, the default) or extended "
+        "(the 11-DOF model).",
     ),
-    no_feedforward: bool = typer.Option(False, "--no-feedforward", help="PD control only."),
+    no_feedforward: bool = typer.Option(
+        False, "--no-feedforward", help="PD control only, without the stored voltages."
+    ),
     update_every: int | None = typer.Option(
-        None, "--update-every", min=1, help="Samples between parameter updates (profile's: 1)."
+        None,
+        "--update-every",
+        metavar="N",
+        parser=integer,
+        help="Update the parameters every N samples (>= 1). Default: the profile's.",
+        show_default=False,
     ),
     adaptation_scale: float | None = typer.Option(
-        None, "--adaptation-scale", help="All adaptation gains × S (> 0)."
+        None,
+        "--adaptation-scale",
+        metavar="S",
+        parser=number,
+        help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
+        show_default=False,
     ),
     model_error: float | None = typer.Option(
-        None, "--model-error", help="With a path input: control model × (1 + F)."
+        None,
+        "--model-error",
+        metavar="F",
+        parser=number,
+        help="With a path as INPUT: the control model's parameters times (1 + F). Default: 0.",
+        show_default=False,
     ),
     model_load: float | None = typer.Option(
-        None, "--model-load", help="With a path input: payload the model assumes, kg."
+        None,
+        "--model-load",
+        metavar="KG",
+        parser=number,
+        help="With a path as INPUT: the payload the control model assumes, kg. Default: 0.",
+        show_default=False,
     ),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the tacho noise (>= 0)."),
+    seed: int = seed_option("the tachogenerators' noise"),
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
     quiet: bool = QuietOption,
 ) -> None:
-    """Replay a path on the simulated robot with the PD loop (eq. 8), adaptive on request.
+    """Replay a path on the simulated robot with the 7 ms PD loop.
 
-    Examples: rtcli replay -o run.mcap;  rtcli replay voltages.mcap -o run.mcap --adaptive --load 50
+    The loop adds the PD part (eq. 8) to the stored voltages; with --adaptive the control
+    parameters adapt on-line and the run file holds the updated voltages, so that
+    replaying it continues where the adaptation left off. Prints the RMS error per axis.
+
+    \b
+    Examples:
+      rtcli replay -o run.mcap
+      rtcli replay voltages.mcap -o run.mcap --adaptive --load 50
+      rtcli replay run.mcap -o run-2.mcap --adaptive --load 50
     """
     with user_errors():
         from rtcli.cli.pipeline import resolve_replay_input, schedule_of, write_run_file
@@ -78,7 +130,10 @@ def replay(
         from rtcli.io.atomic import check_target
         from rtcli.io.robot_files import Provenance
 
+        check_seed(seed)
         src = resolve_replay_input(source, profile, model_error, model_load)
+        for warning in src.warnings:
+            typer.echo(f"Warning: {warning}", err=True)
         settings = ReplaySettings(
             load=load,
             plant=plant.value,

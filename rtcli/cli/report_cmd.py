@@ -3,8 +3,8 @@ holds), as rich tables or JSON, with CI gates `--max-rms` and `--max-abs`.
 
 Exit codes: 0 all gates hold (or none given); 4 a gate failed (each failing figure is
 printed to stderr) or the run diverged while gates were given; 2 a malformed
-``AXIS=VALUE`` or an unknown axis (a usage error, like the option parser's own); 1 a bad
-file, or a gate on a file without tracking error.
+``AXIS=VALUE`` or an unknown axis (the command line cannot be read); 1 a negative limit,
+a bad file, or a gate on a file without tracking error.
 """
 
 from __future__ import annotations
@@ -62,7 +62,8 @@ class Check:
 
 def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
     """``AXIS=VALUE`` texts of one option → thresholds; UsageError (exit 2) for a
-    malformed text, an unknown axis (listing the known ones) or a negative limit."""
+    malformed text, an unknown axis (listing the known ones) or a value that is no finite
+    number; InvalidInputError (exit 1) for a negative limit."""
     out = []
     for text in texts or []:
         axis, sep, value = text.partition("=")
@@ -83,8 +84,10 @@ def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
                 f"{option} {text!r}: {value.strip()!r} is not a number",
                 hint=f"e.g. {option} {axis}=2e-4 ({UNITS[axis]})",
             ) from None
-        if not math.isfinite(limit) or limit < 0.0:
-            raise UsageError(f"{option} {text!r}: expected a finite limit ≥ 0 {UNITS[axis]}")
+        if not math.isfinite(limit):
+            raise UsageError(f"{option} {text!r}: {value.strip()!r} is not a finite number")
+        if limit < 0.0:
+            raise InvalidInputError(f"{option} {text!r}: expected a limit >= 0 {UNITS[axis]}")
         out.append(Threshold(option, axis, limit))
     return out
 
@@ -117,12 +120,19 @@ def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[
         unit = UNITS[th.axis]
         verb = "within" if value <= th.limit else "exceeds"
         message = f"{th.axis}: {name} {shown} {unit} {verb} {th.option} {limit} {unit}"
+        if summary.diverged:
+            message += " but fails: the run diverged"
         checks.append(Check(th, value, passed, message))
     return checks
 
 
 def report(
-    file: Annotated[Path, typer.Argument(metavar="FILE.mcap", help="A run (or any rtcli) file.")],
+    file: Annotated[
+        Path,
+        typer.Argument(
+            metavar="FILE.mcap", help="A run file, or any rtcli file.", show_default=False
+        ),
+    ],
     json_output: Annotated[
         bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/1).")
     ] = False,
@@ -131,7 +141,8 @@ def report(
         typer.Option(
             "--max-rms",
             metavar="AXIS=VALUE",
-            help="Fail (exit 4) if the axis's RMS error exceeds VALUE (rad or m). Repeatable.",
+            help="Fail (exit 4) if the axis's RMS error exceeds VALUE (rad or m); "
+            "repeatable. Axes: turntable, arm, rotation_motor.",
             show_default=False,
         ),
     ] = None,
@@ -140,19 +151,24 @@ def report(
         typer.Option(
             "--max-abs",
             metavar="AXIS=VALUE",
-            help="Fail (exit 4) if the axis's max |e| exceeds VALUE (rad or m). Repeatable.",
+            help="Fail (exit 4) if the axis's largest |e| exceeds VALUE (rad or m); repeatable.",
             show_default=False,
         ),
     ] = None,
 ) -> None:
-    """Tracking-error statistics of a run: per axis (turntable, arm, rotation_motor) RMS,
-    max |e| and when, mean, 95th percentile, RMS per wave; control effort; adapted
-    parameters; settings. A trajectory or voltages file: its path's statistics.
+    """Show a run's tracking-error statistics and gate on them.
 
-    Exit 0: every gate holds; 4: a gate failed (a diverged run fails every gate);
-    2: a malformed AXIS=VALUE or an unknown axis; 1: a bad file.
+    Per axis (turntable, arm, rotation_motor): RMS, max |e| and when, mean, 95th
+    percentile, RMS per wave; the control effort, the adapted parameters and the
+    settings. A trajectory, voltages or teach file: the statistics of its path.
 
-    Examples: rtcli report run.mcap;  rtcli report run.mcap --json --max-rms arm=2e-4
+    Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
+    2 for a malformed AXIS=VALUE or an unknown axis, 1 for a negative VALUE or a bad file.
+
+    \b
+    Examples:
+      rtcli report run.mcap
+      rtcli report run.mcap --json --max-rms arm=2e-4 --max-rms turntable=2e-4
     """
     with user_errors():
         thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
@@ -185,4 +201,5 @@ def finish_checks(summary: FileSummary, checks: list[Check]) -> None:
         typer.echo(c.message, err=True)
     failed = sum(not c.passed for c in checks)
     if failed:
-        raise ThresholdError(f"{failed} of {len(checks)} thresholds failed")
+        why = " (the run diverged)" if summary.diverged else ""
+        raise ThresholdError(f"{failed} of {len(checks)} thresholds failed{why}")

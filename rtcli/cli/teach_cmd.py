@@ -6,33 +6,54 @@ from pathlib import Path
 
 import typer
 
-from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.common import (
+    ForceOption,
+    OutputOption,
+    ProfileOption,
+    check_seed,
+    command_of,
+    options_of,
+    seed_option,
+)
 from rtcli.cli.errors import user_errors
 
 
 def teach(
     ctx: typer.Context,
     script: Path = typer.Argument(
-        ..., help="Operator script YAML (see trajectories/operator-*.yaml).", show_default=False
+        ...,
+        metavar="OPERATOR.yaml",
+        help="Operator script: a file, or a shipped one by its name "
+        "(operator-four-points.yaml; see 'rtcli trajectory list').",
+        show_default=False,
     ),
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
-    seed: int = typer.Option(
-        0, "--seed", min=0, help="Seed of the sensor's and the tacho's noise (>= 0)."
+    seed: int = seed_option("the sensor's and the tachogenerators' noise"),
+    allow_missed_points: bool = typer.Option(
+        False,
+        "--allow-missed-points",
+        help="Write the taught path even if it misses a point beyond the script's tolerance "
+        "(otherwise that is an error, exit 1, and nothing is written).",
     ),
     force: bool = ForceOption,
 ) -> None:
-    """Lead the arm by its force sensor through the script's points; record and smooth.
+    """Teach a path by leading the arm through the script's points.
 
-    Writes /force_sensor/bridges, /force_sensor/wrench, /measured/joint_states,
-    /commanded/joint_states and the nominal path (/trajectory, /desired/joint_states),
-    which `rtcli feedforward` takes like any trajectory file.
+    A simulated operator leads the arm by its 3-D force sensor (hand, sensor, admittance,
+    position loops, robot); the recorded motion, smoothed, is the nominal path. Writes
+    /force_sensor/bridges, /force_sensor/wrench, /measured/joint_states,
+    /commanded/joint_states and the path (/trajectory, /desired/joint_states), which
+    'rtcli feedforward' and 'rtcli replay' take like any trajectory file.
 
-    Example: rtcli teach trajectories/operator-four-points.yaml -o teach.mcap --seed 1
+    \b
+    Example:
+      rtcli teach operator-four-points.yaml -o teach.mcap --seed 1
     """
     with user_errors():
         import numpy as np
 
+        from rtcli.core.errors import InvalidInputError
         from rtcli.core.hand_guiding import teach as run_teach
         from rtcli.core.skew_sine import path_limits
         from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
@@ -42,6 +63,7 @@ def teach(
         from rtcli.io.profile_yaml import load_profile
         from rtcli.io.robot_files import Provenance
 
+        check_seed(seed)
         loaded_profile = load_profile(profile)
         p = loaded_profile.profile
         sensor = p.force_sensor
@@ -55,31 +77,36 @@ def teach(
         check_limits(trajectory, limits)
         tol = np.array([loaded.script.tolerance.turntable, loaded.script.tolerance.arm])
         passed = passage_errors(trajectory, record.points, tol)
+        missed = [i + 1 for i, e in enumerate(passed) if np.any(e > tol)]
+        worst = passed.max(axis=0) if passed.shape[0] else np.zeros(2)
+        passage = f"{worst[0]:.2g} rad, {worst[1]:.2g} m; tolerance {tol[0]:g} rad, {tol[1]:g} m"
+        clamps = record.clamped.sum(axis=0)
+        clamped = (
+            f"the guided motion was clamped at the design limits for {clamps[0]} (turntable) "
+            f"and {clamps[1]} (arm) samples"
+        )
+        if missed and not allow_missed_points:
+            raise InvalidInputError(
+                f"the taught path misses point(s) {', '.join(map(str, missed))} of "
+                f"{passed.shape[0]} (worst passage {passage}); {output} is not written",
+                hint=(f"{clamped}; " if clamps.any() else "")
+                + "a lower hand.speed, more dwell or a firmer grip (hand.stiffness) help; "
+                "--allow-missed-points writes the path anyway",
+            )
         provenance = Provenance("teach", command_of(ctx), options_of(ctx), seed, loaded_profile)
         with McapOutput(output, force=force) as out:
             write_teach(out, provenance, loaded.text, record, trajectory, passed, tol)
-        clamps = record.clamped.sum(axis=0)
         typer.echo(
             f"{output}: {record.t.shape[0]} samples recorded ({record.t[-1]:.3f} s), taught path "
             f"{trajectory.samples} samples ({trajectory.duration:.3f} s), "
             f"{trajectory.segments.shape[0]} segment(s)"
         )
-        if passed.shape[0]:
-            worst = passed.max(axis=0)
+        if missed:
             typer.echo(
-                f"passes the {passed.shape[0]} points within {worst[0]:.2g} rad, "
-                f"{worst[1]:.2g} m (tolerance {tol[0]:g} rad, {tol[1]:g} m)"
+                f"misses point(s) {', '.join(map(str, missed))} of {passed.shape[0]} (worst "
+                f"passage {passage}); written as --allow-missed-points asks"
             )
-            missed = [i + 1 for i, e in enumerate(passed) if np.any(e > tol)]
-            if missed:
-                typer.echo(
-                    f"Warning: the taught path misses point(s) {missed} beyond the tolerance; "
-                    "give the hand more dwell or a firmer grip (hand.stiffness)",
-                    err=True,
-                )
+        elif passed.shape[0]:
+            typer.echo(f"passes the {passed.shape[0]} points (worst passage {passage})")
         if clamps.any():
-            typer.echo(
-                f"Warning: the guided motion was clamped at the design limits for "
-                f"{clamps[0]} (turntable) and {clamps[1]} (arm) samples",
-                err=True,
-            )
+            typer.echo(f"Warning: {clamped}", err=True)

@@ -9,6 +9,7 @@ energy. Free drive chains have a rigid-body mode (ω = 0) per axis.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +51,12 @@ def modes(model: MechanicalModel, x: float) -> list[Mode]:
     return result
 
 
+def lowest_flexible(found: Sequence[Mode], axis: str) -> float:
+    """Lowest non-rigid frequency of one axis among modes `found`, Hz (nan when it has none)."""
+    flexible = [md.frequency for md in found if md.axis == axis and not md.rigid]
+    return min(flexible) if flexible else math.nan
+
+
 def lowest_flexible_frequency(model: MechanicalModel, x: float, axis: str) -> float:
     """Lowest non-rigid eigenfrequency of one axis at x, Hz (nan when the axis has none)."""
-    flexible = [md.frequency for md in modes(model, x) if md.axis == axis and not md.rigid]
-    return min(flexible) if flexible else math.nan
+    return lowest_flexible(modes(model, x), axis)

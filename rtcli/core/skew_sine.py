@@ -230,6 +230,7 @@ def _round_up(value: float, decimals: int) -> float:
 
 
 _LIMIT_NOUN = ("angle limit", "stroke end")
+_RANGE_NOUN = ("angle range", "stroke")
 
 
 def _moves(seg: Segment) -> tuple[TurntableMove | None, ArmMove | None]:
@@ -245,7 +246,35 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
     """
     messages: list[str] = []
     start = (spec.start.turntable, spec.start.arm)
+    # positions at every segment end of every wave: (waves, segments, 2)
+    strokes = np.array(
+        [[0.0 if m is None else m.stroke for m in _moves(seg)] for seg in spec.segments]
+    ).reshape(-1, 2)
+    per_wave = np.cumsum(strokes, axis=0)
+    drift = per_wave[-1] if len(per_wave) else np.zeros(2)
+    ends = (
+        np.asarray(start)[None, None, :]
+        + np.arange(spec.waves)[:, None, None] * drift[None, None, :]
+        + per_wave[None, :, :]
+    )
+    # an axis whose path spans more than its travel: no start fits, so say that instead
+    overlong = set()
     for axis, name in enumerate(JOINT_NAMES):
+        lim, unit = limits.axis(axis), AXIS_UNITS[axis]
+        reached = np.concatenate(([start[axis]], ends[:, :, axis].ravel()))
+        lo, hi = float(reached.min()), float(reached.max())
+        travel = lim.position_max - lim.position_min
+        if hi - lo > travel + LIMIT_TOLERANCE:
+            overlong.add(axis)
+            messages.append(
+                f"{name}: the path spans {hi - lo:.3f} {unit} ({lo:.3f} to {hi:.3f} {unit}), "
+                f"more than the {_RANGE_NOUN[axis]} of {travel:.3f} {unit} "
+                f"({lim.position_min:.3f} to {lim.position_max:.3f} {unit}); shorten the "
+                "strokes (no start position fits)"
+            )
+    for axis, name in enumerate(JOINT_NAMES):
+        if axis in overlong:
+            continue
         lim, unit, noun = limits.axis(axis), AXIS_UNITS[axis], _LIMIT_NOUN[axis]
         p = start[axis]
         for side, excess, bound in (
@@ -258,17 +287,6 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
                     f"{side} {noun} {bound:.3f} {unit}; move the start by "
                     f"≥ {_round_up(excess, 3):.3f} {unit}"
                 )
-    # positions at every segment end of every wave: (waves, segments, 2)
-    strokes = np.array(
-        [[0.0 if m is None else m.stroke for m in _moves(seg)] for seg in spec.segments]
-    ).reshape(-1, 2)
-    per_wave = np.cumsum(strokes, axis=0)
-    drift = per_wave[-1] if len(per_wave) else np.zeros(2)
-    ends = (
-        np.asarray(start)[None, None, :]
-        + np.arange(spec.waves)[:, None, None] * drift[None, None, :]
-        + per_wave[None, :, :]
-    )
     for k, seg in enumerate(spec.segments):
         where = f"segment {k + 1}"
         for axis, move in enumerate(_moves(seg)):
@@ -295,6 +313,8 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
                     f"{_shown_limit(lim.acceleration)} {unit}/s²; {lengthen} to "
                     f"≥ {_round_up(t_min, 2):.2f} s"
                 )
+            if axis in overlong:
+                continue
             noun = _LIMIT_NOUN[axis]
             positions = ends[:, k, axis]
             for side, excess_w, bound in (
@@ -419,6 +439,30 @@ def build_path(spec: SkewSineSpec, limits: PathLimits, default_sample_time: floa
         waves=waves,
         sample_time=float(Ts),
         duration=max(k, 1) * Ts,
+    )
+
+
+def off_sample_boundaries(path: SkewSinePath) -> str | None:
+    """Why a path's segment boundaries fall between samples, or None when all are on them.
+
+    Durations need not be multiples of the sample time: each motion keeps its exact
+    duration, its start and end then lie between two samples, and the path's end is padded
+    at rest to the next sample. This says so (the CLI prints it as a warning), naming the
+    first such boundary.
+    """
+    ts = path.sample_time
+    times = path.segments.ravel()
+    off = np.abs(times / ts - np.round(times / ts)) * ts > TIME_TOLERANCE
+    if not off.any():
+        return None
+    k = int(np.argmax(off))
+    segment, edge = divmod(k, 2)
+    wave = f" of wave {path.segment_wave[segment] + 1}" if path.waves.shape[0] > 1 else ""
+    return (
+        f"{int(off.sum())} segment boundaries fall between samples, the first where segment "
+        f"{path.segment_number[segment]}{wave} {('starts', 'ends')[edge]}, t = {times[k]:.4f} s: "
+        f"durations are not multiples of the {ts * 1e3:g} ms sample time; the motions keep "
+        f"their durations and the path ends padded at rest to {path.duration:.3f} s"
     )
 
 

@@ -46,6 +46,7 @@ from rtcli.io.robot_files import (
     write_trajectory,
 )
 from rtcli.io.ros2_types import BRIDGE_VOLTAGES
+from rtcli.io.shipped import check_kind, not_found_hint, resolve
 from rtcli.io.strict_yaml import ProfileError, load_dataclass, parse_yaml, text_digest
 
 BRIDGES_TOPIC = "/force_sensor/bridges"
@@ -70,7 +71,9 @@ class LoadedScript:
 def parse_script(text: str, source: str, limits: PathLimits, sensor: ForceSensor) -> OperatorScript:
     """Validate operator-script text against its schema, the robot's `limits` and the
     `sensor` (its tare time, the guiding's margins); ProfileError lists every problem."""
-    script = load_dataclass(OperatorScript, parse_yaml(text, source), source)
+    data = parse_yaml(text, source)
+    check_kind(data, source, "operator script")
+    script = load_dataclass(OperatorScript, data, source)
     problems = script_problems(script, limits, sensor)
     if problems:
         raise ProfileError(source, problems)
@@ -78,11 +81,14 @@ def parse_script(text: str, source: str, limits: PathLimits, sensor: ForceSensor
 
 
 def load_script(file: Path, limits: PathLimits, sensor: ForceSensor) -> LoadedScript:
-    """Load and validate an operator script file."""
+    """Load and validate an operator script file (a shipped one by its bare name)."""
+    file = resolve(file, "trajectories")
     try:
         text = file.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InvalidInputError(f"{file}: no such operator script") from None
+        raise InvalidInputError(
+            f"{file}: no such operator script", hint=not_found_hint("operator script")
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError(f"{file}: cannot read: {exc}") from None
     return LoadedScript(parse_script(text, str(file), limits, sensor), str(file), text)

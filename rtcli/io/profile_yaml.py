@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.profile import Profile, profile_problems
+from rtcli.io.shipped import check_kind, not_found_hint, resolve, shipped_file
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
 
 DEFAULT_PROFILE_NAME = "rt-robot.yaml"
@@ -27,15 +27,6 @@ class LoadedProfile:
         return text_digest(self.text)
 
 
-def shipped_file(folder: str, name: str) -> Path:
-    """A file of `profiles/` or `trajectories/`: inside the wheel (rtcli/data/…) when
-    installed, in the source checkout otherwise."""
-    packaged = resources.files("rtcli") / "data" / folder / name
-    if packaged.is_file():
-        return Path(str(packaged))
-    return Path(__file__).resolve().parents[2] / folder / name
-
-
 def default_profile_path() -> Path:
     """The robot of the paper, profiles/rt-robot.yaml."""
     return shipped_file("profiles", DEFAULT_PROFILE_NAME)
@@ -43,16 +34,21 @@ def default_profile_path() -> Path:
 
 def parse_profile(text: str, source: str) -> Profile:
     """Validate profile YAML text; raises ProfileError listing every problem."""
-    return load_dataclass(Profile, parse_yaml(text, source), source, profile_problems)
+    data = parse_yaml(text, source)
+    check_kind(data, source, "profile")
+    return load_dataclass(Profile, data, source, profile_problems)
 
 
 def load_profile(path: Path | None = None) -> LoadedProfile:
-    """Load and validate a profile file (the default profile when `path` is None)."""
-    path = default_profile_path() if path is None else path
+    """Load and validate a profile file (the default profile when `path` is None; a shipped
+    profile by its bare name)."""
+    path = default_profile_path() if path is None else resolve(path, "profiles")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InvalidInputError(f"{path}: no such profile file") from None
+        raise InvalidInputError(
+            f"{path}: no such profile file", hint=not_found_hint("profile")
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError(f"{path}: cannot read: {exc}") from None
     return LoadedProfile(parse_profile(text, str(path)), str(path), text)

@@ -22,6 +22,7 @@ from rtcli.core.skew_sine import (
     spec_problems,
 )
 from rtcli.core.trajectory import Trajectory
+from rtcli.io.shipped import check_kind, not_found_hint, resolve
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
 
 
@@ -43,21 +44,28 @@ class LoadedSpec:
 def parse_spec(text: str, source: str) -> SkewSineSpec:
     """Validate spec YAML text (structure only, no limits); raises ProfileError listing every
     problem."""
-    return load_dataclass(SkewSineSpec, parse_yaml(text, source), source, spec_problems)
+    data = parse_yaml(text, source)
+    check_kind(data, source, "trajectory spec")
+    return load_dataclass(SkewSineSpec, data, source, spec_problems)
 
 
-def _read(file: Path) -> str:
+def _read(file: Path) -> tuple[Path, str]:
+    """The file a spec argument names (a shipped spec by its bare name) and its text."""
+    file = resolve(file, "trajectories")
     try:
-        return file.read_text(encoding="utf-8")
+        return file, file.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InvalidInputError(f"{file}: no such trajectory spec") from None
+        raise InvalidInputError(
+            f"{file}: no such trajectory spec", hint=not_found_hint("trajectory spec")
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError(f"{file}: cannot read: {exc}") from None
 
 
 def load_spec(file: Path) -> SkewSineSpec:
     """Load and validate a spec file (structure only, no limits)."""
-    return parse_spec(_read(file), str(file))
+    file, text = _read(file)
+    return parse_spec(text, str(file))
 
 
 def path_from_text(text: str, source: str, profile: Profile) -> LoadedSpec:
@@ -75,7 +83,8 @@ def load_skew_sine(file: Path, profile: Profile) -> LoadedSpec:
 
     Raises ProfileError (bad file), PathLimitViolation (limits), InvalidInputError.
     """
-    return path_from_text(_read(file), str(file), profile)
+    file, text = _read(file)
+    return path_from_text(text, str(file), profile)
 
 
 def skew_sine_trajectory(file: Path, profile: Profile, dt: float | None = None) -> Trajectory:

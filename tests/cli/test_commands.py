@@ -223,12 +223,12 @@ def test_replay_refuses_bad_options(
     assert not (tmp_path / "r.mcap").exists()
 
 
-def test_update_every_zero_is_a_usage_error(files: dict[str, Path], tmp_path: Path) -> None:
+def test_update_every_zero_is_out_of_range(files: dict[str, Path], tmp_path: Path) -> None:
     code, _, err = rtcli(
         "replay", files["voltages"], "-o", tmp_path / "r.mcap", "--update-every", "0"
     )
-    assert code == 2
-    assert "--update-every" in err
+    assert code == 1  # read, but out of its range
+    assert err == "Error: --update-every 0: expected an integer >= 1\n"
 
 
 def test_voltages_of_another_profile_are_refused(files: dict[str, Path], tmp_path: Path) -> None:
@@ -334,9 +334,9 @@ def test_without_feedforward_only_the_gains_adapt(files: dict[str, Path], tmp_pa
     np.testing.assert_array_equal(read_stored_control(contents).u_stored, before)
 
 
-def test_a_negative_seed_is_a_usage_error(tmp_path: Path) -> None:
+def test_a_negative_seed_is_out_of_range(tmp_path: Path) -> None:
     code, _, err = rtcli("replay", SKEW, "-o", tmp_path / "r.mcap", "--seed", "-5")
-    assert code == 2 and "--seed" in err
+    assert code == 1 and err == "Error: --seed -5: expected an integer >= 0\n"
 
 
 def test_an_unwritable_folder_is_a_clear_error(tmp_path: Path) -> None:

@@ -45,7 +45,7 @@ def test_same_inputs_same_svg_bytes(made: Made, tmp_path: Path) -> None:
 
 def test_refuses_unknown_extension_and_existing_output(made: Made, tmp_path: Path) -> None:
     result = invoke("plot", made.fixed, "-o", tmp_path / "fig.jpg")
-    assert result.exit_code == 2
+    assert result.exit_code == 1  # read, but not a format rtcli writes
     assert "unknown image format '.jpg'; expected one of .png, .svg, .pdf" in result.stderr
     existing = tmp_path / "fig.png"
     existing.write_bytes(b"keep me")

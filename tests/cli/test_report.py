@@ -190,23 +190,24 @@ def test_figures_close_to_the_limit_get_more_digits(made: Made) -> None:
 
 
 @pytest.mark.parametrize(
-    ("option", "message"),
+    ("option", "code", "message"),
     [
         (
             "elbow=1e-4",
+            2,
             "Error: --max-rms 'elbow=1e-4': unknown axis 'elbow'; "
             "known axes: turntable, arm, rotation_motor",
         ),
-        ("arm", "Error: --max-rms 'arm': expected AXIS=VALUE, e.g. --max-rms arm=2e-4"),
-        ("arm=", "Error: --max-rms 'arm=': expected AXIS=VALUE, e.g. --max-rms arm=2e-4"),
-        ("arm=small", "Error: --max-rms 'arm=small': 'small' is not a number"),
-        ("arm=-1", "Error: --max-rms 'arm=-1': expected a finite limit ≥ 0 m"),
-        ("arm=nan", "Error: --max-rms 'arm=nan': expected a finite limit ≥ 0 m"),
+        ("arm", 2, "Error: --max-rms 'arm': expected AXIS=VALUE, e.g. --max-rms arm=2e-4"),
+        ("arm=", 2, "Error: --max-rms 'arm=': expected AXIS=VALUE, e.g. --max-rms arm=2e-4"),
+        ("arm=small", 2, "Error: --max-rms 'arm=small': 'small' is not a number"),
+        ("arm=nan", 2, "Error: --max-rms 'arm=nan': 'nan' is not a finite number"),
+        ("arm=-1", 1, "Error: --max-rms 'arm=-1': expected a limit >= 0 m"),  # read, unusable
     ],
 )
-def test_bad_gate_is_a_usage_error(made: Made, option: str, message: str) -> None:
+def test_bad_gate_is_a_usage_error(made: Made, option: str, code: int, message: str) -> None:
     result = invoke("report", made.fixed, "--max-rms", option)
-    assert result.exit_code == 2
+    assert result.exit_code == code
     assert result.stderr.splitlines()[0] == message
     assert result.stdout == ""
 
@@ -227,7 +228,10 @@ def test_a_diverged_run_fails_every_gate(made: Made, capsys: pytest.CaptureFixtu
     )
     checks = check_thresholds(diverged, [Threshold("--max-rms", "arm", 1.0)])
     assert [c.passed for c in checks] == [False]
-    with pytest.raises(ThresholdError, match="1 of 1 thresholds failed"):
+    # the figure is within the limit, but the gate fails, and the line says so
+    assert checks[0].message.startswith("arm: RMS ")
+    assert checks[0].message.endswith(" within --max-rms 1.00e+00 m but fails: the run diverged")
+    with pytest.raises(ThresholdError, match=r"^1 of 1 thresholds failed \(the run diverged\)$"):
         finish_checks(diverged, checks)
     assert "the run diverged at t = 1.500 s; no gate holds on it" in capsys.readouterr().err
 

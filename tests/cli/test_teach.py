@@ -35,7 +35,7 @@ def taught(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("teach") / "teach.mcap"
     code, stdout, stderr = _run("teach", str(SESSION), "-o", str(out), "--seed", "3")
     assert code == 0, stdout + stderr
-    assert "passes the 4 points within" in stdout
+    assert "passes the 4 points (worst passage " in stdout
     return out
 
 

@@ -297,15 +297,23 @@ def test_limit_message_for_the_stroke_ends() -> None:
         ),
     )
     assert limit_violations(spec, DESIGN_LIMITS) == [
-        "start, arm: position -0.300 m is 0.030 m beyond the lower stroke end -0.270 m; "
-        "move the start by ≥ 0.030 m",
-        "segment 1, arm: position reaches 0.400 m, 0.035 m beyond the upper stroke end 0.365 m; "
-        "shorten the stroke or move the start by ≥ 0.035 m",
+        # the arm spans 0.7 m of a 0.635 m stroke: no start fits, so no "move the start"
+        "arm: the path spans 0.700 m (-0.300 to 0.400 m), more than the stroke of 0.635 m "
+        "(-0.270 to 0.365 m); shorten the strokes (no start position fits)",
         "segment 2, turntable: position reaches 3.500 rad, 0.358 rad beyond the upper angle limit "
         "3.142 rad; shorten the stroke or move the start by ≥ 0.359 rad",
-        "segment 2, arm: position reaches -0.300 m, 0.030 m beyond the lower stroke end -0.270 m; "
-        "shorten the stroke or move the start by ≥ 0.030 m",
     ]
+    fits = SkewSineSpec(  # 0.6 m out and back fits the stroke: moving the start helps
+        start=StartPosition(turntable=0.0, arm=-0.3),
+        segments=(
+            Segment(duration=3.0, arm=ArmMove(stroke=0.6)),
+            Segment(duration=3.0, arm=ArmMove(stroke=-0.6)),
+        ),
+    )
+    assert limit_violations(fits, DESIGN_LIMITS)[0] == (
+        "start, arm: position -0.300 m is 0.030 m beyond the lower stroke end -0.270 m; "
+        "move the start by ≥ 0.030 m"
+    )
 
 
 def test_a_drifting_wave_names_the_wave_where_it_leaves_the_stroke() -> None:

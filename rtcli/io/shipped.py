@@ -1,0 +1,119 @@
+"""The YAML inputs rtcli ships (profiles, trajectory specs, operator scripts): where a name
+resolves, what each one is, and which kind a YAML document is.
+
+A shipped file is used by its bare name from any folder (``four-waves.yaml`` or
+``four-waves``); a file of that name in the current folder comes first. A document of
+another kind than a command expects (an operator script given to `replay`) is refused
+with the command that takes it, instead of a list of unknown keys.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from rtcli.core.errors import InvalidInputError
+
+_MARKERS = {
+    "profile": ("rotation", "translation", "controller"),
+    "trajectory spec": ("segments",),
+    "operator script": ("points", "recorded_force", "hand"),
+}
+"""Top-level keys only a document of that kind has."""
+
+TAKEN_BY = {
+    "profile": "give it with --profile (check it with 'rtcli profile check')",
+    "trajectory spec": "use 'rtcli trajectory skew-sine' or 'rtcli replay' with it",
+    "operator script": "teach it with 'rtcli teach', then replay the teach file",
+}
+
+
+def shipped_file(folder: str, name: str) -> Path:
+    """A file of `profiles/` or `trajectories/`: inside the wheel (rtcli/data/…) when
+    installed, in the source checkout otherwise."""
+    return _folder(folder) / name
+
+
+def _folder(folder: str) -> Path:
+    packaged = resources.files("rtcli") / "data" / folder
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parents[2] / folder
+
+
+def resolve(path: Path, folder: str) -> Path:
+    """`path` itself if it exists or names a folder; else the shipped file of that bare name
+    (the ``.yaml`` suffix may be left out); else `path` (for the caller's 'no such file')."""
+    if path.exists() or len(path.parts) != 1:
+        return path
+    for name in (path.name, f"{path.name}.yaml"):
+        candidate = shipped_file(folder, name)
+        if candidate.is_file():
+            return candidate
+    return path
+
+
+def shipped_names(folder: str) -> list[str]:
+    """The YAML files shipped in `folder`, sorted."""
+    return sorted(p.name for p in _folder(folder).glob("*.yaml"))
+
+
+def document_kind(data: Any) -> str | None:
+    """'profile', 'trajectory spec' or 'operator script' when the parsed YAML mapping has
+    keys only that kind has (and none of another's); None otherwise."""
+    if not isinstance(data, dict):
+        return None
+    kinds = [k for k, keys in _MARKERS.items() if any(key in data for key in keys)]
+    return kinds[0] if len(kinds) == 1 else None
+
+
+def check_kind(data: Any, source: str, expected: str) -> None:
+    """Refuse a document that is clearly another kind than `expected`, naming what takes it."""
+    kind = document_kind(data)
+    if kind is not None and kind != expected:
+        raise InvalidInputError(
+            f"{source}: this is {_article(kind)} {kind}, not {_article(expected)} {expected}",
+            hint=TAKEN_BY[kind],
+        )
+
+
+def not_found_hint(kind: str) -> str:
+    """What a missing name could have been: the shipped documents of `kind`."""
+    if kind == "profile":
+        names = shipped_names("profiles")
+    else:
+        names = [d.name for d in shipped_documents() if d.kind == kind]
+    listed = "'rtcli trajectory list' describes them" if kind != "profile" else ""
+    return f"shipped {kind}s, usable by name from any folder: {', '.join(names)}" + (
+        f"; {listed}" if listed else ""
+    )
+
+
+def _article(noun: str) -> str:
+    return "an" if noun[0] in "aeiou" else "a"
+
+
+@dataclass(frozen=True)
+class ShippedDocument:
+    """A shipped YAML file: its name, kind, one-line description and where it is."""
+
+    name: str
+    kind: str
+    description: str
+    path: Path
+
+
+def shipped_documents() -> list[ShippedDocument]:
+    """Every shipped trajectory spec and operator script, specs first, by name."""
+    import yaml
+
+    out = []
+    for name in shipped_names("trajectories"):
+        path = shipped_file("trajectories", name)
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        kind = document_kind(data) or "trajectory spec"
+        description = str(data.get("description", "")) if isinstance(data, dict) else ""
+        out.append(ShippedDocument(name, kind, description, path))
+    return sorted(out, key=lambda d: (d.kind != "trajectory spec", d.name))
