@@ -198,10 +198,13 @@ def print_report(s: FileSummary, out: Console) -> None:
     for table in tables:
         if table is not None:
             out.print(table)
-    if s.force_peak is not None and s.torque_peak is not None:
-        out.print(
-            f"force sensor: peak |F| {fmt(s.force_peak)} N, peak |τ| {fmt(s.torque_peak)} N m"
+    if s.force_peak is not None:
+        torque = (
+            "a 3-D sensor: no moments measured"
+            if s.torque_peak is None
+            else f"peak |τ| {fmt(s.torque_peak)} N m"
         )
+        out.print(f"force sensor: peak |F| {fmt(s.force_peak)} N, {torque}")
     if s.parameters is not None and s.kind == "run" and not s.adaptive:
         out.print("control parameters: fixed (not adapted)")
     out.print(settings_table(s))

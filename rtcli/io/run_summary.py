@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.errors import InvalidInputError
+from rtcli.core.profile import Profile
 from rtcli.core.statistics import (
     AxisErrorStatistics,
     AxisPathStatistics,
@@ -68,7 +69,8 @@ class FileData:
     stored_t (N,) s and stored_voltage (N, 2) V: the voltage table (/stored_voltage);
     parameter_t (U,) s and parameters (U, 17): the control parameter history;
     measured: (names, t (K,), q (K, n), dq (K, n)) of /measured/joint_states outside a run;
-    wrench: (force (K, 3) N, torque (K, 3) N m) of /force_sensor/wrench (teach files);
+    wrench: (force (K, 3) N, torque (K, 3) N m) of /force_sensor/wrench (teach files),
+    torque None when the attached profile's sensor measures forces only (3-D);
     voltage_limit (2,) V from the attached profile; description of the path spec.
     """
 
@@ -82,7 +84,7 @@ class FileData:
     parameter_t: Array | None
     parameters: Array | None
     measured: tuple[tuple[str, ...], Array, Array, Array] | None
-    wrench: tuple[Array, Array] | None
+    wrench: tuple[Array, Array | None] | None
     voltage_limit: Array | None
     description: str | None
 
@@ -115,10 +117,15 @@ def load_file(path: Path) -> FileData:
     if run is None and contents.has_topic(MEASURED):
         js = contents.joint_states(MEASURED)
         measured = (js.names, js.t, np.asarray(js.position), np.asarray(js.velocity))
+    profile = _attached_profile(contents, info)
     wrench = None
     if contents.has_topic(WRENCH):
+        from rtcli.core.force_sensor import wrench_size
+
         w = contents.wrenches(WRENCH)
-        wrench = (np.asarray(w.force, dtype=np.float64), np.asarray(w.torque, dtype=np.float64))
+        moments = profile is None or wrench_size(profile.force_sensor) == 6
+        torque = np.asarray(w.torque, dtype=np.float64) if moments else None
+        wrench = (np.asarray(w.force, dtype=np.float64), torque)
     return FileData(
         path=Path(path),
         info=info,
@@ -131,19 +138,23 @@ def load_file(path: Path) -> FileData:
         parameters=parameters,
         measured=measured,
         wrench=wrench,
-        voltage_limit=_voltage_limit(contents, info),
+        voltage_limit=None if profile is None else _voltage_limit(profile),
         description=_description(contents),
     )
 
 
-def _voltage_limit(contents: McapContents, info: FileInfo) -> Array | None:
+def _voltage_limit(profile: Profile) -> Array:
+    from rtcli.core.plant import Motors
+
+    return np.asarray(Motors.of(profile).voltage_limit, dtype=np.float64)
+
+
+def _attached_profile(contents: McapContents, info: FileInfo) -> Profile | None:
     if PROFILE_ATTACHMENT not in contents.attachments or info.profile_text is None:
         return None
-    from rtcli.core.plant import Motors
     from rtcli.io.profile_yaml import parse_profile
 
-    profile = parse_profile(info.profile_text, f"{contents.path}:{PROFILE_ATTACHMENT}")
-    return np.asarray(Motors.of(profile).voltage_limit, dtype=np.float64)
+    return parse_profile(info.profile_text, f"{contents.path}:{PROFILE_ATTACHMENT}")
 
 
 def _description(contents: McapContents) -> str | None:
@@ -272,7 +283,8 @@ class FileSummary:
     spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES;
     effort per motor of MOTORS; stored_peak per motor (V); path per joint of JOINT_NAMES;
     measured per joint of /measured/joint_states (teach files); force_peak (N) and
-    torque_peak (N m): the largest magnitudes of the force sensor's wrench.
+    torque_peak (N m, None for a 3-D sensor, which measures no moments): the largest
+    magnitudes of the force sensor's wrench.
     """
 
     file: Path
@@ -347,8 +359,10 @@ def summarize(data: FileData) -> FileSummary:
         limit = dict(zip(MOTORS, (float(v) for v in data.voltage_limit), strict=True))
     force_peak = torque_peak = None
     if data.wrench is not None and data.wrench[0].shape[0] > 0:
-        force_peak = float(np.max(np.linalg.norm(data.wrench[0], axis=1)))
-        torque_peak = float(np.max(np.linalg.norm(data.wrench[1], axis=1)))
+        force, torque = data.wrench
+        force_peak = float(np.max(np.linalg.norm(force, axis=1)))
+        if torque is not None:
+            torque_peak = float(np.max(np.linalg.norm(torque, axis=1)))
     return FileSummary(
         file=data.path,
         kind=data.info.kind,
@@ -424,8 +438,8 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
     largest_relative_change, values: {name: {initial, final, change, relative_change}}})
     or null, path (per joint: min, max, stroke, peak_speed, peak_acceleration) or null,
     measured (alike, teach files) or null, force_sensor ({peak_force N, peak_torque N m},
-    the largest magnitudes; teach files) or null. Figures are floats in SI units (null where
-    undefined); counts are integers.
+    the largest magnitudes, peak_torque null for a 3-D sensor; teach files) or null.
+    Figures are floats in SI units (null where undefined); counts are integers.
     """
     limit = s.voltage_limit or {}
     effort = None
@@ -487,6 +501,9 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         "path": None if s.path is None else _path_document(s.path),
         "measured": None if s.measured is None else _path_document(s.measured),
         "force_sensor": None
-        if s.force_peak is None or s.torque_peak is None
-        else {"peak_force": number(s.force_peak), "peak_torque": number(s.torque_peak)},
+        if s.force_peak is None
+        else {
+            "peak_force": number(s.force_peak),
+            "peak_torque": None if s.torque_peak is None else number(s.torque_peak),
+        },
     }

@@ -213,3 +213,30 @@ def test_model_modes_json_gives_the_lowest_flexible_mode_of_each_axis() -> None:
     (control,) = json.loads(out)["positions"]
     assert control["lowest_translation_hz"] is None  # the 3-DOF arm is one rigid mass
     assert math.isfinite(control["lowest_rotation_hz"])
+
+
+def test_a_teach_report_gives_moments_only_for_a_sensor_that_measures_them(
+    tmp_path: Path,
+) -> None:
+    from rtcli.io.mcap_file import McapOutput
+    from rtcli.io.profile_yaml import load_profile
+    from rtcli.io.robot_files import Provenance, seconds_to_ns, write_provenance
+
+    data = yaml.safe_load(PROFILE.read_text())
+    data["force_sensor"]["calibration"] = (0.05 * np.eye(6)).tolist()  # forces and moments
+    six = tmp_path / "six-axis.yaml"
+    six.write_text(yaml.safe_dump(data))
+    t_ns = seconds_to_ns(np.arange(5) * 0.007)
+    force, torque = np.zeros((5, 3)), np.zeros((5, 3))
+    force[2], torque[3] = [3.0, 4.0, 0.0], [0.0, 0.0, 2.0]
+    for profile, name in ((PROFILE, "three"), (six, "six")):
+        with McapOutput(tmp_path / f"{name}.mcap") as out:
+            provenance = Provenance("teach", "rtcli teach", {}, 0, load_profile(profile))
+            write_provenance(out, provenance)
+            out.write_wrench("/force_sensor/wrench", t_ns, "force_sensor", force, torque)
+    code, out, _ = run("report", tmp_path / "three.mcap")
+    assert code == 0 and "force sensor: peak |F| 5 N, a 3-D sensor: no moments measured" in out
+    code, out, _ = run("report", tmp_path / "six.mcap")
+    assert code == 0 and "force sensor: peak |F| 5 N, peak |τ| 2 N m" in out
+    code, out, _ = run("report", tmp_path / "six.mcap", "--json")
+    assert json.loads(out)["force_sensor"] == {"peak_force": 5.0, "peak_torque": 2.0}

@@ -271,8 +271,10 @@ def test_teach_file_reports_path_and_measured(made: Made) -> None:
     assert doc["measured"]["arm"]["stroke"] == pytest.approx(ARM_STROKE * 0.5)
     assert doc["measured"]["turntable"]["stroke"] == pytest.approx(TURNTABLE_STROKE)
     assert doc["settings"]["seed"] == 3
-    assert doc["force_sensor"] == {"peak_force": 5.0, "peak_torque": 1.0}
-    assert "force sensor: peak |F| 5 N, peak |τ| 1 N m" in invoke("report", made.teach).stdout
+    # the default profile's sensor is 3-D: it measures no moments (see test_first_hour)
+    assert doc["force_sensor"] == {"peak_force": 5.0, "peak_torque": None}
+    out = invoke("report", made.teach).stdout
+    assert "force sensor: peak |F| 5 N, a 3-D sensor: no moments measured" in out
 
 
 def test_terminal_tables(made: Made) -> None:
