@@ -60,6 +60,22 @@ def output_format(output: Path) -> str:
 
 # --- figures ----------------------------------------------------------------------------------
 
+PARAMETER_COLORS = (
+    *(f"C{i}" for i in range(10)),
+    "black",
+    "gold",
+    "navy",
+    "lime",
+    "teal",
+    "maroon",
+    "magenta",
+)
+"""One colour per control parameter (17), none shared: a_r and f_t apart."""
+TITLE_WIDTH = 72
+"""Characters per title line: wider titles are wrapped, so that none is clipped."""
+MAX_SPAN_LABELS = 12
+"""More waves (or segments) than this are shaded but not labelled."""
+
 
 def _labels(files: Sequence[FileData]) -> list[str]:
     """Legend texts from the settings; the file name added when two would read alike."""
@@ -79,15 +95,81 @@ def _subject(files: Sequence[FileData], labels: Sequence[str]) -> str:
     return f"{what}\n{path}" if path else what
 
 
+def _title(fig: Figure, text: str) -> None:
+    """The figure's title, each line wrapped at TITLE_WIDTH characters."""
+    import textwrap
+
+    lines = [w for line in text.splitlines() for w in textwrap.wrap(line, TITLE_WIDTH)]
+    fig.suptitle("\n".join(lines), fontsize="medium")
+
+
+def _legend(fig: Figure, ax: Any) -> None:
+    """The runs' legend below the plots, where it covers no curve."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=min(len(handles), 2),
+            fontsize="small",
+        )
+
+
 def _shade_waves(axes: Sequence[Any], files: Sequence[FileData]) -> None:
+    """Shade every other wave (or motion segment) of the first file's path, and name them
+    above the top plot, so that the shading explains itself."""
     trajectory = files[0].trajectory
     if trajectory is None:
         return
+    noun = "wave" if trajectory.waves.shape[0] else "segment"
     spans = trajectory.waves if trajectory.waves.shape[0] else trajectory.segments
     for ax in axes:
         for i, (a, b) in enumerate(spans):
             if i % 2 == 0:
                 ax.axvspan(a, b, color="0.93", zorder=0, linewidth=0)
+    if 0 < spans.shape[0] <= MAX_SPAN_LABELS:
+        top = axes[0]
+        for i, (a, b) in enumerate(spans):
+            top.text(
+                (a + b) / 2,
+                1.01,
+                f"{noun} {i + 1}",
+                transform=top.get_xaxis_transform(),
+                ha="center",
+                va="bottom",
+                fontsize="x-small",
+                color="0.4",
+            )
+
+
+def _mark_divergence(axes: Sequence[Any], files: Sequence[FileData]) -> None:
+    """A dashed line where each diverged run stopped, in its colour, labelled on top."""
+    from rtcli.io.run_summary import settings_of
+
+    for k, d in enumerate(files):
+        settings = settings_of(d)
+        if settings.get("diverged") is not True:
+            continue
+        when = settings.get("diverged_time")
+        if isinstance(when, float):
+            t = when
+        elif d.run is not None and d.run.t.shape[0]:
+            t = float(d.run.t[-1])
+        else:
+            continue
+        for ax in axes:
+            ax.axvline(t, color=f"C{k}", linestyle="--", linewidth=1.0)
+        axes[-1].text(
+            t,
+            0.02,
+            f" diverged at {t:.3f} s",
+            transform=axes[-1].get_xaxis_transform(),
+            color=f"C{k}",
+            fontsize="small",
+            ha="left",
+            va="bottom",
+        )
 
 
 def _require(files: Sequence[FileData], part: str, what: str, hint: str) -> None:
@@ -99,7 +181,8 @@ def _require(files: Sequence[FileData], part: str, what: str, hint: str) -> None
 
 
 def errors_figure(files: Sequence[FileData]) -> Figure:
-    """Tracking error over time, one subplot per axis (mrad, mm, mrad), runs overlaid."""
+    """Tracking error over time, one subplot per axis (turntable mrad, arm mm, rotation
+    motor rad: the motor side turns 200 times the turntable), runs overlaid."""
     from matplotlib.figure import Figure
 
     _require(files, "run", "tracking error", "plot a run file, or use --what path")
@@ -107,21 +190,22 @@ def errors_figure(files: Sequence[FileData]) -> Figure:
     rows = (
         (1, "turntable e_φ (mrad)", 1e3),
         (2, "arm e_x (mm)", 1e3),
-        (0, "rotation motor e_φm (mrad)", 1e3),
+        (0, "rotation motor e_φm (rad)", 1.0),
     )
-    fig = Figure(figsize=(8.0, 7.5), layout="constrained")
+    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     for ax, (column, ylabel, scale) in zip(axes, rows, strict=True):
-        for d, label in zip(files, labels, strict=True):
+        for k, (d, label) in enumerate(zip(files, labels, strict=True)):
             assert d.run is not None
-            ax.plot(d.run.t, d.run.e[:, column] * scale, linewidth=0.9, label=label)
+            ax.plot(d.run.t, d.run.e[:, column] * scale, f"C{k}", linewidth=0.9, label=label)
         ax.set_ylabel(ylabel)
         ax.axhline(0.0, color="0.5", linewidth=0.5)
         ax.grid(True, linewidth=0.3)
     _shade_waves(axes, files)
+    _mark_divergence(axes, files)
     axes[-1].set_xlabel("time t (s)")
-    axes[0].legend(loc="upper right", fontsize="small")
-    fig.suptitle(f"Tracking error e = q_d − q: {_subject(files, labels)}")
+    _legend(fig, axes[0])
+    _title(fig, f"Tracking error e = q_d − q: {_subject(files, labels)}")
     return fig
 
 
@@ -131,29 +215,27 @@ def path_figure(files: Sequence[FileData]) -> Figure:
 
     _require(files, "trajectory", "path (/trajectory)", "rtcli writes one into every file")
     labels = [d.path.name for d in files]
-    fig = Figure(figsize=(9.0, 7.0), layout="constrained")
+    fig = Figure(figsize=(9.0, 7.5), layout="constrained")
     axes = fig.subplots(3, 2, sharex=True)
     units = (("turntable φ", "rad"), ("arm x", "m"))
     kinds = (("q", ""), ("dq", "/s"), ("ddq", "/s²"))
     for col, (name, unit) in enumerate(units):
         for row, (attr, per) in enumerate(kinds):
             ax = axes[row, col]
-            for d, label in zip(files, labels, strict=True):
+            for k, (d, label) in enumerate(zip(files, labels, strict=True)):
                 assert d.trajectory is not None
                 values = getattr(d.trajectory, attr)
-                ax.plot(d.trajectory.t, values[:, col], linewidth=1.0, label=label)
+                ax.plot(d.trajectory.t, values[:, col], f"C{k}", linewidth=1.0, label=label)
             prefix = ("", "velocity ", "acceleration ")[row]
             ax.set_ylabel(f"{prefix}{name} ({unit}{per})")
             ax.grid(True, linewidth=0.3)
         axes[-1, col].set_xlabel("time t (s)")
     _shade_waves(list(axes.flat), files)
     if len(files) > 1:
-        axes[0, 0].legend(fontsize="small")
+        _legend(fig, axes[0, 0])
     descriptions = {d.description for d in files}
     subject = descriptions.pop() if len(descriptions) == 1 and None not in descriptions else ""
-    fig.suptitle(
-        "Desired path" + (f": {subject}" if subject else f" ({', '.join(labels)})"),
-    )
+    _title(fig, "Desired path" + (f": {subject}" if subject else f" ({', '.join(labels)})"))
     return fig
 
 
@@ -169,18 +251,17 @@ def voltages_figure(files: Sequence[FileData]) -> Figure:
                 hint="plot a voltages or run file (`rtcli feedforward` writes one)",
             )
     labels = _labels(files)
-    fig = Figure(figsize=(8.0, 5.5), layout="constrained")
+    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for col, (ax, motor) in enumerate(zip(axes, ("rotation motor", "arm motor"), strict=True)):
         limits = set()
-        for d, label in zip(files, labels, strict=True):
+        for k, (d, label) in enumerate(zip(files, labels, strict=True)):
             if d.run is not None:
-                ax.plot(d.run.t, d.run.u_applied[:, col], linewidth=0.9, label=f"{label}, applied")
+                t, u, which = d.run.t, d.run.u_applied[:, col], "applied"
             else:
                 assert d.stored_t is not None and d.stored_voltage is not None
-                ax.plot(
-                    d.stored_t, d.stored_voltage[:, col], linewidth=0.9, label=f"{label}, stored"
-                )
+                t, u, which = d.stored_t, d.stored_voltage[:, col], "stored"
+            ax.plot(t, u, f"C{k}", linewidth=0.9, label=f"{label}, {which}")
             if d.voltage_limit is not None:
                 limits.add(float(d.voltage_limit[col]))
         for limit in sorted(limits):
@@ -189,16 +270,18 @@ def voltages_figure(files: Sequence[FileData]) -> Figure:
         ax.set_ylabel(f"{motor} voltage u (V)")
         ax.grid(True, linewidth=0.3)
     _shade_waves(axes, files)
+    _mark_divergence(axes, files)
     axes[-1].set_xlabel("time t (s)")
-    axes[0].legend(loc="upper right", fontsize="small")
-    fig.suptitle(f"Motor voltages (limits dashed): {_subject(files, labels)}")
+    _legend(fig, axes[0])
+    _title(fig, f"Motor voltages (amplifier limits dashed red): {_subject(files, labels)}")
     return fig
 
 
 def parameters_figure(files: Sequence[FileData]) -> Figure:
     """Adapted control parameters over time: model parameters and feedback gains relative to
-    their initial values (θ/θ0), parameters that start at 0 in V per unit. Parameters that
-    do not move in any file, and files without adaptation, are left out."""
+    their initial values (θ/θ0), a parameter that starts at 0 in V per unit (decided per
+    file). Parameters that do not move are left out; files without adaptation are named in
+    the title; InvalidInputError when no file adapted anything."""
     import numpy as np
     from matplotlib.figure import Figure
 
@@ -207,42 +290,55 @@ def parameters_figure(files: Sequence[FileData]) -> Figure:
     _require(files, "parameters", "control parameters", "plot a voltages or run file")
     labels = _labels(files)
     histories = [np.asarray(d.parameters) for d in files]
-    initial_zero = np.all([h[0] == 0.0 for h in histories], axis=0)
-    moved = np.any([np.any(h != h[0], axis=0) for h in histories], axis=0)
+    adapted = [bool(np.any(h != h[0])) for h in histories]
+    if not any(adapted):
+        names = ", ".join(str(d.path) for d in files)
+        raise InvalidInputError(
+            f"{names}: no control parameter changed (no adaptive run): nothing to plot",
+            hint="replay with --adaptive, or plot --what errors",
+        )
     groups = (
-        ("model parameters θ / θ0", [i for i in range(11) if not initial_zero[i]]),
-        ("feedback gains θ / θ0", [i for i in range(11, 17) if not initial_zero[i]]),
-        ("parameters starting at 0 (V per unit)", [i for i in range(17) if initial_zero[i]]),
+        ("model parameters θ / θ0", range(11), False),
+        ("feedback gains θ / θ0", range(11, 17), False),
+        ("parameters starting at 0 (V per unit)", range(17), True),
     )
-    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
+    fig = Figure(figsize=(9.0, 8.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
-    colors = [f"C{i % 10}" for i in range(17)]
-    for ax, (ylabel, indexes) in zip(axes, groups, strict=True):
-        shown = [i for i in indexes if moved[i]]
+    for ax, (ylabel, indexes, from_zero) in zip(axes, groups, strict=True):
+        shown = 0
         for k, (d, h, label) in enumerate(zip(files, histories, labels, strict=True)):
             assert d.parameter_t is not None
-            if not np.any(h != h[0]):
-                continue  # not adapted: nothing to show but a legend entry
-            for i in shown:
-                values = h[:, i] if initial_zero[i] else h[:, i] / h[0, i]
+            if not adapted[k]:
+                continue
+            for i in indexes:
+                if (h[0, i] == 0.0) != from_zero or not np.any(h[:, i] != h[0, i]):
+                    continue
+                values = h[:, i] if from_zero else h[:, i] / h[0, i]
                 name = PARAMETER_NAMES[i] + (f" ({label})" if len(files) > 1 else "")
                 ax.step(
                     d.parameter_t,
                     values,
                     where="post",
-                    color=colors[i],
+                    color=PARAMETER_COLORS[i],
                     linestyle=LINESTYLES[k % len(LINESTYLES)],
                     linewidth=1.0,
                     label=name,
                 )
+                shown += 1
         if not shown:
             ax.text(0.5, 0.5, "none moved", transform=ax.transAxes, ha="center", va="center")
         else:
-            ax.legend(loc="best", fontsize="x-small", ncol=2)
+            ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="x-small")
         ax.set_ylabel(ylabel)
         ax.grid(True, linewidth=0.3)
+    _shade_waves(axes, files)
+    _mark_divergence(axes, files)
     axes[-1].set_xlabel("time t (s)")
-    fig.suptitle(f"Adapted control parameters (unchanged ones omitted): {_subject(files, labels)}")
+    fixed = [d.path.name for d, a in zip(files, adapted, strict=True) if not a]
+    note = f"\nnot adapted, so not drawn: {', '.join(fixed)}" if fixed else ""
+    _title(
+        fig, f"Adapted control parameters (unchanged ones omitted): {_subject(files, labels)}{note}"
+    )
     return fig
 
 
