@@ -88,11 +88,13 @@ def sentence(s: FileSummary, base: FileSummary, axis: str, r: float) -> str:
         return f"{who} is worse {where}, whose error is zero {figures}"
     if abs(r - 1.0) <= SAME:
         return f"{who} is about the same on {_axis_words(axis)} as {base.file.name} {figures}"
+    from rtcli.cli.report_render import times
+
     if r < 1.0:
         factor = 1.0 / r if r > 0.0 else math.inf
-        amount = f"{(1.0 - r) * 100:.0f} %" if factor < 1.1 else f"{factor:.2g}×"
+        amount = f"{(1.0 - r) * 100:.0f} %" if factor < 1.1 else f"{times(factor, 2)}×"
         return f"{who} is {amount} better {where} {figures}"
-    amount = f"{(r - 1.0) * 100:.0f} %" if r < 1.1 else f"{r:.2g}×"
+    amount = f"{(r - 1.0) * 100:.0f} %" if r < 1.1 else f"{times(r, 2)}×"
     return f"{who} is {amount} worse {where} {figures}"
 
 

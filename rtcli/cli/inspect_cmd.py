@@ -24,7 +24,7 @@ def show(contents: McapContents, console: Console) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    title = f"{contents.path}  (profile {contents.profile}, {contents.library})"
+    title = f"{contents.path}  (MCAP profile '{contents.profile}', written by {contents.library})"
     topics = Table(title=escape(title))
     for column in ("topic", "type", "messages", "first (s)", "last (s)"):
         topics.add_column(
@@ -46,10 +46,12 @@ def show(contents: McapContents, console: Console) -> None:
         span = (end - start) / 1e9
         console.print(f"time span: {_seconds(start)} s .. {_seconds(end)} s ({span:.3f} s)")
     if contents.metadata:
-        console.print("metadata:")
-        for name, pairs in contents.metadata.items():
-            text = "  ".join(f"{key}={value}" for key, value in pairs.items())
-            console.print(f"  {name}: {text}", markup=False, highlight=False)
+        console.print("metadata (empty values left out):")
+        for name, pairs in contents.metadata.items():  # one key a line: no record wraps
+            console.print(f"  {name}:", markup=False, highlight=False)
+            for key, value in pairs.items():
+                if value:
+                    console.print(f"    {key}={value}", markup=False, highlight=False)
     if contents.attachments:
         attachments = Table(title="attachments")
         for column in ("name", "media type", "size (B)"):

@@ -44,18 +44,23 @@ def _shown(value: object) -> str:
     return str(value)
 
 
+def _section_rows(profile: object) -> dict[str, list[tuple[str, str, str]]]:
+    """The parameter rows grouped by top-level block, keys relative to the block."""
+    sections: dict[str, list[tuple[str, str, str]]] = {}
+    for key, value, unit in parameter_rows(profile):
+        section, _, rest = key.partition(".")
+        sections.setdefault(section if rest else "", []).append((rest or key, value, unit))
+    return sections
+
+
 def print_profile(loaded: LoadedProfile, figures: dict[str, Any]) -> None:
-    """`rtcli profile show`: every parameter with its unit, then the derived figures."""
+    """`rtcli profile show`: the derived figures first, then every parameter with its unit,
+    one table per block of the profile (keys never wrapped; long values fold at spaces)."""
+    from rich import box
+
     out = console()
     derived = figures["derived"]
     out.print(f"[bold]{figures['name']}[/bold]  ({loaded.source}, {loaded.digest[:19]}…)")
-    parameters = Table(title="Parameters")
-    parameters.add_column("key", overflow="fold")
-    parameters.add_column("value", justify="right", overflow="fold", min_width=12)
-    parameters.add_column("unit", no_wrap=True)
-    for key, value, unit in parameter_rows(loaded.profile):
-        parameters.add_row(key, escape(value), unit)
-    out.print(parameters)
     ratios = Table(title="Transmissions and sampling", show_header=False)
     ratios.add_row("gear ratio i^R", f"{derived['gear_ratio']:g}")
     ratios.add_row("spindle ratio i^T", f"{derived['spindle_ratio']:.4g} rad/m")
@@ -84,3 +89,13 @@ def print_profile(loaded: LoadedProfile, figures: dict[str, Any]) -> None:
     for name, value in derived["control_model_parameters"].items():
         params.add_row(name, f"{value:.6g}")
     out.print(params)
+    for section, rows in _section_rows(loaded.profile).items():
+        if not section:
+            continue  # the name, shown above
+        table = Table(title=f"Parameters: {section}", box=box.SIMPLE_HEAD, title_justify="left")
+        table.add_column("key", no_wrap=True)
+        table.add_column("value", justify="right", overflow="fold")
+        table.add_column("unit", no_wrap=True)
+        for key, value, unit in rows:
+            table.add_row(key, escape(value), unit)
+        out.print(table)

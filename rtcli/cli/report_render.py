@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from rich import box
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
@@ -32,6 +33,15 @@ def fmt(value: float | None, digits: int = 3) -> str:
     if value is None or not math.isfinite(value):
         return "-"
     return f"{value:.{digits}g}"
+
+
+def times(ratio: float, digits: int = 3) -> str:
+    """A ratio as people read one: ``0.386``, ``6.3``, ``150`` (never ``1.5e+02``)."""
+    if not math.isfinite(ratio):
+        return "-" if math.isnan(ratio) else "∞"
+    if abs(ratio) >= 10 ** (digits - 1):
+        return f"{ratio:.0f}"
+    return f"{ratio:.{digits}g}"
 
 
 def setting_text(value: Setting) -> str:
@@ -210,6 +220,51 @@ def print_report(s: FileSummary, out: Console) -> None:
     out.print(settings_table(s))
 
 
+def _comparison_tables(
+    summaries: Sequence[FileSummary],
+    ratios: Sequence[Mapping[str, Mapping[str, float]]],
+    differing: Mapping[str, Sequence[Setting]],
+    names: Sequence[str],
+) -> list[Table]:
+    """The tracking-error, effort and differing-settings tables, one column per run."""
+    from rtcli.io.run_summary import AXIS_UNITS
+
+    def table(title: str, first: str) -> Table:
+        t = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False)
+        t.add_column(first, no_wrap=True)
+        return t
+
+    errors = table("Tracking error (turntable and rotation_motor in rad, arm in m)", "axis")
+    errors.add_column("figure", no_wrap=True)
+    metrics = (("rms", "RMS"), ("max_abs", "max |e|"), ("p95", "p95 |e|"), ("last", "last wave"))
+    effort = table("Control effort: RMS applied voltage (V), saturated share", "motor")
+    diff = table("Settings that differ", "setting")
+    for name in names:
+        errors.add_column(escape(name), justify="right", no_wrap=True)
+        effort.add_column(escape(name), justify="right", no_wrap=True)
+        diff.add_column(escape(name), no_wrap=True)
+    for axis in AXIS_UNITS:
+        for key, label in metrics:
+            cells = []
+            for i, (s, r) in enumerate(zip(summaries, ratios, strict=True)):
+                st = s.errors[axis] if s.errors is not None else None
+                value = None
+                if st is not None:
+                    value = st.last_span_rms if key == "last" else getattr(st, key)
+                cells.append(fmt(value) + (f" ×{times(r[axis][key])}" if i else ""))
+            errors.add_row(axis if key == "rms" else "", label, *cells)
+        errors.add_section()
+    for motor in ("rotation_motor", "arm_motor"):
+        cells = []
+        for s in summaries:
+            e = s.effort[motor] if s.effort is not None else None
+            cells.append("-" if e is None else f"{fmt(e.rms)} ({e.saturated_share * 100:.1f} %)")
+        effort.add_row(motor, *cells)
+    for key, values in differing.items():
+        diff.add_row(key, *(escape(setting_text(v)) for v in values))
+    return [errors, effort, diff] if differing else [errors, effort]
+
+
 def print_comparison(
     summaries: Sequence[FileSummary],
     ratios: Sequence[Mapping[str, Mapping[str, float]]],
@@ -217,52 +272,27 @@ def print_comparison(
     sentences: Sequence[str],
     out: Console,
 ) -> None:
-    """`rtcli compare runs` on a terminal: statistics side by side with ratios to the base."""
-    from rtcli.io.run_summary import AXIS_UNITS
+    """`rtcli compare runs` on a terminal: statistics side by side with ratios to the base.
 
-    base = summaries[0]
-    table = Table(title=f"Tracking error, ratio to the base {escape(str(base.file))}")
-    table.add_column("axis")
-    table.add_column("figure")
-    for i, s in enumerate(summaries):
-        name = escape(f"{s.file.name}\n{s.label}")
-        table.add_column(f"{name}\n(base)" if i == 0 else name, justify="right")
-    metrics = (("rms", "RMS"), ("max_abs", "max |e|"), ("p95", "p95 |e|"), ("last", "last wave"))
-    for axis in AXIS_UNITS:
-        for key, label in metrics:
-            cells = []
-            for s, r in zip(summaries, ratios, strict=True):
-                st = s.errors[axis] if s.errors is not None else None
-                value = None
-                if st is not None:
-                    value = st.last_span_rms if key == "last" else getattr(st, key)
-                text = fmt(value)
-                if s is not base:
-                    text += f" (×{fmt(r[axis][key])})"
-                cells.append(text)
-            table.add_row(f"{axis} ({AXIS_UNITS[axis]})" if key == "rms" else "", label, *cells)
-        table.add_section()
-    effort = Table(title="Control effort: RMS applied voltage (V), saturated share")
-    effort.add_column("motor")
-    for s in summaries:
-        effort.add_column(escape(s.file.name), justify="right")
-    for motor in ("rotation_motor", "arm_motor"):
-        cells = []
-        for s in summaries:
-            e = s.effort[motor] if s.effort is not None else None
-            cells.append("-" if e is None else f"{fmt(e.rms)} ({e.saturated_share * 100:.1f} %)")
-        effort.add_row(motor, *cells)
-    out.print(table)
-    out.print(effort)
-    if differing:
-        diff = Table(title="Settings that differ")
-        diff.add_column("setting")
-        for s in summaries:
-            diff.add_column(escape(s.file.name))
-        for key, values in differing.items():
-            diff.add_row(key, *(escape(setting_text(v)) for v in values))
-        out.print(diff)
-    else:
+    The runs are listed first with their labels; the tables' columns go by file name when
+    the widest table fits the terminal, by number (base, #1, #2, …) otherwise, so that no
+    name is ever cut.
+    """
+    files = [s.file.name for s in summaries]
+    tables = _comparison_tables(summaries, ratios, differing, files)
+    unbounded = out.options.update(max_width=10_000)
+    fits = max(out.measure(t, options=unbounded).maximum for t in tables) <= out.width
+    if not fits:
+        numbers = ["base", *(f"#{i}" for i in range(1, len(files)))]
+        tables = _comparison_tables(summaries, ratios, differing, numbers)
+    width = max(len(n) for n in files)
+    out.print("Runs (each figure with its ratio to the base: below 1 is better):")
+    for i, (s, name) in enumerate(zip(summaries, files, strict=True)):
+        role = "base" if i == 0 else ("    " if fits else f"#{i:<3}")
+        out.print(f"  {role}  {escape(name):<{width}}  {escape(s.label)}")
+    for t in tables:
+        out.print(t)
+    if not differing:
         out.print("All settings are the same.")
     for sentence in sentences:
         out.print(escape(sentence))

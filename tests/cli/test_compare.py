@@ -64,7 +64,7 @@ def test_differing_settings_listed(made: Made) -> None:
     assert result.exit_code == 0, result.output
     assert "Settings that differ" in result.stdout
     assert "RA.mcap (adaptive, 50 kg, simulation) is" in result.stdout
-    assert "(base)" in result.stdout
+    assert f"  base  {made.loaded.name}  " in result.stdout
 
 
 def test_same_run_twice_is_about_the_same(made: Made) -> None:
