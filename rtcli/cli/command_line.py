@@ -9,7 +9,8 @@ Exit codes (the README's table):
   unsupported output format, any problem with a file; 3 a run diverged; 4 a gate failed.
 
 Either way exactly one ``Error: …`` line goes to stderr (and at most one ``Hint: …``),
-never a box or a traceback. Ranges are checked by rtcli, not by typer's ``min=``, so that
+never a box or a traceback; ``rtcli`` or a group without its command prints the help to
+stderr and exits 2. Ranges are checked by rtcli, not by typer's ``min=``, so that
 they exit 1 like every other unusable value.
 
 Help reads like git's or ruff's: plain text wrapped at word boundaries, ``-h`` and

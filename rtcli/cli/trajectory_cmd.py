@@ -12,7 +12,9 @@ from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_o
 from rtcli.cli.errors import user_errors
 
 app = typer.Typer(
-    cls=RtcliGroup, help="Nominal paths: skew sines from a spec, and the shipped specs."
+    cls=RtcliGroup,
+    help="Nominal paths: skew sines from a spec, and the shipped specs.",
+    no_args_is_help=True,
 )
 
 SPEC_FORMAT = """\

@@ -233,3 +233,6 @@ def test_no_arguments_prints_the_help() -> None:
     code, out, err = run()
     assert code == 2 and out == ""
     assert err.startswith("Usage: rtcli [OPTIONS] COMMAND [ARGS]...")
+    for group in ("profile", "model", "trajectory", "compare"):
+        code, out, err = run(group)
+        assert code == 2 and err.startswith(f"Usage: rtcli {group} [OPTIONS] COMMAND"), group
