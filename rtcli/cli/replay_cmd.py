@@ -6,21 +6,25 @@ from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
+from rtcli.cli.command_line import choice, integer, number
 from rtcli.cli.common import (
     ForceOption,
     ProfileOption,
     QuietOption,
+    check_seed,
     command_of,
     options_of,
     progress_bar,
+    seed_option,
 )
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import DivergedError
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from rtcli.core.closed_loop import RunResult
     from rtcli.core.profile import Controller
     from rtcli.core.replay import ReplaySettings
@@ -49,48 +53,106 @@ def replay(
     ctx: typer.Context,
     source: Path | None = typer.Argument(
         None,
-        help="Voltages or run file, trajectory file, or trajectory spec (.yaml). "
-        "Default: the paper's four-wave path.",
+        metavar="INPUT",
+        help="A voltages or run file, a trajectory or teach file, or a trajectory spec "
+        "(.yaml; a shipped one by its name, e.g. four-waves.yaml). Default: the paper's "
+        "four-wave path.",
         show_default=False,
     ),
-    output: Path = typer.Option(Path("run.mcap"), "--output", "-o", help="The run file to write."),
+    output: Path = typer.Option(
+        Path("run.mcap"),
+        "--output",
+        "-o",
+        metavar="OUT.mcap",
+        help="The run file to write. Default: run.mcap.",
+    ),
     adaptive: bool = typer.Option(
-        False, "--adaptive", help="Adapt the 17 control parameters (MRAC)."
+        False, "--adaptive", help="Adapt the 17 control parameters on-line (MRAC)."
     ),
-    load: float = typer.Option(0.0, "--load", help="Real payload at the arm's tip, kg."),
+    load: float = typer.Option(
+        0.0,
+        "--load",
+        metavar="KG",
+        parser=number,
+        help="Real payload at the arm's tip, kg. Default: 0.",
+    ),
     plant: PlantName = typer.Option(
-        PlantName.simulation, "--plant", help="5-DOF simulation model or 11-DOF extended model."
+        PlantName.simulation,
+        "--plant",
+        metavar="PLANT",
+        parser=choice(PlantName),
+        help="The robot to run on: simulation (the 5-DOF model, the default) or extended "
+        "(the 11-DOF model).",
     ),
-    no_feedforward: bool = typer.Option(False, "--no-feedforward", help="PD control only."),
+    no_feedforward: bool = typer.Option(
+        False, "--no-feedforward", help="PD control only, without the stored voltages."
+    ),
     structure: StructureName | None = typer.Option(
-        None, "--structure", help="Adaptation structure (profile's: payload)."
+        None,
+        "--structure",
+        metavar="NAME",
+        parser=choice(StructureName),
+        help="The adaptation structure: payload (regressors of the payload and the "
+        "physical parameters) or paper (eqs. 13/15/24 as written). Default: the profile's.",
+        show_default=False,
     ),
     generations: int = typer.Option(
         1,
         "--generations",
-        help="Successive replays, each starting from the last one's voltages and "
-        "parameters; writes OUT-1 … OUT-N.",
+        metavar="N",
+        parser=integer,
+        help="Replay N times in succession, each from the last one's voltages and "
+        "parameters; writes OUT-1.mcap … OUT-N.mcap and prints each one's RMS. Default: 1.",
     ),
     update_every: int | None = typer.Option(
-        None, "--update-every", min=1, help="Samples between parameter updates (profile's: 1)."
+        None,
+        "--update-every",
+        metavar="N",
+        parser=integer,
+        help="Update the parameters every N samples (>= 1). Default: the profile's.",
+        show_default=False,
     ),
     adaptation_scale: float | None = typer.Option(
-        None, "--adaptation-scale", help="All adaptation gains × S (> 0)."
+        None,
+        "--adaptation-scale",
+        metavar="S",
+        parser=number,
+        help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
+        show_default=False,
     ),
     model_error: float | None = typer.Option(
-        None, "--model-error", help="With a path input: control model × (1 + F)."
+        None,
+        "--model-error",
+        metavar="F",
+        parser=number,
+        help="With a path as INPUT: the control model's parameters times (1 + F). Default: 0.",
+        show_default=False,
     ),
     model_load: float | None = typer.Option(
-        None, "--model-load", help="With a path input: payload the model assumes, kg."
+        None,
+        "--model-load",
+        metavar="KG",
+        parser=number,
+        help="With a path as INPUT: the payload the control model assumes, kg. Default: 0.",
+        show_default=False,
     ),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the tacho noise (>= 0)."),
+    seed: int = seed_option("the tachogenerators' noise"),
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
     quiet: bool = QuietOption,
 ) -> None:
-    """Replay a path on the simulated robot with the PD loop (eq. 8), adaptive on request.
+    """Replay a path on the simulated robot with the 7 ms PD loop.
 
-    Examples: rtcli replay -o run.mcap;  rtcli replay voltages.mcap -o run.mcap --adaptive --load 50
+    The loop adds the PD part (eq. 8) to the stored voltages; with --adaptive the control
+    parameters adapt on-line and the run file holds the updated voltages, so that
+    replaying it continues where the adaptation left off. Prints the RMS error per axis.
+
+    \b
+    Examples:
+      rtcli replay -o run.mcap
+      rtcli replay voltages.mcap -o run.mcap --adaptive --load 50
+      rtcli replay run.mcap -o run-2.mcap --adaptive --load 50
+      rtcli replay skew-sine.yaml -o gen.mcap --adaptive --load 50 --generations 5
     """
     with user_errors():
         from rtcli.cli.pipeline import (
@@ -106,7 +168,12 @@ def replay(
         from rtcli.io.atomic import check_target
         from rtcli.io.robot_files import Provenance, StoredControl
 
+        check_seed(seed)
+        if generations < 1:
+            raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
         src = resolve_replay_input(source, profile, model_error, model_load)
+        for warning in src.warnings:
+            typer.echo(f"Warning: {warning}", err=True)
         settings = ReplaySettings(
             load=load,
             plant=plant.value,
@@ -118,8 +185,6 @@ def replay(
             seed=seed,
         )
         check_settings(src.profile.profile, settings)
-        if generations < 1:
-            raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
         outputs = generation_outputs(output, generations)
         for out in outputs:
             check_target(out, force)  # before the simulation, not after it
@@ -127,8 +192,9 @@ def replay(
         first = int(src.carried.get("lineage", {}).get("generation", "0")) + 1
         controller = src.profile.profile.controller
         for k, out in enumerate(outputs):
-            with progress_bar("replay" if generations == 1 else f"replay {k + 1}", quiet) as bar:
-                result = run_replay(src.profile.profile, schedule, settings, bar)
+            label = "replay" if generations == 1 else f"replay {k + 1}/{generations}"
+            with progress_bar(label, quiet) as progress:
+                result = run_replay(src.profile.profile, schedule, settings, progress)
             record = run_record(settings, result, first + k, controller)
             provenance = Provenance("run", command_of(ctx), options_of(ctx), seed, src.profile)
             write_run_file(out, force, src, result, provenance, record)
@@ -143,30 +209,31 @@ def replay(
             warning = worsening(result, src.trajectory.waves) if adaptive else None
             if warning:
                 typer.echo(f"Warning: {out}: {warning}", err=True)
-            following = result.next_schedule
+            schedule = result.next_schedule
             stored = StoredControl(
-                following.t,
-                following.q_d,
-                following.dq_d,
-                following.ddq_d,
-                following.u_stored,
-                following.parameters,
+                schedule.t,
+                schedule.q_d,
+                schedule.dq_d,
+                schedule.ddq_d,
+                schedule.u_stored,
+                schedule.parameters,
             )
-            src = Source(src.trajectory, stored, src.profile, src.carried, src.spec_text)
-            schedule = following
+            src = Source(
+                src.trajectory, stored, src.profile, src.carried, src.spec_text, src.warnings
+            )
 
 
 def generation_outputs(output: Path, generations: int) -> list[Path]:
     """OUT for one replay; OUT-1 … OUT-N (before the suffix) for N successive ones."""
     if generations == 1:
         return [output]
-    return [
-        output.with_name(f"{output.stem}-{k}{output.suffix}") for k in range(1, generations + 1)
-    ]
+    names = (f"{output.stem}-{k}{output.suffix}" for k in range(1, generations + 1))
+    return [output.with_name(name) for name in names]
 
 
 def summary_line(output: Path, result: RunResult) -> str:
-    """'run.mcap: 3401 samples, RMS error turntable … rad, arm … m, rotation motor … rad'."""
+    """'run.mcap: 3401 samples, RMS error turntable … rad, arm … m, rotation motor … rad'
+    (and the identified payload of an adaptive run)."""
     from rtcli.core.seraji import PAYLOAD
     from rtcli.core.statistics import rms
 
@@ -176,7 +243,7 @@ def summary_line(output: Path, result: RunResult) -> str:
         f"arm {e[2]:.3g} m, rotation motor {e[0]:.3g} rad"
     )
     if result.parameter_history.shape[0] > 1:
-        line += f", payload {result.final_parameters[PAYLOAD]:.1f} kg"
+        line += f"; payload {result.final_parameters[PAYLOAD]:.1f} kg"
     return line
 
 
