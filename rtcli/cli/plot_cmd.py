@@ -69,8 +69,9 @@ PARAMETER_COLORS = (
     "teal",
     "maroon",
     "magenta",
+    "darkorange",
 )
-"""One colour per control parameter (17), none shared: a_r and f_t apart."""
+"""One colour per control parameter (18), none shared: a_r and f_t apart."""
 TITLE_WIDTH = 72
 """Characters per title line: wider titles are wrapped, so that none is clipped."""
 MAX_SPAN_LABELS = 12

@@ -206,9 +206,9 @@ def replay(
                     hint="lower the PD gains or the adaptation gains, or check the model error",
                 )
             typer.echo(summary_line(out, result))
-            warning = worsening(result, src.trajectory.waves) if adaptive else None
-            if warning:
-                typer.echo(f"Warning: {out}: {warning}", err=True)
+            worse = worsening(result, src.trajectory.waves) if adaptive else None
+            if worse:
+                typer.echo(f"Warning: {out}: {worse}", err=True)
             schedule = result.next_schedule
             stored = StoredControl(
                 schedule.t,

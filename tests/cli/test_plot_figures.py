@@ -64,8 +64,8 @@ def test_a_run_without_adaptation_has_no_parameters_to_plot(made: Made, tmp_path
 
 
 def test_every_parameter_has_its_own_colour() -> None:
-    assert len(PARAMETER_COLORS) == len(PARAMETER_NAMES) == 17
-    assert len(set(PARAMETER_COLORS)) == 17
+    assert len(PARAMETER_COLORS) == len(PARAMETER_NAMES) == 18
+    assert len(set(PARAMETER_COLORS)) == 18
 
 
 def test_errors_in_readable_units_legend_off_the_curves_waves_named(made: Made) -> None:
