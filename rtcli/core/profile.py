@@ -156,6 +156,10 @@ class PDGains:
     kd_turntable: float = quantity("V s/rad", NON_NEGATIVE)
     kd_arm: float = quantity("V s/m", NON_NEGATIVE)
 
+    def as_array(self) -> np.ndarray:
+        """The six gains in the order of `rtcli.core.seraji.PARAMETER_NAMES`."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
+
 
 @dataclass(frozen=True, kw_only=True)
 class AxisReference:

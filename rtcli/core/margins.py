@@ -1,0 +1,342 @@
+"""Stability margins of the sampled PD loop: closed-loop poles and the gain margin of each
+of the six feedback gains, at one operating point (arm position x, payload).
+
+The loop is the controller of `rtcli.core.closed_loop`, linearised about rest:
+
+* every Ts the controller reads the encoders y = [φm, φ, x] (their quantization ignored)
+  and the rotation motor's tacho; e = −y (the path does not enter a linear loop's
+  stability);
+* ė: the rotation motor's from its tacho, the turntable's and the arm's as backward
+  differences (e_k − e_k−1) / Ts of their encoder errors;
+* u = Kp e + Kd ė with the structure of eqs. 8/15 (`rtcli.core.seraji`), held over the
+  sample (zero-order hold). The simulation computes u at t_k and applies it at once,
+  with no computation delay: `delay` 0. `delay` 1 applies the voltage computed at t_k
+  over [t_k+1, t_k+2), as a board that needs a whole sample to compute it would: what
+  such a delay would cost.
+* The plant is the 5-DOF simulation model with its DC motors, linearised at x:
+  ż = A z + B u (`rtcli.core.plant.linear_part`), sampled exactly,
+  z⁺ = e^{A Ts} z + ∫₀^Ts e^{As} ds B u. Coulomb friction (nonlinear) is left out; the
+  Coriolis and centrifugal terms vanish at rest; a small deviation does not saturate the
+  amplifiers.
+
+The closed loop is then w⁺ = Ω w, w = [z, y_φ and y_x at the previous sample (, the held
+u)]. Its eigenvalues are the closed-loop poles, each reported by its s-plane equivalent
+s = ln(z) / Ts (principal branch: a mode above the Nyquist frequency 1 / (2 Ts) ≈ 71 Hz
+shows aliased) as frequency |s| / 2π and damping ratio −Re s / |s|. At rest rotation and
+translation decouple, so each pole belongs to one axis.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtcli.core.chain import Matrix, Vector
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.modal import lowest_flexible_frequency
+from rtcli.core.plant import Motors, Plant, exponential_functions, linear_part
+from rtcli.core.profile import Profile
+from rtcli.core.seraji import ACTUATOR, ERROR_SIGNALS, FEEDBACK_GAINS, PARAMETER_NAMES, SIGNAL
+from rtcli.core.simulation_model import simulation_model
+
+GAIN_NAMES: tuple[str, ...] = PARAMETER_NAMES[FEEDBACK_GAINS]
+"""The six feedback gains, in the order of `PDGains.as_array`."""
+DELAYS = (0, 1)
+"""Computation delays the analysis knows, samples."""
+MAX_FACTOR = 1000.0
+"""Gain margins are searched up to this factor; beyond it a gain has none."""
+MIN_FACTOR = 0.01
+"""Lower gain margins are searched down to this factor."""
+BRACKET_STEP = 2.0**0.25
+"""Ratio between the factors tried while bracketing a margin (fine enough not to step
+over a narrow window of stability or instability)."""
+MARGIN_TOLERANCE = 1e-3
+"""Relative width to which a bracketed margin is bisected."""
+TRACKING_STEPS = 50
+"""Steps in which the gains grow from 0 while the turntable's mode is followed."""
+
+
+@dataclass(frozen=True)
+class Pole:
+    """One closed-loop pole: z (the sampled loop's eigenvalue; a conjugate pair is one
+    Pole, Im z ≥ 0), the frequency |s| / 2π (Hz) and damping ratio −Re s / |s| of its
+    s-plane equivalent s = ln(z) / Ts, and its axis ('rotation' or 'translation')."""
+
+    z: complex
+    frequency: float
+    damping: float
+    axis: str
+
+
+@dataclass(frozen=True)
+class GainMargin:
+    """The margins of one feedback gain, the other five held.
+
+    upper: the smallest factor > 1 by which this gain alone can be multiplied before the
+    sampled loop becomes unstable (its largest |eigenvalue| reaches 1); None when the loop
+    stays stable up to `MAX_FACTOR`. lower: the largest factor < 1 below which the loop is
+    unstable (reducing the gain destabilises it: a conditionally stable loop); None when it
+    stays stable down to `MIN_FACTOR`. Both are found by bracketing in steps of
+    `BRACKET_STEP` and bisection to `MARGIN_TOLERANCE`; both are None for a gain of 0.
+    """
+
+    gain: str
+    value: float
+    upper: float | None
+    lower: float | None
+
+
+@dataclass(frozen=True)
+class SampledLoop:
+    """The sampled plant at one operating point, what the closed loop is built from.
+
+    A (s, s) the continuous plant's; phi (s, s) e^{A Ts}; gamma (s, 2) ∫₀^Ts e^{As} ds B;
+    outputs (3, s) the encoders [φm, φ, x]; tacho (s,) the rotation motor's speed;
+    rotational (s,) True on the rotation axis's states; ts the sample time (s);
+    turntable_frequency the undamped frequency of the lowest flexible rotation mode (Hz,
+    NaN if none).
+    """
+
+    A: Matrix
+    phi: Matrix
+    gamma: Matrix
+    outputs: Matrix
+    tacho: Vector
+    rotational: NDArray[np.bool_]
+    ts: float
+    turntable_frequency: float
+
+    def closed_loop(self, gains: Vector, delay: int) -> Matrix:
+        """Ω of w⁺ = Ω w for the six gains (order of `GAIN_NAMES`) and the delay (0 or 1).
+
+        w = [z, y_φ,k−1, y_x,k−1] (delay 0) or [z, y_φ,k−1, y_x,k−1, u_k−1] (delay 1).
+        """
+        kp, kd = gain_matrices(gains)
+        s = self.phi.shape[0]
+        differenced = self.outputs[1:]  # φ and x: their rates are backward differences
+        # ė = −(rates_z z + rates_p p), p the previous samples of y_φ, y_x
+        rates_z = np.vstack([self.tacho, differenced / self.ts])
+        rates_p = np.vstack([np.zeros(2), -np.eye(2) / self.ts])
+        feedback_z = kp @ self.outputs + kd @ rates_z  # u = −feedback_z z − feedback_p p
+        feedback_p = kd @ rates_p
+        omega = np.zeros((s + 2 + 2 * delay, s + 2 + 2 * delay))
+        omega[s : s + 2, :s] = differenced
+        if delay == 0:
+            omega[:s, :s] = self.phi - self.gamma @ feedback_z
+            omega[:s, s : s + 2] = -self.gamma @ feedback_p
+        else:
+            omega[:s, :s] = self.phi
+            omega[:s, s + 2 :] = self.gamma
+            omega[s + 2 :, :s] = -feedback_z
+            omega[s + 2 :, s : s + 2] = -feedback_p
+        return omega
+
+    def state_axes(self, delay: int) -> NDArray[np.bool_]:
+        """(size of Ω,) True where a state of the closed loop belongs to the rotation axis."""
+        return np.concatenate([self.rotational, [True, False], [True, False] * delay]).astype(bool)
+
+
+@dataclass(frozen=True)
+class LoopAnalysis:
+    """The sampled closed loop at one operating point: arm position x (m), payload (kg),
+    computation delay (samples); its poles, slowest first; the largest |eigenvalue|
+    (< 1: stable); the closed-loop pole of the turntable's lowest flexible mode (≈ 18 Hz
+    open-loop at mid-stroke, empty; None if the plant has none) and the six gain margins
+    (empty for an unstable loop: there is nothing to keep)."""
+
+    x: float
+    load: float
+    delay: int
+    poles: tuple[Pole, ...]
+    spectral_radius: float
+    turntable_mode: Pole | None
+    margins: tuple[GainMargin, ...]
+
+    @property
+    def stable(self) -> bool:
+        """All poles inside the unit circle."""
+        return self.spectral_radius < 1.0
+
+
+def gain_matrices(gains: Vector) -> tuple[Matrix, Matrix]:
+    """Kp, Kd (2, 3) of the six gains in the structure of eqs. 8/15 (`rtcli.core.seraji`):
+    rows the rotation and the arm motor, columns the errors (rates) of φm, φ, x."""
+    kp = np.zeros((2, 3))
+    kd = np.zeros((2, 3))
+    parameters = range(FEEDBACK_GAINS.start, FEEDBACK_GAINS.stop)
+    for value, p in zip(gains, parameters, strict=True):
+        column = int(SIGNAL[p]) - ERROR_SIGNALS.start  # 0..2: e, 3..5: ė
+        target = kp if column < 3 else kd
+        target[int(ACTUATOR[p]), column % 3] = value
+    return kp, kd
+
+
+def sampled_loop(plant: Plant, x: float, ts: float) -> SampledLoop:
+    """The plant linearised at rest at arm position x (m), sampled with a ZOH every ts (s)."""
+    A, B = linear_part(plant, plant.model.matrices(x))
+    phi, phi1, _ = exponential_functions(A, ts)
+    n, s = plant.n, plant.state_size
+    outputs = np.zeros((3, s))
+    outputs[np.arange(3), list(plant.measured)] = 1.0
+    tacho = np.zeros(s)
+    tacho[n : 2 * n] = plant.model.input_matrix[:, 0]
+    rotational_q = plant.model.is_rotational()
+    rotational = np.concatenate([rotational_q, rotational_q, [True, False]])
+    frequency = lowest_flexible_frequency(plant.model, x, "rotation")
+    return SampledLoop(A, phi, phi1 @ B, outputs, tacho, rotational, ts, frequency)
+
+
+def loop_at(profile: Profile, x: float, load: float) -> SampledLoop:
+    """The profile's simulation model with payload `load` (kg), sampled at x (m)."""
+    plant = Plant(simulation_model(profile, load), Motors.of(profile))
+    return sampled_loop(plant, x, profile.controller.sample_time)
+
+
+def spectral_radius(loop: SampledLoop, gains: Vector, delay: int) -> float:
+    """The largest |eigenvalue| of the closed loop (< 1: stable)."""
+    return float(np.abs(np.linalg.eigvals(loop.closed_loop(gains, delay))).max())
+
+
+def gain_margin(
+    loop: SampledLoop,
+    gains: Vector,
+    delay: int,
+    index: int,
+    highest: float = MAX_FACTOR,
+    lowest: float = MIN_FACTOR,
+) -> GainMargin:
+    """The upper and lower margins (see `GainMargin`) of gain `index` of a stable loop,
+    searched over the factors [lowest, highest]."""
+
+    def stable(factor: float) -> bool:
+        scaled = gains.copy()
+        scaled[index] *= factor
+        return spectral_radius(loop, scaled, delay) < 1.0
+
+    name, value = GAIN_NAMES[index], float(gains[index])
+    if value == 0.0:
+        return GainMargin(name, value, None, None)
+    return GainMargin(
+        name,
+        value,
+        _first_unstable(stable, BRACKET_STEP, highest),
+        _first_unstable(stable, 1.0 / BRACKET_STEP, lowest),
+    )
+
+
+def _first_unstable(stable: Callable[[float], bool], step: float, limit: float) -> float | None:
+    """Walking from factor 1 (stable) by `step` towards `limit` (the limit itself tried
+    last): the factor where the loop first becomes unstable, bisected (geometrically) to
+    `MARGIN_TOLERANCE`; None if it stays stable."""
+    inside = 1.0
+    while True:
+        outside = inside * step
+        beyond = outside >= limit if step > 1.0 else outside <= limit
+        if beyond:
+            outside = limit
+        if not stable(outside):
+            break
+        if beyond:
+            return None
+        inside = outside
+    while abs(math.log(outside / inside)) > MARGIN_TOLERANCE:
+        middle = math.sqrt(inside * outside)
+        if stable(middle):
+            inside = middle
+        else:
+            outside = middle
+    return outside
+
+
+def poles_of(loop: SampledLoop, gains: Vector, delay: int) -> list[Pole]:
+    """The closed-loop poles, one per conjugate pair, slowest first."""
+    eigenvalues, vectors = np.linalg.eig(loop.closed_loop(gains, delay))
+    rotation_states = loop.state_axes(delay)
+    poles = []
+    for k, z in enumerate(eigenvalues):
+        if z.imag < 0.0:
+            continue
+        weight = np.abs(vectors[:, k]) ** 2
+        rotation = weight[rotation_states].sum() >= 0.5 * weight.sum()
+        poles.append(pole_at(complex(z), loop.ts, "rotation" if rotation else "translation"))
+    return sorted(poles, key=lambda p: (p.frequency, p.damping))
+
+
+def pole_at(z: complex, ts: float, axis: str) -> Pole:
+    """The Pole of an eigenvalue z of a loop sampled every ts (s); z = 0 (a pole that
+    settles in one sample) has an infinite frequency."""
+    if z == 0:
+        return Pole(z, math.inf, 1.0, axis)
+    s = complex(np.log(z)) / ts
+    magnitude = abs(s)
+    damping = -s.real / magnitude if magnitude > 0.0 else 1.0
+    return Pole(z, magnitude / (2.0 * math.pi), damping, axis)
+
+
+def turntable_mode(loop: SampledLoop, gains: Vector, delay: int) -> Pole | None:
+    """Where the PD puts the turntable's lowest flexible mode: its sampled open-loop pole,
+    followed as the gains grow from 0 to `gains` in `TRACKING_STEPS` (the nearest
+    eigenvalue at each step). None if the plant has no flexible rotation mode."""
+    if not math.isfinite(loop.turntable_frequency):
+        return None
+    axis = loop.rotational
+    open_loop = np.linalg.eigvals(loop.A[np.ix_(axis, axis)])
+    mode = open_loop[np.argmin(np.abs(open_loop - 2j * math.pi * loop.turntable_frequency))]
+    z = complex(np.exp(mode * loop.ts))
+    for fraction in np.linspace(0.0, 1.0, TRACKING_STEPS + 1):
+        eigenvalues = np.linalg.eigvals(loop.closed_loop(fraction * gains, delay))
+        z = complex(eigenvalues[np.argmin(np.abs(eigenvalues - z))])
+    return pole_at(z.conjugate() if z.imag < 0.0 else z, loop.ts, "rotation")
+
+
+def operating_points(profile: Profile) -> tuple[tuple[float, float], ...]:
+    """(x, load) at both stroke ends, empty and at the maximum load: where a PD is judged."""
+    arm = profile.arm
+    return tuple(
+        (x, load) for load in (0.0, arm.max_load) for x in (arm.stroke_min, arm.stroke_max)
+    )
+
+
+def check_operating_point(profile: Profile, x: float, load: float) -> None:
+    """Refuse an arm position outside the stroke or a load beyond the arm's rating."""
+    arm = profile.arm
+    if not 0.0 <= load <= arm.max_load:
+        raise InvalidInputError(
+            f"--load {load:g} kg: expected 0 to {arm.max_load:g} kg (the arm's maximum load)"
+        )
+    if not arm.stroke_min <= x <= arm.stroke_max:
+        raise InvalidInputError(
+            f"--x {x:g} m: outside the stroke [{arm.stroke_min:g}, {arm.stroke_max:g}] m"
+        )
+
+
+def analyse(
+    profile: Profile, x: float, load: float, delay: int = 0, gains: Vector | None = None
+) -> LoopAnalysis:
+    """The sampled loop of the profile's PD (or of `gains`, order of `GAIN_NAMES`) on its
+    simulation model with payload `load` (kg) at arm position x (m), `delay` samples of
+    computation delay (0 or 1)."""
+    check_operating_point(profile, x, load)
+    if delay not in DELAYS:
+        raise InvalidInputError(f"--delay {delay}: expected 0 or 1 (samples)")
+    k = profile.controller.pd.as_array() if gains is None else np.asarray(gains, dtype=float)
+    loop = loop_at(profile, x, load)
+    radius = spectral_radius(loop, k, delay)
+    margins = (
+        tuple(gain_margin(loop, k, delay, i) for i in range(len(GAIN_NAMES)))
+        if radius < 1.0
+        else ()
+    )
+    return LoopAnalysis(
+        x,
+        load,
+        delay,
+        tuple(poles_of(loop, k, delay)),
+        radius,
+        turntable_mode(loop, k, delay),
+        margins,
+    )
