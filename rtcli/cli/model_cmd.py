@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import json
+import math
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from rtcli.cli.common import ProfileOption
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError
+
+if TYPE_CHECKING:
+    from rtcli.core.margins import LoopAnalysis, Pole
+    from rtcli.core.profile import PDGains
 
 app = typer.Typer(help="The robot's lumped-parameter models.", no_args_is_help=True)
 
@@ -101,3 +106,183 @@ def modes_command(
                 *(f"{r['modes'][k]['frequency']:.2f}" for r in result),
             )
         console().print(table)
+
+
+@app.command("margins")
+def margins_command(
+    load: list[float] = typer.Option(
+        None, "--load", help="Payload(s) at the arm's tip, kg (default: 0 and the maximum)."
+    ),
+    x: list[float] = typer.Option(
+        None, "--x", help="Arm position(s), m (default: both stroke ends)."
+    ),
+    delay: int = typer.Option(
+        0, "--delay", help="Computation delay, samples: 0 (as simulated) or 1.", show_default=True
+    ),
+    as_json: bool = typer.Option(False, "--json", help="A JSON document instead of tables."),
+    profile: Path | None = ProfileOption,
+) -> None:
+    """Stability margins of the sampled PD loop (7 ms, zero-order hold) on the simulation
+    model, linearised at rest at each arm position and load: closed-loop poles (Hz, damping),
+    the turntable's ≈18 Hz mode, and the gain margin of each of the six feedback gains —
+    the factor by which that gain alone can grow before the loop becomes unstable (and,
+    where reducing it destabilises the loop, the factor it can shrink by). Coulomb friction
+    and encoder quantization are left out.
+
+    Example: rtcli model margins --load 50 --x -0.27 --x 0.365 --delay 1
+    """
+    with user_errors():
+        from rtcli.core.margins import analyse, check_operating_point, operating_points
+        from rtcli.io.profile_yaml import load_profile
+
+        p = load_profile(profile).profile
+        points = operating_points(p, x or (), load or ())
+        for xi, li in points:
+            check_operating_point(p, xi, li)
+        analyses = [analyse(p, xi, li, delay) for xi, li in points]
+        document = _margins_document(
+            p.name, p.controller.sample_time, p.controller.pd, delay, analyses
+        )
+        if as_json:
+            typer.echo(json.dumps(document, indent=2, allow_nan=False))
+        else:
+            _print_margins(document)
+
+
+def _finite(value: float | None) -> float | None:
+    """value, or None for a missing or non-finite one (JSON has no infinity)."""
+    return value if value is not None and math.isfinite(value) else None
+
+
+def _margins_document(
+    name: str, sample_time: float, pd: PDGains, delay: int, analyses: list[LoopAnalysis]
+) -> dict[str, Any]:
+    """The JSON document of `rtcli model margins`: per operating point, per gain its
+    `gain_margin` (null: none up to `margin_search.highest`, or the loop is unstable as
+    it stands) and `lower_gain_margin` (null: reducing it down to `lowest` never
+    destabilises the loop), the poles and the turntable's mode."""
+    import dataclasses
+
+    from rtcli.core.margins import GAIN_NAMES, MARGIN_TOLERANCE, MAX_FACTOR, MIN_FACTOR
+    from rtcli.core.quantity import field_unit
+
+    def pole(p: Pole) -> dict[str, Any]:
+        return {
+            "frequency": _finite(p.frequency),
+            "damping": p.damping,
+            "axis": p.axis,
+            "magnitude": abs(p.z),
+        }
+
+    points = []
+    for a in analyses:
+        margins = {m.gain: m for m in a.margins}
+        loops = {}
+        for gain in GAIN_NAMES:
+            m = margins.get(gain)
+            loops[gain] = {
+                "gain_margin": None if m is None else m.upper,
+                "lower_gain_margin": None if m is None else m.lower,
+            }
+        points.append(
+            {
+                "x": a.x,
+                "load": a.load,
+                "stable": a.stable,
+                "spectral_radius": a.spectral_radius,
+                "turntable_mode": None if a.turntable_mode is None else pole(a.turntable_mode),
+                "loops": loops,
+                "poles": [pole(p) for p in a.poles],
+            }
+        )
+    return {
+        "schema": "rtcli.margins/1",
+        "profile": name,
+        "model": "simulation",
+        "sample_time": sample_time,
+        "delay": delay,
+        "gains": dict(zip(GAIN_NAMES, (float(v) for v in pd.as_array()), strict=True)),
+        "units": {f.name: field_unit(f) for f in dataclasses.fields(pd)},
+        "margin_search": {
+            "highest": MAX_FACTOR,
+            "lowest": MIN_FACTOR,
+            "tolerance": MARGIN_TOLERANCE,
+        },
+        "points": points,
+    }
+
+
+def _print_margins(document: dict[str, Any]) -> None:
+    """The gain margins, then the closed-loop poles, one column per operating point."""
+    from rich import box
+    from rich.table import Table
+
+    from rtcli.cli.render import console
+
+    out = console()
+    points = document["points"]
+    headers = [f"{pt['x']:+.3f} m\n{pt['load']:g} kg" for pt in points]
+    out.print(
+        f"{document['profile']}: the sampled PD loop on the simulation model, "
+        f"Ts {document['sample_time'] * 1e3:g} ms, computation delay {document['delay']} "
+        "sample(s); Coulomb friction and quantization left out."
+    )
+    margins = Table(
+        title="Gain margins: ×f the gain alone may grow by, ÷f it may shrink by",
+        box=box.SIMPLE_HEAD,
+    )
+    margins.add_column("gain", no_wrap=True)
+    margins.add_column("value", justify="right", no_wrap=True)
+    for header in headers:
+        margins.add_column(header, justify="right", no_wrap=True)
+    highest = document["margin_search"]["highest"]
+    for gain, value in document["gains"].items():
+        unit = document["units"][gain]
+        margins.add_row(
+            gain, f"{value:g} {unit}", *(_margin_cell(pt, gain, highest) for pt in points)
+        )
+    margins.add_row("largest |z|", "", *(f"{pt['spectral_radius']:.4f}" for pt in points))
+    margins.add_row(
+        "turntable mode", "Hz, ζ", *(_pole_cell(pt["turntable_mode"], "\n") for pt in points)
+    )
+    out.print(margins)
+    poles = Table(
+        title="Closed-loop poles, slowest first: Hz, damping ratio, axis (R rotation, "
+        "T translation); frequencies of ln(z)/Ts, aliased above the Nyquist frequency",
+        box=box.SIMPLE_HEAD,
+    )
+    poles.add_column("#", justify="right")
+    for header in headers:
+        poles.add_column(header, justify="right", no_wrap=True)
+    for k in range(max(len(pt["poles"]) for pt in points)):
+        poles.add_row(
+            str(k + 1),
+            *(_pole_cell(pt["poles"][k], " ") if k < len(pt["poles"]) else "" for pt in points),
+        )
+    out.print(poles)
+    unstable = [
+        h.replace("\n", ", ") for h, pt in zip(headers, points, strict=True) if not pt["stable"]
+    ]
+    if unstable:
+        out.print(f"Unstable (a pole on or outside the unit circle): {'; '.join(unstable)}")
+
+
+def _margin_cell(point: dict[str, Any], gain: str, highest: float) -> str:
+    """'×3.95' with '÷2.55' below where reducing the gain destabilises the loop; '>1000'
+    where nothing up to the search's limit does; 'unstable' for a loop that is."""
+    if not point["stable"]:
+        return "unstable"
+    loop = point["loops"][gain]
+    upper = loop["gain_margin"]
+    cell = f">{highest:g}" if upper is None else f"×{upper:.2f}"
+    if loop["lower_gain_margin"] is not None:
+        cell += f"\n÷{1.0 / loop['lower_gain_margin']:.2f}"
+    return cell
+
+
+def _pole_cell(pole: dict[str, Any] | None, separator: str) -> str:
+    """'6.33 0.043 R' (Hz, damping ratio, axis), '-' for none."""
+    if pole is None:
+        return "-"
+    frequency = "∞" if pole["frequency"] is None else f"{pole['frequency']:.2f}"
+    return f"{frequency}{separator}{pole['damping']:.3f} {pole['axis'][0].upper()}"

@@ -29,7 +29,7 @@ translation decouple, so each pole belongs to one axis.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -293,12 +293,14 @@ def turntable_mode(loop: SampledLoop, gains: Vector, delay: int) -> Pole | None:
     return pole_at(z.conjugate() if z.imag < 0.0 else z, loop.ts, "rotation")
 
 
-def operating_points(profile: Profile) -> tuple[tuple[float, float], ...]:
-    """(x, load) at both stroke ends, empty and at the maximum load: where a PD is judged."""
+def operating_points(
+    profile: Profile, positions: Sequence[float] = (), loads: Sequence[float] = ()
+) -> tuple[tuple[float, float], ...]:
+    """(x, load) of every load (kg) at every arm position (m). By default both stroke ends,
+    empty and at the maximum load: where a PD is judged."""
     arm = profile.arm
-    return tuple(
-        (x, load) for load in (0.0, arm.max_load) for x in (arm.stroke_min, arm.stroke_max)
-    )
+    xs = tuple(positions) or (arm.stroke_min, arm.stroke_max)
+    return tuple((x, load) for load in (tuple(loads) or (0.0, arm.max_load)) for x in xs)
 
 
 def check_operating_point(profile: Profile, x: float, load: float) -> None:
