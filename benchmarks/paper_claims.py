@@ -129,23 +129,24 @@ def main() -> None:
             )
 
     theta = nominal.parameters.copy()
-    theta[PARAMETER_NAMES.index("kp_turntable")] = 1500.0
+    theta[PARAMETER_NAMES.index("kp_turntable")] = 4000.0  # 2.1-2.4× its critical gain
     unstable = dataclasses.replace(nominal, parameters=theta)
     fixed_u, adapt_u = run(unstable), run(unstable, adaptive=True)
     quarter = fixed_u.samples // 4
     last_fixed = float(rms(fixed_u.e[-quarter:])[1])
     last_adapt = float(rms(adapt_u.e[-quarter:])[1])
     lowest_gain = float(adapt_u.parameter_history[:, FEEDBACK_GAINS].min())
-    kp_motor = adapt_u.final_parameters[PARAMETER_NAMES.index("kp_rotation_motor")]
+    kp_index = PARAMETER_NAMES.index("kp_rotation_motor")
+    kp_motor, kp_start = adapt_u.final_parameters[kp_index], nominal.parameters[kp_index]
     row(
         "5. unstable gains stabilised (kp_turntable",
         "adaptation stabilises;",
         f"last wave, turntable {last_fixed:.2e} → {last_adapt:.2e}; "
-        f"kp_rotation_motor 10 → {kp_motor:.0f}",
+        f"kp_rotation_motor {kp_start:g} → {kp_motor:.0f}",
         last_adapt < last_fixed / 10.0,
     )
     row(
-        "   = 1500 V/rad: 18 Hz mode unstable) (§4.2)",
+        "   = 4000 V/rad: 18 Hz mode unstable) (§4.2)",
         "gains never negative",
         f"lowest feedback gain during the run {lowest_gain:g}",
         lowest_gain >= 0.0,

@@ -91,17 +91,24 @@ arm:
 
 controller:
   sample_time: 0.007           # s, minimal sample time of the SBC 186/03 boards [§4.1]
-  pd:                          # eq. 8, volts per unit error [CTL]: chosen on the discrete
-                               # closed loop (7 ms, ZOH) of the simulation model over the
-                               # stroke and 0..50 kg; the turntable-angle feedback is kept
-                               # small, since it acts across the gear train's 18 Hz mode
-                               # (non-collocated) and destabilises it beyond ~500 V/rad
-    kp_rotation_motor: 10.0    # V/rad, motor-angle error
-    kp_turntable: 100.0        # V/rad, turntable-angle error
-    kp_arm: 1800.0             # V/m
-    kd_rotation_motor: 0.01    # V s/rad; the motors' back-EMF already damps strongly
-    kd_turntable: 0.2          # V s/rad
-    kd_arm: 5.0                # V s/m
+  pd:                          # eq. 8, volts per unit error [CTL], tuned by benchmarks/tune_pd.py
+                               # on the sampled loop (7 ms, ZOH, no computation delay) of the
+                               # simulation model at both stroke ends, 0 and 50 kg
+                               # (`rtcli model margins`). Criterion: every gain may grow 2.5x
+                               # and shrink 2.5x without instability at every point; each
+                               # gain's smallest margin is at most 4; within that, each axis's
+                               # slowest closed-loop pole as fast as it allows. Margins at
+                               # (-0.27 m, +0.365 m) x (0, 50 kg):
+    kp_rotation_motor: 41.0    # V/rad         3.95 3.95 3.94 3.93 (/2.55 at -0.27 m, 0 kg: unstable)
+    kp_turntable: 602.0        # V/rad         2.77 3.13 3.44 4.39
+    kp_arm: 8360.0             # V/m           2.83 3.83 2.55 2.77
+    kd_rotation_motor: 0.13    # V s/rad       2.57 2.57 2.57 2.56
+    kd_turntable: 18.1         # V s/rad       3.94 5.71 7.99 39.0
+    kd_arm: 34.8               # V s/m         7.57 6.88 3.95 4.43
+                               # A band of 2.5-4 at every point is out of reach of a fixed
+                               # PD: the turntable's inertia grows 5.6x over stroke and load
+                               # (11.2-62.4 kg m^2), and its gains' margins with it. With a
+                               # one-sample computation delay this PD would be unstable.
   adaptation:                  # MRAC after Seraji [§3.2-3.3, CTL]
     reference:                 # eq. 20: e'' + 2 xi w e' + w^2 e = 0 per DOF
       rotation_motor: {damping: 1.0, frequency: 30.0}   # -, rad/s

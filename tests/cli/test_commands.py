@@ -243,7 +243,7 @@ def test_voltages_of_another_profile_are_refused(files: dict[str, Path], tmp_pat
 
 def test_a_diverging_run_keeps_its_samples_and_exits_3(tmp_path: Path) -> None:
     def edit(data: dict) -> None:  # type: ignore[type-arg]
-        data["controller"]["pd"]["kd_rotation_motor"] = 5.0
+        data["controller"]["pd"]["kd_rotation_motor"] = 50.0
 
     unstable = edited_profile(tmp_path, edit)
     out = tmp_path / "run.mcap"
@@ -347,7 +347,7 @@ def test_an_unwritable_folder_is_a_clear_error(tmp_path: Path) -> None:
 
 def test_a_diverged_run_is_not_replayed_and_no_base_for_a_gate(tmp_path: Path) -> None:
     def edit(data: dict) -> None:  # type: ignore[type-arg]
-        data["controller"]["pd"]["kd_rotation_motor"] = 5.0
+        data["controller"]["pd"]["kd_rotation_motor"] = 50.0
 
     unstable = edited_profile(tmp_path, edit)
     diverged = tmp_path / "diverged.mcap"

@@ -26,7 +26,7 @@ from rtcli.core.replay import ReplaySettings, replay
 from rtcli.core.seraji import FEEDBACK_GAINS
 from rtcli.core.simulation_model import simulation_model
 from rtcli.core.statistics import rms
-from tests.physics import default_profile, without_coulomb
+from tests.physics import default_profile, schedule_for, shipped_path, without_coulomb
 
 TS = 0.007
 B = 2.0  # the toy plants' input gain: m/s per V (integrator), m/s² per V (double)
@@ -171,6 +171,20 @@ def test_the_pd_closes_the_rigid_body_modes() -> None:
         assert spectral_radius(loop, k, 0) < 1.0
 
 
+def test_the_default_pd_meets_its_criterion() -> None:
+    """profiles/rt-robot.yaml, controller.pd (benchmarks/tune_pd.py): at both stroke ends,
+    0 and 50 kg, every gain may grow 2.5× and shrink 2.5× without instability, and no gain
+    is idle: its smallest margin over the four points is at most 4."""
+    profile = default_profile()
+    analyses = [analyse(profile, x, load) for x, load in operating_points(profile)]
+    upper = np.array([[m.upper or math.inf for m in a.margins] for a in analyses])
+    lower = np.array([[m.lower or 0.0 for m in a.margins] for a in analyses])
+    assert upper.shape == (4, 6)
+    assert np.all(upper >= 2.5)
+    assert np.all(upper.min(axis=0) <= 4.0)
+    assert np.all(lower <= 1.0 / 2.5)
+
+
 def clamped_turntable_frequency(x: float, load: float) -> float:
     """The turntable's mode with the rotation motor held fixed, Hz (modal analysis of the
     simulation model without φ0)."""
@@ -203,6 +217,14 @@ def test_the_turntable_mode_is_followed_from_the_open_loop() -> None:
     assert 0.0 < mode.damping < 0.2
 
 
+def test_a_one_sample_delay_destabilises_the_default_pd() -> None:
+    """What a board that needs a whole sample would cost: the tuned PD is unstable with a
+    one-sample computation delay at the stroke's start, empty (reported, not raised)."""
+    profile = default_profile()
+    delayed = analyse(profile, profile.arm.stroke_min, 0.0, delay=1)
+    assert not delayed.stable and delayed.margins == ()
+
+
 @pytest.mark.parametrize(
     ("x", "load", "delay", "message"),
     [
@@ -216,3 +238,13 @@ def test_bad_operating_points_are_refused(x: float, load: float, delay: int, mes
     with pytest.raises(InvalidInputError) as caught:
         analyse(default_profile(), x, load, delay)
     assert caught.value.message == message
+
+
+def test_the_tuned_pd_halves_the_fixed_gain_arm_error_at_50_kg() -> None:
+    """Issue 11: the four-wave path at 50 kg, fixed gains: the arm's RMS error at most half
+    of the old PD's 9.4e-5 m (2.1e-5 m measured)."""
+    result = replay(
+        default_profile(), schedule_for(shipped_path("four-waves.yaml")), ReplaySettings(load=50.0)
+    )
+    assert result.divergence is None
+    assert rms(result.e)[2] <= 0.5 * 9.4e-5

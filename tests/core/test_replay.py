@@ -98,7 +98,7 @@ def test_an_unstable_loop_stops_at_once_and_says_where() -> None:
     goes unstable, and the run stops when the turntable is 0.5 rad off."""
     profile = default_profile()
     schedule = with_feedback_gains(
-        schedule_for(shipped_path("four-waves.yaml")), kd_rotation_motor=5.0
+        schedule_for(shipped_path("four-waves.yaml")), kd_rotation_motor=50.0
     )
     result = replay(profile, schedule, ReplaySettings())
     assert result.divergence is not None

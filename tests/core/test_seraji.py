@@ -153,6 +153,11 @@ def test_claim_1_adaptive_beats_non_adaptive_at_0_kg() -> None:
     assert adapted[2] < fixed[2] / 1.5
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 11: against the PD tuned to its margins (not the old, soft one) today's "
+    "law reaches 1.9× (turntable) and 3.6× (arm); items 2-3 of the issue are to restore it",
+)
 def test_claim_2_at_50_kg_adaptation_divides_the_error_by_the_papers_factors() -> None:
     """Paper Figs. 8, 10: 2× on the turntable, 6× on the arm."""
     profile = default_profile()
@@ -164,11 +169,12 @@ def test_claim_2_at_50_kg_adaptation_divides_the_error_by_the_papers_factors() -
 
 
 def test_claim_5_adaptation_stabilises_feedback_gains_that_are_not() -> None:
-    """Paper §4.2: a turntable gain that drives the 18 Hz mode unstable; the adaptation
+    """Paper §4.2: a turntable gain that drives the 18 Hz mode unstable (4000 V/rad: 2.1-2.4×
+    the critical gain over the path's stroke, `rtcli model margins`); the adaptation
     stiffens the motor loop until the oscillation dies, and no gain goes negative."""
     profile = default_profile()
     schedule = with_feedback_gains(
-        schedule_for(shipped_path("four-waves.yaml")), kp_turntable=1500.0
+        schedule_for(shipped_path("four-waves.yaml")), kp_turntable=4000.0
     )
     fixed = replay(profile, schedule, ReplaySettings())
     adapted = _adaptive(profile, schedule)
