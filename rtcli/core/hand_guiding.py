@@ -49,7 +49,7 @@ from rtcli.core.force_sensor import (
 from rtcli.core.plant import Motors, etd2_step, step_tables
 from rtcli.core.profile import Profile
 from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
-from rtcli.core.replay import pd_gains, plant_of, sensors_of
+from rtcli.core.replay import plant_of, sensors_of
 from rtcli.core.robot_model import rigid_positions, turntable_inertia
 from rtcli.core.seraji import FEEDBACK_GAINS, paper_effort
 from rtcli.core.skew_sine import PathLimits, StartPosition, cycloid, path_limits
@@ -414,7 +414,7 @@ def teach(
     sensors = sensors_of(profile)
     start = np.array([script.start.turntable, script.start.arm])
     theta = model_parameters(control_model(profile), motors, float(start[1]), 1.0)
-    theta[FEEDBACK_GAINS] = pd_gains(profile)
+    theta[FEEDBACK_GAINS] = profile.controller.pd.as_array()
     k_r = float(motors.resistance[0] / motors.torque_constant[0])
     adm = sensor.admittance
     mass = np.array([adm.turntable_inertia, adm.arm_mass])

@@ -10,7 +10,7 @@ Cross-field checks that the per-field bounds cannot express live in `profile_pro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -155,6 +155,10 @@ class PDGains:
     kd_rotation_motor: float = quantity("V s/rad", NON_NEGATIVE)
     kd_turntable: float = quantity("V s/rad", NON_NEGATIVE)
     kd_arm: float = quantity("V s/m", NON_NEGATIVE)
+
+    def as_array(self) -> np.ndarray:
+        """The six gains (6,) in the order of `rtcli.core.seraji.GAIN_NAMES`."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
 
 
 @dataclass(frozen=True, kw_only=True)

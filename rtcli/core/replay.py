@@ -70,25 +70,10 @@ class ReplaySettings:
     compiled: bool = True
 
 
-def pd_gains(profile: Profile) -> np.ndarray:
-    """The profile's six feedback gains (6,) in `FEEDBACK_GAINS` order."""
-    pd = profile.controller.pd
-    return np.array(
-        [
-            pd.kp_rotation_motor,
-            pd.kp_turntable,
-            pd.kp_arm,
-            pd.kd_rotation_motor,
-            pd.kd_turntable,
-            pd.kd_arm,
-        ]
-    )
-
-
 def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
     """θ0 (P,): the control model's parameters and the profile's PD gains."""
     theta = feedforward.parameters.copy()
-    theta[FEEDBACK_GAINS] = pd_gains(profile)
+    theta[FEEDBACK_GAINS] = profile.controller.pd.as_array()
     return theta
 
 
@@ -156,7 +141,7 @@ def law_of(
     law = adaptation_law(
         profile.controller.adaptation,
         regressors_of(profile, schedule),
-        pd_gains(profile),
+        profile.controller.pd.as_array(),
         schedule.parameters[FEEDBACK_GAINS],
         profile.rotation.gear_ratio,
         profile.arm.max_load,

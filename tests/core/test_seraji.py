@@ -14,7 +14,6 @@ from rtcli.core.plant import Motors, Plant
 from rtcli.core.profile import AxisReference, ReferenceModel
 from rtcli.core.replay import (
     ReplaySettings,
-    pd_gains,
     regressors_of,
     replay,
     sensors_of,
@@ -49,7 +48,7 @@ def _law(profile, schedule, **overrides):  # type: ignore[no-untyped-def]
     return adaptation_law(
         profile.controller.adaptation,
         regressors_of(profile, schedule),
-        pd_gains(profile),
+        profile.controller.pd.as_array(),
         schedule.parameters[FEEDBACK_GAINS],
         profile.rotation.gear_ratio,
         profile.arm.max_load,
@@ -127,7 +126,9 @@ def _mean_rates(profile, schedule):  # type: ignore[no-untyped-def]
     """Eigenvalues of the mean parameter-error dynamics Γ ⟨g hᵀ⟩ / n̄, 1/s."""
     law = _law(profile, schedule)
     adapted = np.flatnonzero(law.adapted[MODEL_PARAMETERS])
-    sensitivity = static_sensitivity(law.p2, law.actuator_map, pd_gains(profile), 200.0)
+    sensitivity = static_sensitivity(
+        law.p2, law.actuator_map, profile.controller.pd.as_array(), 200.0
+    )
     g = learning_regressors(regressors_of(profile, schedule), law.windup_weight)
     excitation = np.einsum("kpa,kqa->pq", g, g * sensitivity.voltage) / g.shape[0]
     sub = np.ix_(adapted, adapted)
