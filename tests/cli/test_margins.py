@@ -78,7 +78,7 @@ def test_tables_name_every_gain_and_point() -> None:
 
 def test_help_has_an_example() -> None:
     code, out, _ = rtcli("model", "margins", "--help")
-    assert code == 0 and "Example: rtcli model margins" in out
+    assert code == 0 and "Example:" in out and "rtcli model margins --load 50" in out
 
 
 def test_same_command_same_output() -> None:
@@ -89,7 +89,6 @@ def test_same_command_same_output() -> None:
     ("args", "message"),
     [
         (("--x", "0.4"), "--x 0.4 m: outside the stroke [-0.27, 0.365] m"),
-        (("--x", "nan"), "--x nan m: outside the stroke [-0.27, 0.365] m"),
         (("--load", "51"), "--load 51 kg: expected 0 to 50 kg (the arm's maximum load)"),
         (("--load", "-1"), "--load -1 kg: expected 0 to 50 kg (the arm's maximum load)"),
         (("--delay", "2"), "--delay 2: expected 0 or 1 (samples)"),
@@ -102,5 +101,6 @@ def test_bad_values_exit_1_with_one_error_line(args: tuple[str, ...], message: s
 
 
 def test_a_malformed_number_is_a_usage_error() -> None:
-    code, _, err = rtcli("model", "margins", "--x", "far")
-    assert code == 2 and "--x" in err
+    for text in ("far", "nan"):  # not a number, not a finite one: the command line's
+        code, _, err = rtcli("model", "margins", "--x", text)
+        assert code == 2 and "--x" in err

@@ -23,7 +23,7 @@ from rtcli.core.margins import (
 )
 from rtcli.core.plant import exponential_functions
 from rtcli.core.replay import ReplaySettings, replay
-from rtcli.core.seraji import FEEDBACK_GAINS
+from rtcli.core.seraji import FEEDBACK_GAINS, PARAMETER_COUNT
 from rtcli.core.simulation_model import simulation_model
 from rtcli.core.statistics import rms
 from tests.physics import default_profile, schedule_for, shipped_path, without_coulomb
@@ -128,7 +128,7 @@ def step_response(x: float, load: float, k: np.ndarray, axis: int) -> np.ndarray
     q[:, 2] = x
     q[1:, axis] += 1e-5
     q[:, 0] = profile.rotation.gear_ratio * q[:, 1]
-    theta = np.zeros(17)
+    theta = np.zeros(PARAMETER_COUNT)
     theta[FEEDBACK_GAINS] = k
     zeros = np.zeros_like(q)
     schedule = Schedule(TS * np.arange(samples), q, zeros, zeros, np.zeros((samples, 2)), theta)

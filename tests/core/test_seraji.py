@@ -189,10 +189,10 @@ def test_parameters_change_only_every_n_samples() -> None:
 def test_the_payload_is_identified_on_the_control_models_own_plant() -> None:
     """Plant = the control model with 20 kg (no Coulomb friction, ideal sensors), the model
     assumes none: after three replays the payload structure has found the 20 kg within
-    0.5 %, the arm's mass and both back-EMF terms stay the model's. A_R alone moves, by a
-    few per cent: the stored voltage is held over each 7 ms sample, and a motor whose
-    back-EMF time constant is about one sample lags that hold by ≈ 0.9 ms × its
-    acceleration, which a larger A_R makes up."""
+    0.5 %, the arm's mass and both back-EMF terms stay the model's. A_R alone moves, by
+    about a quarter against the tuned PD: the stored voltage is held over each 7 ms
+    sample, and a motor whose back-EMF time constant is about one sample lags that hold by
+    ≈ 0.9 ms × its acceleration, which a larger A_R makes up."""
     profile = without_coulomb(default_profile())
     plant = Plant(control_model(profile, 20.0), Motors.of(profile))
     start = schedule_for(shipped_path("four-waves.yaml"), profile)
@@ -205,7 +205,7 @@ def test_the_payload_is_identified_on_the_control_models_own_plant() -> None:
         schedule = result.next_schedule
     theta = result.final_parameters
     assert theta[PAYLOAD] == pytest.approx(20.0, rel=0.005)
-    for name, tolerance in (("a_t", 0.01), ("b1_r", 1e-3), ("b1_t", 1e-3), ("a_r", 0.10)):
+    for name, tolerance in (("a_t", 0.01), ("b1_r", 1e-3), ("b1_t", 1e-3), ("a_r", 0.3)):
         i = PARAMETER_NAMES.index(name)
         assert theta[i] == pytest.approx(start.parameters[i], rel=tolerance), name
 
