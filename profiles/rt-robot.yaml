@@ -128,10 +128,8 @@ controller:
       - [0.0, 0.0, 0.0, 0.0, 1.1111111111111112e-05, 0.0]
       - [0.0, 0.0, 0.0, 0.0, 0.0, 6.25e-06]
     structure: payload         # or paper (eqs. 13/15/24 as written); see rtcli/core/seraji.py
-    time_constant:             # s: a model parameter's error decays with it, on any path
-      rotation: 1.0            # a_r, b1_r, f_r, ... and the payload, which both motors see
-      arm: 0.25                # a_t, b1_t, f_t, ...: the arm is stiff to 110 Hz; the gear
-                               # train's 18 Hz mode bounds the rotation (unstable at 0.1 s)
+    time_constant: 1.0         # s: a model parameter's error decays with it, on any path;
+                               # 5-10x faster is still stable (rtcli study paper, claim 9)
     gain_time_constant: 20.0   # s: a feedback gain at most doubles in it (at error_reference)
     error_reference:           # errors at which the feedback gains adapt at full rate
       rotation_motor: 0.02     # rad (the turntable's, x i^R)

@@ -184,15 +184,6 @@ regressors linear in physical parameters that identify the payload."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class TimeConstants:
-    """How fast a model parameter's error decays under adaptation, s: the rotation motor's
-    parameters and the payload, and the arm motor's."""
-
-    rotation: float = quantity("s")
-    arm: float = quantity("s")
-
-
-@dataclass(frozen=True, kw_only=True)
 class ErrorReference:
     """Tracking errors at which the feedback gains adapt at their full rate: rotation motor
     (rad), turntable (rad), arm (m); the error rates' references are these × the reference
@@ -209,7 +200,7 @@ class Adaptation:
     derives the adaptation gains from them (the rule is in its docstring).
 
     structure: "paper" or "payload"; time_constant: how fast a model parameter's error
-    decays (s, per axis); gain_time_constant: the time in which a feedback gain can at most double
+    decays (s); gain_time_constant: the time in which a feedback gain can at most double
     its initial value, reached at the `error_reference` (s); gain_limit: the projection
     bound of the feedback gains, × their initial values; normalization, projection,
     dead_zone (at the encoders' resolution): switches of the law; update_every N;
@@ -221,7 +212,7 @@ class Adaptation:
     structure: str = "payload"
     reference: ReferenceModel
     lyapunov_q: tuple[tuple[float, ...], ...]
-    time_constant: TimeConstants
+    time_constant: float = quantity("s")
     gain_time_constant: float = quantity("s")
     error_reference: ErrorReference
     gain_limit: float = quantity("1", Bounds(ge=1.0), default=2.0)

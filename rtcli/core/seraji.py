@@ -443,13 +443,13 @@ def adaptation_law(
     * the model parameters: a parameter error Δθ changes R_u by Σ_q h_q Δθ_q in slow motion,
       h = s ⊙ g (`static_sensitivity`, `learning_regressors`); the law θ̇ = Γ Gᵀ R_u / n then
       moves Δθ by −Γ ⟨g hᵀ⟩ Δθ / n̄ on average over the path (n̄ the mean normaliser). The
-      matrix gain Γ = n̄ T⁻¹ ⟨g hᵀ⟩⁻¹, T = diag(τ_p), would make each parameter's error
-      decay with its own time constant τ_p however correlated the regressors are (the
-      payload's and the inertias' are); `RIDGE` regularises the inverse, which slows the
-      least excited directions (down to ≈ 1/5 of the rate on the shipped paths) rather
-      than amplifying them. τ_p is `time_constant.rotation` for the rotation motor's
-      parameters and the payload (seen by both motors; the gear train's 18 Hz mode bounds
-      how fast the rotation can learn) and `time_constant.arm` for the arm's. The
+      matrix gain Γ = (n̄ / τ) ⟨g hᵀ⟩⁻¹ would make every direction of the parameter error
+      decay with the time constant τ = `time_constant`, however correlated the regressors
+      are (the payload's and the inertias' are); `RIDGE` regularises the inverse, which
+      slows the least excited directions (down to ≈ 1/5 of the rate on the shipped paths)
+      rather than amplifying them. One τ for both axes: the gear train's 18 Hz mode bounds
+      the rotation (unstable near τ/10), and parameters updated every 20 samples (140 ms)
+      bound the arm's (a quarter-second arm loses the 5× margin at N = 20). The
       normalisation's reference sizes are the regressors' RMS over the path.
     * a feedback gain g on the error signal ε (e or ė of its axis): w_g ≈ s'_g ε²; the
       diagonal Γ_g = k_g / (τ_g s'_g ε̄²) lets it grow at most by its reference value k_g per
@@ -485,10 +485,7 @@ def adaptation_law(
         excitation = flat @ h.transpose(1, 0, 2).reshape(MODEL_COUNT, -1).T / h.shape[0]
         sub = excitation[np.ix_(model, model)]
         sub = sub + RIDGE * np.diag(np.abs(np.diag(sub)))
-        tc = adaptation.time_constant
-        tau = np.where(ACTUATOR_OF[model] == 1, tc.arm, tc.rotation)
-        tau[model == PAYLOAD] = tc.rotation
-        gain[np.ix_(model, model)] = mean_norm * (1.0 / tau)[:, None] * np.linalg.inv(sub)
+        gain[np.ix_(model, model)] = mean_norm / adaptation.time_constant * np.linalg.inv(sub)
 
     # s'_g: R_u per unit signal² of each gain (e_φm ≈ i^R e_φ on the rotation motor)
     motor_side = np.array([1.0, 1.0 / gear_ratio, 0.0])

@@ -135,24 +135,21 @@ def _mean_rates(profile, schedule):  # type: ignore[no-untyped-def]
     return np.linalg.eigvals(law.gain[sub] @ excitation[sub] / (1.0 + adapted.size))
 
 
-def test_the_gain_rule_gives_each_parameter_its_axis_time_constant(
+def test_the_gain_rule_gives_every_direction_the_profiles_time_constant(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Unregularised, Γ ⟨g hᵀ⟩ / n̄ = T⁻¹: each parameter's error decays with its axis's
-    time constant however correlated the regressors; the regularised law of the profile
-    keeps every rate real, positive and no faster than that."""
+    """Unregularised, Γ ⟨g hᵀ⟩ / n̄ = 1/τ: every direction of the parameter error decays with
+    the profile's time constant however correlated the regressors; the regularised law of
+    the profile keeps every rate real, positive and no faster than that."""
     profile = default_profile()
     schedule = schedule_for(shipped_path("four-waves.yaml"))
     tau = profile.controller.adaptation.time_constant
     rates = _mean_rates(profile, schedule)
     assert np.all(np.abs(rates.imag) < 1e-9 * np.abs(rates.real))
-    assert np.all(rates.real > 0.0) and np.all(rates.real <= 1.0 / tau.arm * 1.001)
+    assert np.all(rates.real > 0.1 / tau) and np.all(rates.real <= 1.0 / tau * 1.001)
     monkeypatch.setattr("rtcli.core.seraji.RIDGE", 0.0)
-    exact = np.sort(_mean_rates(profile, schedule).real)
-    structure = adapted_mask("payload")[MODEL_PARAMETERS]
-    arm = np.array([n in ("a_t", "b1_t", "f_t") for n in PARAMETER_NAMES[:12]])[structure]
-    expected = np.sort(np.where(arm, 1.0 / tau.arm, 1.0 / tau.rotation))
-    assert_allclose(exact, expected, rtol=1e-6)
+    exact = _mean_rates(profile, schedule)
+    assert_allclose(exact, 1.0 / tau, rtol=1e-6)
 
 
 def test_a_parameter_the_structure_does_not_adapt_never_moves() -> None:
@@ -212,8 +209,9 @@ def test_the_payload_is_identified_on_the_control_models_own_plant() -> None:
 
 def test_the_paper_structure_learns_the_arms_mass_and_back_emf() -> None:
     """Plant = the control model with 20 kg (no Coulomb, ideal sensors); the model is 30 %
-    low. On an arm-only path the arm's A^T and B1^T are identifiable: they reach the
-    plant's within 1 %."""
+    low. On an arm-only path the arm's A^T and B1^T are identifiable: after two replays
+    (the first overshoots while C^T, on the position, moves too) they are the plant's
+    within 1 %."""
     profile = without_coulomb(default_profile())
     arm_only = path_of(
         """\
@@ -228,17 +226,16 @@ segments:
     )
     plant = Plant(control_model(profile, 20.0), Motors.of(profile))
     truth = model_parameters(control_model(profile, 20.0), Motors.of(profile), 0.0, 1.0)
-    schedule = schedule_for(arm_only, profile, model_error=-0.3)
-    result = replay(
-        profile, schedule,
-        ReplaySettings(load=20.0, adaptive=True, ideal_sensors=True, structure="paper"),
-        plant=plant,
-    )  # fmt: skip
+    start = schedule_for(arm_only, profile, model_error=-0.3)
+    schedule = start
+    settings = ReplaySettings(load=20.0, adaptive=True, ideal_sensors=True, structure="paper")
+    for _ in range(2):
+        result = replay(profile, schedule, settings, plant=plant)
+        schedule = result.next_schedule
     for name in ("a_t", "b1_t"):
         i = PARAMETER_NAMES.index(name)
-        start, end, true = schedule.parameters[i], result.final_parameters[i], truth[i]
-        assert abs(end - true) < 0.05 * abs(start - true), name
-        assert end == pytest.approx(true, rel=0.01), name
+        assert result.final_parameters[i] == pytest.approx(truth[i], rel=0.01), name
+        assert abs(start.parameters[i] - truth[i]) > 0.25 * abs(truth[i])  # it was 30 % off
 
 
 def test_the_dead_zone_ignores_errors_the_encoders_cannot_see() -> None:
