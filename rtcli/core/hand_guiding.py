@@ -46,6 +46,7 @@ from rtcli.core.force_sensor import (
     tare,
     wrench_size,
 )
+from rtcli.core.limits import MAX_SAMPLES, check_samples
 from rtcli.core.plant import Motors, etd2_step, step_tables
 from rtcli.core.profile import Profile
 from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
@@ -381,8 +382,10 @@ def teach(
     script: OperatorScript,
     sensor: ForceSensor,
     rng: np.random.Generator,
+    max_samples: int = MAX_SAMPLES,
 ) -> TeachRecord:
-    """Simulate the session of `script` on the replay's simulation plant (no payload)."""
+    """Simulate the session of `script` on the replay's simulation plant (no payload);
+    a session of more than `max_samples` samples is refused before it starts."""
     check_force_sensor(sensor)
     limits = guiding_limits(profile, sensor)
     problems = script_problems(script, path_limits(profile), sensor)
@@ -399,6 +402,7 @@ def teach(
         rows = np.array(script.recorded_force.samples)
         touch, release = float(rows[0, 0]), float(rows[-1, 0])
         duration, points = release + script.rest_after, np.zeros((0, 2))
+    check_samples(duration / ts + 1.0, "the teach session", ts, max_samples)
     N = session_samples(duration, ts)
     t = np.asarray(ts * np.arange(N), dtype=np.float64)
     recorded = (

@@ -15,6 +15,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from rtcli.core.force_sensor import DEFAULT_SENSOR, ForceSensor, force_sensor_problems
+from rtcli.core.limits import (
+    MAX_MASS_CONDITION,
+    MAX_SAMPLE_TIME,
+    MAX_UPDATE_EVERY,
+    MIN_SAMPLE_TIME,
+)
 from rtcli.core.quantity import NON_NEGATIVE, Bounds, quantity
 
 FRACTION = Bounds(gt=0.0, lt=1.0)
@@ -237,6 +243,22 @@ class Profile:
     force_sensor: ForceSensor = DEFAULT_SENSOR
 
 
+def _lyapunov_problems(rows: tuple[tuple[float, ...], ...]) -> list[tuple[str, str]]:
+    """Q of the Lyapunov equation: 6x6 (checked row by row: a ragged list is no matrix),
+    symmetric, positive definite."""
+    key = "controller.adaptation.lyapunov_q"
+    if len(rows) != 6 or any(len(row) != 6 for row in rows):
+        lengths = ", ".join(str(len(row)) for row in rows[:8]) + (", ..." if len(rows) > 8 else "")
+        return [(key, f"must be a 6x6 matrix, got {len(rows)} rows of {lengths or 'no'} values")]
+    q = np.array(rows, dtype=float)
+    if not np.allclose(q, q.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(q).max()))):
+        return [(key, "must be symmetric")]
+    smallest = float(np.linalg.eigvalsh(q).min())
+    if smallest <= 0.0:
+        return [(key, f"must be positive definite (smallest eigenvalue {smallest:.3g})")]
+    return []
+
+
 def profile_problems(profile: Profile) -> list[tuple[str, str]]:
     """Cross-field problems as (key path, message); empty when the profile is consistent."""
     problems: list[tuple[str, str]] = []
@@ -277,27 +299,65 @@ def profile_problems(profile: Profile) -> list[tuple[str, str]]:
     if rot.angle_min >= rot.angle_max:
         problems.append(("rotation.angle_min", f"{rot.angle_min:g} must be below angle_max"))
     adaptation = profile.controller.adaptation
-    q = np.array(adaptation.lyapunov_q, dtype=float)
-    if q.shape != (6, 6):
-        problems.append(
-            ("controller.adaptation.lyapunov_q", f"must be a 6x6 matrix, got shape {q.shape}")
-        )
-    elif not np.allclose(q, q.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(q).max()))):
-        problems.append(("controller.adaptation.lyapunov_q", "must be symmetric"))
-    elif float(np.linalg.eigvalsh(q).min()) <= 0.0:
-        problems.append(
-            (
-                "controller.adaptation.lyapunov_q",
-                f"must be positive definite (smallest eigenvalue "
-                f"{float(np.linalg.eigvalsh(q).min()):.3g})",
-            )
-        )
+    problems.extend(_lyapunov_problems(adaptation.lyapunov_q))
     problems.extend(force_sensor_problems(profile.force_sensor, "force_sensor"))
-    if adaptation.update_every < 1:
+    if not 1 <= adaptation.update_every <= MAX_UPDATE_EVERY:
         problems.append(
             (
                 "controller.adaptation.update_every",
-                f"{adaptation.update_every} must be an integer >= 1",
+                f"{adaptation.update_every}: expected an integer from 1 to MAX_UPDATE_EVERY = "
+                f"{MAX_UPDATE_EVERY:,} (the samples of the longest path)",
             )
         )
+    ts = profile.controller.sample_time
+    if not MIN_SAMPLE_TIME <= ts <= MAX_SAMPLE_TIME:
+        problems.append(
+            (
+                "controller.sample_time",
+                f"{ts:g} s: expected {MIN_SAMPLE_TIME:g} to {MAX_SAMPLE_TIME:g} s "
+                "(MIN_SAMPLE_TIME, MAX_SAMPLE_TIME in rtcli/core/limits.py; the paper's is 7 ms)",
+            )
+        )
+    if not problems:
+        problems.extend(model_problems(profile))
     return problems
+
+
+def model_problems(profile: Profile) -> list[tuple[str, str]]:
+    """A profile whose values are each in range but whose models cannot be simulated: a mass
+    matrix that is not finite, not positive definite or too ill-conditioned to solve (e.g. a
+    moving mass of 1e308 kg), on either plant, at both stroke ends, without and with the
+    maximum load. The models are built from a profile, so they are imported here."""
+    from rtcli.core.robot_model import extended_model
+    from rtcli.core.simulation_model import simulation_model
+
+    arm = profile.arm
+    with np.errstate(all="ignore"):
+        for build in (simulation_model, extended_model):
+            for load in (0.0, arm.max_load):
+                model = build(profile, load)
+                for x in (arm.stroke_min, arm.stroke_max):
+                    m = model.matrices(x)
+                    matrices = (m.mass, m.damping, m.stiffness, m.mass_dx, m.stiffness_dx)
+                    if not all(np.all(np.isfinite(a)) for a in matrices):
+                        why = "has non-finite entries"
+                    else:
+                        eig = np.linalg.eigvalsh(m.mass)
+                        if eig[0] <= 0.0:
+                            why = "is not positive definite"
+                        elif eig[-1] / eig[0] > MAX_MASS_CONDITION:
+                            why = (
+                                f"has a condition number of {eig[-1] / eig[0]:.2g}, beyond "
+                                f"MAX_MASS_CONDITION = {MAX_MASS_CONDITION:.0e}"
+                            )
+                        else:
+                            continue
+                    where = f"at x = {x:g} m with {load:g} kg"
+                    return [
+                        (
+                            "",
+                            f"the {model.name} model's mass matrix {why} {where}: no simulation "
+                            "can solve it; check the masses, inertias and stiffnesses",
+                        )
+                    ]
+    return []

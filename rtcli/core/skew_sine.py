@@ -41,6 +41,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rtcli.core.errors import InvalidInputError, LimitViolation
+from rtcli.core.limits import (
+    MAX_PATH_SEGMENTS,
+    MAX_SAMPLE_TIME,
+    MAX_SAMPLES,
+    MAX_SAMPLES_LONG,
+    MIN_SAMPLE_TIME,
+    check_samples,
+)
 from rtcli.core.profile import Profile
 from rtcli.core.quantity import ANY, NON_NEGATIVE, field_bounds, quantity
 from rtcli.core.trajectory import JOINT_NAMES, Trajectory
@@ -150,6 +158,23 @@ def spec_problems(spec: SkewSineSpec) -> list[tuple[str, str]]:
         problems.append(("waves", f"{spec.waves}: expected an integer >= 1"))
     if not spec.segments:
         problems.append(("segments", "empty: expected at least one segment"))
+    elif spec.waves * len(spec.segments) > MAX_PATH_SEGMENTS:
+        problems.append(
+            (
+                "waves",
+                f"{spec.waves:,} waves of {len(spec.segments)} segments: "
+                f"{spec.waves * len(spec.segments):,} segments, more than MAX_PATH_SEGMENTS = "
+                f"{MAX_PATH_SEGMENTS:,} (rtcli/core/limits.py)",
+            )
+        )
+    if spec.sample_time is not None and not MIN_SAMPLE_TIME <= spec.sample_time <= MAX_SAMPLE_TIME:
+        problems.append(
+            (
+                "sample_time",
+                f"{spec.sample_time:g} s: expected {MIN_SAMPLE_TIME:g} to {MAX_SAMPLE_TIME:g} s "
+                "(MIN_SAMPLE_TIME, MAX_SAMPLE_TIME in rtcli/core/limits.py)",
+            )
+        )
     for i, seg in enumerate(spec.segments):
         for name, move in (("turntable", seg.turntable), ("arm", seg.arm)):
             if move is not None and move.duration is not None and move.duration > seg.duration:
@@ -224,9 +249,17 @@ def _shown_limit(value: float) -> str:
 
 
 def _round_up(value: float, decimals: int) -> float:
-    """`value` rounded up at `decimals`, so that a remedy shown with them is sufficient."""
+    """`value` rounded up at `decimals`, so that a remedy shown with them is sufficient
+    (a value too large to round, e.g. from a stroke of 1e308 m, is returned as it is)."""
     scale = 10.0**decimals
+    if not abs(value) * scale < 1e15:
+        return value
     return math.ceil(value * scale - 1e-9) / scale
+
+
+def _fixed(value: float, decimals: int) -> str:
+    """`value` with `decimals` decimals, or in exponent form when it is very large."""
+    return f"{value:.{decimals}f}" if abs(value) < 1e6 else f"{value:.3g}"
 
 
 _LIMIT_NOUN = ("angle limit", "stroke end")
@@ -243,6 +276,11 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
     Within one motion an axis moves monotonically, so its extreme positions are the ends
     of its motions; the start and every segment's end are checked in every wave.
     """
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _limit_violations(spec, limits)
+
+
+def _limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
     messages: list[str] = []
     start = (spec.start.turntable, spec.start.arm)
     for axis, name in enumerate(JOINT_NAMES):
@@ -254,9 +292,9 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
         ):
             if excess > LIMIT_TOLERANCE:
                 messages.append(
-                    f"start, {name}: position {p:.3f} {unit} is {excess:.3f} {unit} beyond the "
-                    f"{side} {noun} {bound:.3f} {unit}; move the start by "
-                    f"≥ {_round_up(excess, 3):.3f} {unit}"
+                    f"start, {name}: position {_fixed(p, 3)} {unit} is {_fixed(excess, 3)} "
+                    f"{unit} beyond the {side} {noun} {_fixed(bound, 3)} {unit}; move the start by "
+                    f"≥ {_fixed(_round_up(excess, 3), 3)} {unit}"
                 )
     # positions at every segment end of every wave: (waves, segments, 2)
     strokes = np.array(
@@ -283,17 +321,17 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
             if v > lim.velocity * (1.0 + LIMIT_TOLERANCE):
                 t_min = 2.0 * h / lim.velocity
                 messages.append(
-                    f"{where}, {name}: peak velocity {v:.2f} {unit}/s exceeds "
+                    f"{where}, {name}: peak velocity {_fixed(v, 2)} {unit}/s exceeds "
                     f"{_shown_limit(lim.velocity)} {unit}/s; {lengthen} to "
-                    f"≥ {_round_up(t_min, 2):.2f} s"
+                    f"≥ {_fixed(_round_up(t_min, 2), 2)} s"
                 )
             a = TWO_PI * h / T**2
             if a > lim.acceleration * (1.0 + LIMIT_TOLERANCE):
                 t_min = math.sqrt(TWO_PI * h / lim.acceleration)
                 messages.append(
-                    f"{where}, {name}: peak acceleration {a:.2f} {unit}/s² exceeds "
+                    f"{where}, {name}: peak acceleration {_fixed(a, 2)} {unit}/s² exceeds "
                     f"{_shown_limit(lim.acceleration)} {unit}/s²; {lengthen} to "
-                    f"≥ {_round_up(t_min, 2):.2f} s"
+                    f"≥ {_fixed(_round_up(t_min, 2), 2)} s"
                 )
             noun = _LIMIT_NOUN[axis]
             positions = ends[:, k, axis]
@@ -308,9 +346,10 @@ def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
                 prefix = f"wave {wave + 1}, {where}" if spec.waves > 1 else where
                 p = float(positions[wave])
                 messages.append(
-                    f"{prefix}, {name}: position reaches {p:.3f} {unit}, {worst:.3f} {unit} "
-                    f"beyond the {side} {noun} {bound:.3f} {unit}; shorten the stroke or move "
-                    f"the start by ≥ {_round_up(worst, 3):.3f} {unit}"
+                    f"{prefix}, {name}: position reaches {_fixed(p, 3)} {unit}, "
+                    f"{_fixed(worst, 3)} {unit} beyond the {side} {noun} {_fixed(bound, 3)} "
+                    f"{unit}; shorten the stroke or move the start by "
+                    f"≥ {_fixed(_round_up(worst, 3), 3)} {unit}"
                 )
     return messages
 
@@ -365,9 +404,15 @@ class SkewSinePath:
         return np.asarray(self.start + self.offset[-1] + self.stroke[-1], dtype=np.float64)
 
 
-def build_path(spec: SkewSineSpec, limits: PathLimits, default_sample_time: float) -> SkewSinePath:
-    """Resolve `spec` into a path, refusing inconsistent specs (InvalidInputError) and specs
-    breaking `limits` (PathLimitViolation, every violation at once).
+def build_path(
+    spec: SkewSineSpec,
+    limits: PathLimits,
+    default_sample_time: float,
+    max_samples: int = MAX_SAMPLES,
+) -> SkewSinePath:
+    """Resolve `spec` into a path, refusing inconsistent specs (InvalidInputError), specs
+    breaking `limits` (PathLimitViolation, every violation at once) and paths of more than
+    `max_samples` samples (LimitViolation, before any sample is computed).
 
     default_sample_time: Ts (s) when the spec gives none, normally the profile's.
     """
@@ -405,6 +450,7 @@ def build_path(spec: SkewSineSpec, limits: PathLimits, default_sample_time: floa
     waves = np.column_stack((segments[::n, 0], segments[n - 1 :: n, 1]))
 
     motion_end = float(segments[-1, 1]) + spec.rest_after
+    check_samples(motion_end / Ts + 1.0, "the path", Ts, max_samples)
     k = round(motion_end / Ts)
     if abs(k * Ts - motion_end) > TIME_TOLERANCE:
         k = math.ceil(motion_end / Ts)
@@ -422,9 +468,11 @@ def build_path(spec: SkewSineSpec, limits: PathLimits, default_sample_time: floa
     )
 
 
-def build_path_for_profile(spec: SkewSineSpec, profile: Profile) -> SkewSinePath:
+def build_path_for_profile(
+    spec: SkewSineSpec, profile: Profile, max_samples: int = MAX_SAMPLES
+) -> SkewSinePath:
     """`build_path` with the limits and the sample time of `profile`."""
-    return build_path(spec, path_limits(profile), profile.controller.sample_time)
+    return build_path(spec, path_limits(profile), profile.controller.sample_time, max_samples)
 
 
 # --------------------------------------------------------------------------- evaluation
@@ -492,6 +540,7 @@ def sample_times(path: SkewSinePath, dt: float | None = None) -> NDArray[np.floa
     if not (math.isfinite(step) and step > 0.0):
         raise InvalidInputError(f"dt {step!r} s: expected a finite number > 0")
     ratio = path.duration / step
+    check_samples(ratio + 1.0, f"the path sampled every {step:g} s", step, MAX_SAMPLES_LONG)
     k = round(ratio)
     if k < 1 or abs(ratio - k) > 1e-6:
         raise InvalidInputError(

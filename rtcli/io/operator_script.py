@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.errors import InvalidInputError
 from rtcli.core.force_sensor import FRAME_ID, ForceSensor, force_sensor_problems
 from rtcli.core.hand_guiding import OperatorScript, TeachRecord, script_problems
 from rtcli.core.skew_sine import PathLimits
@@ -46,7 +45,13 @@ from rtcli.io.robot_files import (
     write_trajectory,
 )
 from rtcli.io.ros2_types import BRIDGE_VOLTAGES
-from rtcli.io.strict_yaml import ProfileError, load_dataclass, parse_yaml, text_digest
+from rtcli.io.strict_yaml import (
+    ProfileError,
+    load_dataclass,
+    parse_yaml,
+    read_yaml_file,
+    text_digest,
+)
 
 BRIDGES_TOPIC = "/force_sensor/bridges"
 WRENCH_TOPIC = "/force_sensor/wrench"
@@ -79,12 +84,7 @@ def parse_script(text: str, source: str, limits: PathLimits, sensor: ForceSensor
 
 def load_script(file: Path, limits: PathLimits, sensor: ForceSensor) -> LoadedScript:
     """Load and validate an operator script file."""
-    try:
-        text = file.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInputError(f"{file}: no such operator script") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{file}: cannot read: {exc}") from None
+    text = read_yaml_file(file, "operator script")
     return LoadedScript(parse_script(text, str(file), limits, sensor), str(file), text)
 
 

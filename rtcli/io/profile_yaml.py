@@ -6,9 +6,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from rtcli.core.errors import InvalidInputError
 from rtcli.core.profile import Profile, profile_problems
-from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 
 DEFAULT_PROFILE_NAME = "rt-robot.yaml"
 
@@ -49,10 +48,5 @@ def parse_profile(text: str, source: str) -> Profile:
 def load_profile(path: Path | None = None) -> LoadedProfile:
     """Load and validate a profile file (the default profile when `path` is None)."""
     path = default_profile_path() if path is None else path
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInputError(f"{path}: no such profile file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{path}: cannot read: {exc}") from None
+    text = read_yaml_file(path, "profile")
     return LoadedProfile(parse_profile(text, str(path)), str(path), text)

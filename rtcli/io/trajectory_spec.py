@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rtcli.core.errors import InvalidInputError
+from rtcli.core.errors import LimitViolation
+from rtcli.core.limits import MAX_SAMPLES
 from rtcli.core.profile import Profile
 from rtcli.core.skew_sine import (
     PathLimitViolation,
@@ -22,7 +23,7 @@ from rtcli.core.skew_sine import (
     spec_problems,
 )
 from rtcli.core.trajectory import Trajectory
-from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 
 
 @dataclass(frozen=True)
@@ -47,12 +48,7 @@ def parse_spec(text: str, source: str) -> SkewSineSpec:
 
 
 def _read(file: Path) -> str:
-    try:
-        return file.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInputError(f"{file}: no such trajectory spec") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{file}: cannot read: {exc}") from None
+    return read_yaml_file(file, "trajectory spec")
 
 
 def load_spec(file: Path) -> SkewSineSpec:
@@ -60,22 +56,29 @@ def load_spec(file: Path) -> SkewSineSpec:
     return parse_spec(_read(file), str(file))
 
 
-def path_from_text(text: str, source: str, profile: Profile) -> LoadedSpec:
-    """Validate spec text against its schema and the limits of `profile`, resolve its path."""
+def path_from_text(
+    text: str, source: str, profile: Profile, max_samples: int = MAX_SAMPLES
+) -> LoadedSpec:
+    """Validate spec text against its schema, the limits of `profile` and `max_samples`,
+    resolve its path."""
     spec = parse_spec(text, source)
     try:
-        path = build_path_for_profile(spec, profile)
+        path = build_path_for_profile(spec, profile, max_samples)
     except PathLimitViolation as exc:
         raise PathLimitViolation(exc.violations, exc.limits, source) from None
+    except LimitViolation as exc:
+        raise LimitViolation(f"{source}: {exc.message}", exc.hint) from None
     return LoadedSpec(spec, path, source, text)
 
 
-def load_skew_sine(file: Path, profile: Profile) -> LoadedSpec:
-    """Load a spec file and resolve it into a path within the limits of `profile`.
+def load_skew_sine(file: Path, profile: Profile, max_samples: int = MAX_SAMPLES) -> LoadedSpec:
+    """Load a spec file and resolve it into a path within the limits of `profile` and of
+    `max_samples`.
 
-    Raises ProfileError (bad file), PathLimitViolation (limits), InvalidInputError.
+    Raises ProfileError (bad file), PathLimitViolation (design limits), LimitViolation
+    (samples), InvalidInputError.
     """
-    return path_from_text(_read(file), str(file), profile)
+    return path_from_text(_read(file), str(file), profile, max_samples)
 
 
 def skew_sine_trajectory(file: Path, profile: Profile, dt: float | None = None) -> Trajectory:
