@@ -12,11 +12,11 @@ beyond that of an interpreter that only imported rtcli.
     python benchmarks/bench_read.py [--seconds 1000] [--repeats 3]
 
 Measured on the code before the reader rewrite (commit b07e083, 2 cores, 1,000 s,
-a 62 MB file), quoted here because the old code is gone:
+a 47.3 MB file, median of 3), quoted here because the old code is gone:
 
     phase   time (s)   peak beyond imports (MB)
-    write      1.81      493
-    read       3.11      946
+    write      3.09      526
+    read       3.43      566      (12.0 × the file's size)
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-BEFORE = {"write": (1.81, 493.0), "read": (3.11, 946.0)}
+BEFORE = {"write": (3.09, 526.0), "read": (3.43, 566.0)}
 """(s, MB) of each phase at 1,000 s on the code before the rewrite (see the docstring)."""
 
 
