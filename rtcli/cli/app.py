@@ -23,6 +23,7 @@ from rtcli.cli import (
     teach_cmd,
     trajectory_cmd,
 )
+from rtcli.cli.errors import Interrupted, install_signal_handlers, report_interrupt
 
 app = typer.Typer(
     name="rtcli",
@@ -65,5 +66,9 @@ app.command("plot")(plot_cmd.plot)
 
 def main() -> None:
     """Console-script entry point."""
-    app(prog_name="rtcli")
+    install_signal_handlers()
+    try:
+        app(prog_name="rtcli")
+    except Interrupted as interrupt:  # outside a command's own handling (e.g. while parsing)
+        sys.exit(report_interrupt(interrupt))
     sys.exit(0)

@@ -1,14 +1,59 @@
-"""How the CLI turns an `RtcliError` into `Error: …` on stderr and an exit code."""
+"""How the CLI turns an `RtcliError` into `Error: …` on stderr and an exit code, and an
+interrupt (SIGINT, SIGTERM, SIGHUP) into exit 128 + the signal's number.
+
+An interrupt before an output is committed stops the command: its temporary file is
+removed and nothing is written (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). Once the
+output's commit has begun (`rtcli.io.atomic.commit_begun`) the output is complete, and an
+interrupt is ignored: the command finishes and its exit code says how the write went.
+"""
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from types import FrameType
 
 import typer
 
 from rtcli.core.errors import RtcliError
+from rtcli.io.atomic import commit_begun
+
+HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class Interrupted(BaseException):
+    """A handled signal arrived while the command ran (not an Exception: nothing may
+    swallow it on the way out)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal's number, as a shell reports a process killed by it."""
+        return 128 + self.signum
+
+
+def _on_signal(signum: int, frame: FrameType | None) -> None:
+    if not commit_begun():
+        raise Interrupted(signum)
+
+
+def install_signal_handlers() -> None:
+    """SIGINT, SIGTERM and SIGHUP raise `Interrupted` (until an output's commit begins)."""
+    for signum in HANDLED_SIGNALS:
+        signal.signal(signum, _on_signal)
+
+
+def report_interrupt(interrupt: Interrupted) -> int:
+    """Print what happened; the exit code."""
+    name = signal.Signals(interrupt.signum).name
+    typer.echo(f"Interrupted ({name}): no output was written.", err=True)
+    sys.stderr.flush()
+    return interrupt.exit_code
 
 
 def print_error(error: RtcliError) -> None:
@@ -20,13 +65,14 @@ def print_error(error: RtcliError) -> None:
 
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Map RtcliError to its exit code and KeyboardInterrupt to 130, without a traceback."""
+    """Map RtcliError to its exit code and an interrupt to 128 + its signal, without a
+    traceback."""
     try:
         yield
     except RtcliError as error:
         print_error(error)
         raise typer.Exit(error.exit_code) from None
     except KeyboardInterrupt:
-        typer.echo("Interrupted.", err=True)
-        sys.stderr.flush()
-        raise typer.Exit(130) from None
+        raise typer.Exit(report_interrupt(Interrupted(signal.SIGINT))) from None
+    except Interrupted as interrupt:
+        raise typer.Exit(report_interrupt(interrupt)) from None

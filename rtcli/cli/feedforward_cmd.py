@@ -31,9 +31,11 @@ def feedforward(
     """
     with user_errors():
         from rtcli.cli.pipeline import source_from_trajectory_file, write_voltages_file
+        from rtcli.io.atomic import check_target
         from rtcli.io.mcap_file import read_mcap
         from rtcli.io.robot_files import Provenance
 
+        check_target(output, force)  # before the work, not after it
         source = source_from_trajectory_file(
             read_mcap(trajectory), profile, model_error, model_load
         )

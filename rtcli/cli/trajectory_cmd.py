@@ -28,6 +28,7 @@ def skew_sine(
     """
     with user_errors():
         from rtcli.core.skew_sine import sample
+        from rtcli.io.atomic import check_target
         from rtcli.io.mcap_file import McapOutput
         from rtcli.io.profile_yaml import load_profile
         from rtcli.io.robot_files import (
@@ -38,6 +39,7 @@ def skew_sine(
         )
         from rtcli.io.trajectory_spec import load_skew_sine
 
+        check_target(output, force)  # before the work, not after it
         loaded_profile = load_profile(profile)
         loaded = load_skew_sine(spec, loaded_profile.profile)
         trajectory = sample(loaded.path)

@@ -1,39 +1,125 @@
 """Writing an output so that nothing is lost: all of it or none of it, never over a file
-the user did not mean to replace."""
+the user did not mean to replace.
+
+- `check_target` refuses, before any work: a missing folder, a folder as the output, a
+  symbolic link as the output (dangling or not: rtcli writes regular files and never
+  replaces a link nor writes through one), a name longer than the folder allows, and an
+  existing output without --force.
+- `write_atomically` writes the bytes to a temporary file beside the output
+  (``.NAME.XXXXXXXX.tmp``, or ``.rtcli.XXXXXXXX.tmp`` when NAME is too long for that),
+  syncs it, and commits it in one step: without --force by a hard link to the final name,
+  which fails if anything took the name meanwhile, so that of two writers of the same
+  output only one can succeed (on a filesystem without hard links the name is first
+  claimed with O_EXCL); with --force by a rename over it. On any error or interrupt before
+  the commit, the temporary file is removed and the output is untouched.
+- Once the commit has begun the output is complete or about to be: `commit_begun()` tells
+  the command line's signal handling that an interrupt no longer changes the outcome.
+"""
 
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 from pathlib import Path
 
 from rtcli.core.errors import InvalidInputError
 
+_TEMPORARY_EXTRA = len("..XXXXXXXX.tmp")
+"""Bytes that the temporary name adds to the output's name."""
+
+_NO_HARD_LINKS = frozenset({errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.ENOSYS})
+"""`link` errors of a filesystem without hard links (FAT, some network mounts)."""
+
+_commits: list[Path] = []
+"""Outputs whose commit this process has begun, in order."""
+
 
 class OutputExistsError(InvalidInputError):
     """The output exists and --force was not given."""
 
 
+def commit_begun() -> bool:
+    """Whether this process has begun to commit an output (it is then complete on disk, or
+    will be in a moment, whatever happens to the process)."""
+    return bool(_commits)
+
+
+def _name_limit(folder: Path) -> int:
+    try:
+        return os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
 def check_target(output: Path, force: bool) -> None:
-    """Refuse a missing folder, a folder as the target, or an existing file without force."""
-    if not output.parent.is_dir():
-        raise InvalidInputError(f"{output}: folder {output.parent} does not exist")
-    if output.is_dir():
-        raise InvalidInputError(f"{output}: is a folder, not a file")
-    if output.exists() and not force:
+    """Refuse an output that cannot or must not be written (see the module's docstring)."""
+    name = os.fsencode(output.name)
+    try:
+        folder_ok = output.parent.is_dir()
+        limit = _name_limit(output.parent) if folder_ok else 255
+        if len(name) > limit:
+            raise InvalidInputError(
+                f"{output.name[:40]}…: a file name of {len(name)} bytes; the folder allows {limit}",
+                hint="choose a shorter -o",
+            )
+        if not folder_ok:
+            raise InvalidInputError(f"{output}: folder {output.parent} does not exist")
+        if output.is_symlink():
+            raise InvalidInputError(
+                f"{output}: is a symbolic link; rtcli writes regular files and does not "
+                "replace or follow links",
+                hint=f"give the file it points to ({os.path.realpath(output)}) or remove the link",
+            )
+        if output.is_dir():
+            raise InvalidInputError(f"{output}: is a folder, not a file")
+        exists = output.exists()
+    except OSError as error:
+        raise InvalidInputError(f"{output}: cannot write: {error.strerror or error}") from None
+    if exists and not force:
         raise OutputExistsError(
             f"{output}: exists; use --force to overwrite", hint="or choose another -o"
         )
 
 
+def _temporary(output: Path) -> tuple[int, Path]:
+    """A new temporary file beside `output`: its descriptor and path."""
+    long_name = len(os.fsencode(output.name)) + _TEMPORARY_EXTRA > _name_limit(output.parent)
+    prefix = ".rtcli." if long_name else f".{output.name}."
+    fd, name = tempfile.mkstemp(dir=output.parent, prefix=prefix, suffix=".tmp")
+    return fd, Path(name)
+
+
+def _commit(tmp: Path, output: Path, force: bool) -> None:
+    """Put the complete temporary file in place as `output` (see the module's docstring)."""
+    _commits.append(output)
+    try:
+        if force:
+            os.replace(tmp, output)
+            return
+        try:
+            os.link(tmp, output)
+        except OSError as error:
+            if error.errno not in _NO_HARD_LINKS:
+                raise
+            os.close(os.open(output, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+            os.replace(tmp, output)
+        else:
+            tmp.unlink()
+    except BaseException:
+        _commits.pop()
+        raise
+
+
 def write_atomically(output: Path, data: bytes, force: bool) -> None:
-    """`data` to a temporary file beside `output`, synced, then renamed over it; on any
-    error (Ctrl-C included) the temporary file is removed and `output` is untouched."""
+    """`data` to a temporary file beside `output`, synced, then committed as `output`; on
+    any error (an interrupt included) before the commit the temporary file is removed and
+    `output` is untouched. Raises OutputExistsError if, without `force`, the output
+    appeared while the command ran."""
     check_target(output, force)
     tmp: Path | None = None
     try:
-        fd, name = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=".tmp")
-        tmp = Path(name)
+        fd, tmp = _temporary(output)
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
@@ -41,10 +127,14 @@ def write_atomically(output: Path, data: bytes, force: bool) -> None:
         mask = os.umask(0)
         os.umask(mask)
         tmp.chmod(0o666 & ~mask)
-        os.replace(tmp, output)
-    except BaseException as error:
+        _commit(tmp, output, force)
+    except FileExistsError:
+        raise OutputExistsError(
+            f"{output}: was created by another program while rtcli worked; nothing was "
+            "written (use --force to overwrite it)"
+        ) from None
+    except OSError as error:
+        raise InvalidInputError(f"{output}: cannot write: {error.strerror or error}") from None
+    finally:
         if tmp is not None:
             tmp.unlink(missing_ok=True)
-        if isinstance(error, OSError):
-            raise InvalidInputError(f"{output}: cannot write: {error.strerror}") from None
-        raise

@@ -47,10 +47,12 @@ def test_interrupt_while_renaming_removes_the_temporary_file(
     def interrupted(src: object, dst: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(os, "replace", interrupted)
-    with pytest.raises(KeyboardInterrupt), McapOutput(target) as out:
-        _write(out, 1.0)
-    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(os, "replace", interrupted)  # the commit with --force
+    monkeypatch.setattr(os, "link", interrupted)  # the commit without
+    for force in (False, True):
+        with pytest.raises(KeyboardInterrupt), McapOutput(target, force=force) as out:
+            _write(out, 1.0)
+        assert list(tmp_path.iterdir()) == []
 
 
 def test_existing_target_is_refused_without_force(tmp_path: Path) -> None:
