@@ -21,6 +21,7 @@ from __future__ import annotations
 import errno
 import os
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from rtcli.core.errors import InvalidInputError
@@ -111,8 +112,9 @@ def _commit(tmp: Path, output: Path, force: bool) -> None:
         raise
 
 
-def write_atomically(output: Path, data: bytes, force: bool) -> None:
-    """`data` to a temporary file beside `output`, synced, then committed as `output`; on
+def write_atomically(output: Path, data: bytes | Iterable[bytes], force: bool) -> None:
+    """`data` (bytes, or consecutive pieces of them) to a temporary file beside `output`,
+    synced, then committed as `output`; on
     any error (an interrupt included) before the commit the temporary file is removed and
     `output` is untouched. Raises OutputExistsError if, without `force`, the output
     appeared while the command ran."""
@@ -121,7 +123,7 @@ def write_atomically(output: Path, data: bytes, force: bool) -> None:
     try:
         fd, tmp = _temporary(output)
         with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
+            handle.writelines([data] if isinstance(data, bytes) else data)
             handle.flush()
             os.fsync(handle.fileno())
         mask = os.umask(0)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import itertools
 import struct
 import zlib
+from array import array
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,9 +30,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from rtcli import __version__
 from rtcli.core.errors import InvalidInputError
+from rtcli.core.limits import (
+    MAX_CHUNK_BYTES,
+    MAX_COMPRESSION_RATIO,
+    MAX_MCAP_DEFINITIONS,
+    MIN_CONTENT_ALLOWANCE,
+    content_allowance,
+)
 from rtcli.io import ros2_types
 from rtcli.io.atomic import check_target, write_atomically
-from rtcli.io.cdr import CdrError, FixedLayout, decode, encode
+from rtcli.io.cdr import CdrError, Columns, FixedLayout, decode, encode
 from rtcli.io.ros2_types import FLAT_TYPES, MSG_DEFS, FlatType, known_schema, schema_text
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -55,9 +63,12 @@ _MESSAGE_HEADER = np.dtype(
         ("publish_time", "<u8"),
     ]
 )
+_MESSAGE_FIELDS = np.dtype(
+    [("channel", "<u2"), ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8")]
+)
+"""A message record after its opcode and length."""
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 _MAX_T_NS = (2**31 - 1) * NS_PER_S  # header stamps hold int32 seconds
-_MAX_CHUNK = 1 << 32  # bytes: a larger uncompressed chunk is taken for a damaged size field
 
 
 class McapFileError(InvalidInputError):
@@ -109,23 +120,6 @@ def _compress(data: bytes, compression: str) -> bytes:
         compressed: bytes = lz4.frame.compress(data)
         return compressed
     return data
-
-
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
-    if compression == "zstd":
-        import zstandard
-
-        if zstandard.frame_content_size(data) not in (-1, size):
-            raise ValueError("a zstd frame's size differs from its chunk's")
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
-
-        out: bytes = lz4.frame.decompress(data)
-        return out
-    if compression == "":
-        return data
-    raise ValueError(f"unsupported chunk compression {compression!r}")
 
 
 # --- writing ----------------------------------------------------------------------------------
@@ -207,9 +201,8 @@ def _merge_messages(
         header["publish_time"] = c.log_time
         head = header.view(np.uint8).reshape(c.count, _MESSAGE_PREFIX)
         if c.fixed is not None:
-            records = np.concatenate([head, c.fixed], axis=1)
-            width = records.shape[1]
-            stream[start[part][:, None] + np.arange(width)] = records
+            _scatter(stream, start[part], head)
+            _scatter(stream, start[part] + _MESSAGE_PREFIX, c.fixed)
         else:
             for row, offset, payload in zip(head, start[part], c.variable, strict=True):
                 stream[offset : offset + _MESSAGE_PREFIX] = row
@@ -224,6 +217,16 @@ def _merge_messages(
         "chunk": chunk.reshape(-1),
     }
     return stream, per_record
+
+
+def _scatter(stream: NDArray[np.uint8], starts: NDArray[np.int64], rows: NDArray[np.uint8]) -> None:
+    """stream[starts[i] : starts[i] + width] = rows[i] for the (N, width) `rows`, in blocks
+    so that the fancy index never outgrows `_GATHER_BLOCK` entries."""
+    width = rows.shape[1]
+    step = max(1, _GATHER_BLOCK // max(width, 1))
+    columns = np.arange(width, dtype=np.int64)
+    for lo in range(0, rows.shape[0], step):
+        stream[starts[lo : lo + step, None] + columns] = rows[lo : lo + step]
 
 
 class McapOutput:
@@ -264,13 +267,13 @@ class McapOutput:
         tb: TracebackType | None,
     ) -> None:
         if exc_type is None:
-            self._commit(self.to_bytes())
+            self._commit(self._parts())
 
     def _check_target(self) -> None:
         check_target(self.path, self.force)
 
-    def _commit(self, data: bytes) -> None:
-        write_atomically(self.path, data, self.force)
+    def _commit(self, parts: list[bytes]) -> None:
+        write_atomically(self.path, parts, self.force)
 
     # -- content ------------------------------------------------------------------------------
 
@@ -412,26 +415,25 @@ class McapOutput:
         tfs_ns = np.round(tfs * NS_PER_S).astype(np.int64)
         if tfs_ns.size and (tfs_ns.min() < 0 or tfs_ns.max() > _MAX_T_NS):
             raise ValueError(f"{topic}: time_from_start must lie in 0 .. 2^31 s")
-        empty = np.zeros(0)
+        points = Columns(
+            shape[0],
+            {
+                "positions": q,
+                "velocities": dq,
+                "accelerations": ddq,
+                "effort": np.zeros((shape[0], 0)),
+                "time_from_start": Columns(
+                    shape[0], {"sec": tfs_ns // NS_PER_S, "nanosec": tfs_ns % NS_PER_S}
+                ),
+            },
+        )
         message = {
             "header": {
                 "stamp": {"sec": int(t[0] // NS_PER_S), "nanosec": int(t[0] % NS_PER_S)},
                 "frame_id": "",
             },
             "joint_names": list(joint_names),
-            "points": [
-                {
-                    "positions": q[i],
-                    "velocities": dq[i],
-                    "accelerations": ddq[i],
-                    "effort": empty,
-                    "time_from_start": {
-                        "sec": int(tfs_ns[i] // NS_PER_S),
-                        "nanosec": int(tfs_ns[i] % NS_PER_S),
-                    },
-                }
-                for i in range(shape[0])
-            ],
+            "points": points,
         }
         payload = encode(MSG_DEFS, "trajectory_msgs/msg/JointTrajectory", message)
         self._add(
@@ -442,6 +444,10 @@ class McapOutput:
 
     def to_bytes(self) -> bytes:
         """The whole MCAP file (what `__exit__` writes)."""
+        return b"".join(self._parts())
+
+    def _parts(self) -> list[bytes]:
+        """The MCAP file as the consecutive pieces it is made of (no copy into one)."""
         sink = _Sink()
         sink.put(MAGIC)
         sink.put(_record(_HEADER, _string(PROFILE) + _string(LIBRARY)))
@@ -508,7 +514,7 @@ class McapOutput:
             sink.put(rec)
         sink.put(struct.pack("<BQQQ", _FOOTER, 20, summary_start, summary_offset_start))
         sink.put(struct.pack("<I", sink.crc) + MAGIC)
-        return b"".join(sink.parts)
+        return sink.parts
 
     def _statistics(self, chunk_count: int) -> bytes:
         counts = {cid: c.count for cid, c in enumerate(self._channels, start=1)}
@@ -583,11 +589,37 @@ class _Sink:
 
 # --- reading ----------------------------------------------------------------------------------
 
+_RECORD_HEADER = struct.Struct("<BQ")
+_GATHER_BLOCK = 1 << 20
+"""Index entries of one gather (8 MiB of int64): bounds the transient of `_gather`."""
+
+
+_PADDING = 8
+"""Bytes after the reader's buffer, so that `_gather` may read whole words past a record."""
+
+
+def _gather(buf: NDArray[np.uint8], starts: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
+    """(N, width) bytes: buf[starts[i] : starts[i] + width] for each i.
+
+    Gathered 8 bytes at a time through an overlapping (unaligned) uint64 view of `buf`,
+    which must therefore extend `_PADDING` bytes past the last row; in blocks, so that the
+    fancy index never outgrows `_GATHER_BLOCK` entries.
+    """
+    words = -(-width // 8)
+    view = np.ndarray((buf.shape[0] - 7,), dtype="<u8", buffer=buf, strides=(1,))
+    out = np.empty((starts.shape[0], words), dtype="<u8")
+    step = max(1, _GATHER_BLOCK // max(words, 1))
+    columns = 8 * np.arange(words, dtype=np.int64)
+    for lo in range(0, starts.shape[0], step):
+        out[lo : lo + step] = view[starts[lo : lo + step, None] + columns]
+    rows = out.view(np.uint8).reshape(starts.shape[0], 8 * words)
+    return rows if width == 8 * words else np.ascontiguousarray(rows[:, :width])
+
 
 class _Cursor:
     """Bounds-checked little-endian reads within data[pos:end]."""
 
-    def __init__(self, data: bytes, pos: int, end: int) -> None:
+    def __init__(self, data: bytes | bytearray, pos: int, end: int) -> None:
         self.data, self.pos, self.end = data, pos, end
 
     def take(self, size: int) -> int:
@@ -614,7 +646,12 @@ class _Cursor:
 
     def raw(self, size: int) -> bytes:
         start = self.take(size)
-        return self.data[start : start + size]
+        return bytes(self.data[start : start + size])
+
+    def span(self, size: int) -> tuple[int, int]:
+        """(start, stop) of the next `size` bytes, without copying them."""
+        start = self.take(size)
+        return start, start + size
 
     def string(self) -> str:
         return self.raw(self.u32()).decode("utf-8")
@@ -625,28 +662,16 @@ class _Cursor:
         out: dict[str, str] = {}
         while inner.pos < inner.end:
             key = inner.string()
+            if key in out:
+                raise ValueError(f"the key {key[:40]!r} appears twice in a map")
             out[key] = inner.string()
         return out
 
 
-def _walk(data: bytes, pos: int, end: int) -> list[tuple[int, int, int]]:
-    """The records in data[pos:end] as (opcode, record start, record end); must tile exactly."""
-    records = []
-    while pos < end:
-        if pos + 9 > end:
-            raise ValueError(f"a record header at byte {pos} runs past the end")
-        opcode, length = struct.unpack_from("<BQ", data, pos)
-        stop = pos + 9 + length
-        if stop > end:
-            raise ValueError(f"record (opcode 0x{opcode:02x}) at byte {pos} runs past the end")
-        records.append((opcode, pos, stop))
-        pos = stop
-    return records
-
-
 @dataclass(frozen=True)
 class TopicInfo:
-    """One channel: topic, message type, encoding, message count and first/last log time (ns)."""
+    """One channel: topic, message type, encoding, message count and first/last log time (ns);
+    schema_encoding is the schema's (``ros2msg``, ``jsonschema``, ... or '' without one)."""
 
     topic: str
     type_name: str
@@ -654,6 +679,7 @@ class TopicInfo:
     count: int
     start_ns: int | None
     end_ns: int | None
+    schema_encoding: str = ""
 
 
 @dataclass(frozen=True)
@@ -663,6 +689,18 @@ class Attachment:
     name: str
     media_type: str
     data: bytes
+
+
+@dataclass(frozen=True)
+class Container:
+    """How a file is laid out: chunks and their compressions, the uncompressed bytes of the
+    chunks, messages outside chunks, and whether it has a summary section."""
+
+    chunks: int
+    compressions: tuple[str, ...]
+    chunk_bytes: int
+    unchunked_messages: int
+    summary: bool
 
 
 @dataclass(frozen=True, eq=False)
@@ -742,7 +780,11 @@ class _ChannelData:
 
 @dataclass(frozen=True, eq=False)
 class McapContents:
-    """A validated MCAP file: topics, metadata, attachments and typed accessors."""
+    """A validated MCAP file: topics, metadata, attachments and typed accessors.
+
+    `strict` marks a file written by rtcli: its messages must then also be stamped with
+    their log times (a message's header holds the time it is logged at).
+    """
 
     path: Path
     profile: str
@@ -750,6 +792,8 @@ class McapContents:
     topics: tuple[TopicInfo, ...]
     metadata: Mapping[str, Mapping[str, str]]
     attachments: Mapping[str, Attachment]
+    container: Container
+    strict: bool
     _blob: NDArray[np.uint8] = field(repr=False)
     _channels: tuple[_ChannelData, ...] = field(repr=False)
 
@@ -772,14 +816,26 @@ class McapContents:
     def has_topic(self, topic: str) -> bool:
         return any(c.topic == topic for c in self._channels)
 
-    def _channel(self, topic: str, expected: str | None = None) -> _ChannelData:
+    def schema(self, topic: str) -> tuple[str, str, str]:
+        """(name, encoding, text) of the schema of `topic` ('' for each without one)."""
+        c = self._find(topic)
+        return c.type_name, c.schema_encoding, c.schema_text
+
+    def payload(self, topic: str, index: int) -> bytes:
+        """The bytes of message `index` (in log-time order) on `topic`."""
+        return self._payload(self._find(topic), index)
+
+    def _find(self, topic: str) -> _ChannelData:
         found = [c for c in self._channels if c.topic == topic]
         if not found:
             have = ", ".join(sorted({c.topic for c in self._channels})) or "none"
             raise TopicNotFoundError(f"{self.path}: no topic {topic} (topics: {have})")
         if len(found) > 1:
             raise UnsupportedContentError(f"{self.path}: topic {topic} is on {len(found)} channels")
-        c = found[0]
+        return found[0]
+
+    def _channel(self, topic: str, expected: str | None = None) -> _ChannelData:
+        c = self._find(topic)
         if c.message_encoding != "cdr":
             raise UnsupportedContentError(
                 f"{self.path}: topic {topic} is {c.message_encoding or 'un'}-encoded; "
@@ -801,9 +857,7 @@ class McapContents:
         """(N, size) payloads if every message on `c` has exactly `size` bytes, else None."""
         if np.any(c.length - _MESSAGE_PREFIX != size):
             return None
-        index = (c.start + _MESSAGE_PREFIX)[:, None] + np.arange(size)
-        payloads: NDArray[np.uint8] = self._blob[index]
-        return payloads
+        return _gather(self._blob, c.start + _MESSAGE_PREFIX, size)
 
     def _payload(self, c: _ChannelData, i: int) -> bytes:
         lo = int(c.start[i]) + _MESSAGE_PREFIX
@@ -818,14 +872,39 @@ class McapContents:
             ) from None
 
     def _fixed(self, c: _ChannelData, layout: FixedLayout) -> NDArray[Any] | None:
-        """The structured records of `c` if all messages have `layout`, else None."""
+        """The structured records of `c` if all messages have `layout`, else None; in a
+        file of rtcli's, each record's header stamp must be its log time."""
         payloads = self._payloads(c, layout.size)
         if payloads is None or layout.first_mismatch(payloads) >= 0:
             return None
-        return layout.view(payloads)
+        records = layout.view(payloads)
+        if self.strict:
+            stamped = records["sec"].astype(np.int64) * NS_PER_S + records["nanosec"]
+            self._check_stamps(c, stamped)
+        return records
+
+    def _check_stamps(self, c: _ChannelData, stamped: NDArray[np.int64]) -> None:
+        wrong = np.flatnonzero(stamped != c.log_time)
+        if wrong.size:
+            k = int(wrong[0])
+            raise CorruptFileError(
+                f"{self.path}: message {k} on {c.topic} is stamped {int(stamped[k])} ns but "
+                f"logged at {int(c.log_time[k])} ns (in {wrong.size} messages); in a file "
+                "of rtcli's the two are the same"
+            )
 
     def _varying(self, c: _ChannelData, what: str) -> UnsupportedContentError:
         return UnsupportedContentError(f"{self.path}: {what} changes between messages on {c.topic}")
+
+    def _messages(self, c: _ChannelData) -> list[dict[str, Any]]:
+        """Every message on `c`, decoded one by one (messages of varying layouts)."""
+        messages = [self._decode(c, i) for i in range(c.log_time.shape[0])]
+        if self.strict:
+            stamps = [m["header"]["stamp"] for m in messages]
+            self._check_stamps(
+                c, np.array([s["sec"] * NS_PER_S + s["nanosec"] for s in stamps], dtype=np.int64)
+            )
+        return messages
 
     def flat(self, topic: str, msg_type: FlatType | str | None = None) -> FlatSeries:
         """The messages of a flat type on `topic` (of `msg_type` if given)."""
@@ -850,7 +929,7 @@ class McapContents:
                 )
                 values[name] = column != 0 if ftype_name == "bool" else column
         else:
-            messages = [self._decode(c, i) for i in range(n)]
+            messages = self._messages(c)
             for name, ftype_name in ftype.fields:
                 column = np.array([m[name] for m in messages])
                 values[name] = column.astype(bool if ftype_name == "bool" else column.dtype)
@@ -873,7 +952,7 @@ class McapContents:
             for key, count in zip(("position", "velocity", "effort"), counts, strict=True):
                 arrays.append(records[key].copy() if count else np.zeros((n, 0)))
         else:
-            messages = [self._decode(c, i) for i in range(n)]
+            messages = self._messages(c)
             if any(tuple(m["name"]) != names for m in messages):
                 raise self._varying(c, "the list of joint names")
             for key in ("position", "velocity", "effort"):
@@ -893,7 +972,7 @@ class McapContents:
         if records is not None:
             force, torque = records["force"].copy(), records["torque"].copy()
         else:
-            messages = [self._decode(c, i) for i in range(n)]
+            messages = self._messages(c)
             if any(m["header"]["frame_id"] != frame_id for m in messages):
                 raise self._varying(c, "frame_id")
             xyz = ("x", "y", "z")
@@ -902,41 +981,65 @@ class McapContents:
         return Wrenches(c.log_time.copy(), frame_id, force, torque)
 
     def joint_trajectory(self, topic: str) -> JointTrajectory:
-        """The one JointTrajectory message on `topic`."""
+        """The one JointTrajectory message on `topic` (its points decoded all at once when
+        they share one layout, as rtcli writes them)."""
         c = self._channel(topic, "trajectory_msgs/msg/JointTrajectory")
         if c.log_time.shape[0] != 1:
             raise UnsupportedContentError(
                 f"{self.path}: topic {topic} holds {c.log_time.shape[0]} trajectories, expected one"
             )
-        message = self._decode(c, 0)
+        message = self._messages(c)[0]
         points = message["points"]
         names = tuple(message["joint_names"])
+        m = len(points)
+        if not isinstance(points, Columns):
+            points = _point_columns(points, len(names), self.path, topic)
         arrays: list[NDArray[np.float64]] = []
         for key in ("positions", "velocities", "accelerations", "effort"):
-            lengths = {len(p[key]) for p in points}
-            if not lengths <= {0, len(names)} or len(lengths) > 1:
+            column = np.asarray(points[key], dtype=np.float64).reshape(m, -1)
+            if column.shape[1] not in (0, len(names)):
                 raise UnsupportedContentError(
                     f"{self.path}: {topic}: {key} of the points do not all have "
                     f"{len(names)} or 0 values"
                 )
-            width = lengths.pop() if lengths else len(names)
-            rows = [p[key] for p in points]
-            arrays.append(np.array(rows, dtype=np.float64).reshape(len(points), width))
-        tfs = np.array(
-            [
-                p["time_from_start"]["sec"] * NS_PER_S + p["time_from_start"]["nanosec"]
-                for p in points
-            ],
-            dtype=np.int64,
+            arrays.append(column)
+        duration = points["time_from_start"]
+        tfs = np.asarray(duration["sec"], dtype=np.int64) * NS_PER_S + np.asarray(
+            duration["nanosec"], dtype=np.int64
         )
         stamp = message["header"]["stamp"]
         return JointTrajectory(
             int(c.log_time[0]),
             stamp["sec"] * NS_PER_S + stamp["nanosec"],
             names,
-            tfs,
+            tfs.reshape(m),
             *arrays,
         )
+
+
+def _point_columns(
+    points: Sequence[Mapping[str, Any]], joints: int, path: Path, topic: str
+) -> Columns:
+    """Points decoded one by one (0 or 1 of them, or of varying lengths) as Columns; each
+    field must have `joints` or 0 values in every point."""
+    fields: dict[str, Any] = {}
+    for key in ("positions", "velocities", "accelerations", "effort"):
+        lengths = {len(p[key]) for p in points}
+        if not lengths <= {0, joints} or len(lengths) > 1:
+            raise UnsupportedContentError(
+                f"{path}: {topic}: {key} of the points do not all have {joints} or 0 values"
+            )
+        width = lengths.pop() if lengths else joints
+        fields[key] = np.array([p[key] for p in points], dtype=np.float64).reshape(-1, width)
+    times = [p["time_from_start"] for p in points]
+    fields["time_from_start"] = Columns(
+        len(points),
+        {
+            "sec": np.array([t["sec"] for t in times], dtype=np.int64),
+            "nanosec": np.array([t["nanosec"] for t in times], dtype=np.int64),
+        },
+    )
+    return Columns(len(points), fields)
 
 
 def _read_bytes(path: Path) -> bytes:
@@ -953,10 +1056,13 @@ def _read_bytes(path: Path) -> bytes:
 def read_mcap(path: Path, *, known_types_only: bool = True) -> McapContents:
     """Read and validate a whole MCAP file.
 
-    Checks both magics, that the records tile the file, every CRC present (data section,
-    chunks, attachments, summary; in a file rtcli wrote all must be present), and, unless
+    Checks both magics, that the records tile the file and each chunk, every CRC present
+    (data section, chunks, attachments, summary; in a file rtcli wrote all must be present),
+    that the chunks decompress to their declared sizes within the limits of
+    `rtcli.core.limits` (checked before anything is decompressed), and, unless
     `known_types_only` is False, that the profile is ``ros2`` and every channel is CDR with a
-    schema rtcli defines. Every failure raises an `McapFileError` naming the file.
+    schema rtcli defines. Every failure raises an `McapFileError` naming the file. Memory:
+    the file, its decompressed chunks, and about 40 bytes per message.
     """
     return parse_mcap(_read_bytes(path), Path(path), known_types_only=known_types_only)
 
@@ -964,9 +1070,11 @@ def read_mcap(path: Path, *, known_types_only: bool = True) -> McapContents:
 def parse_mcap(data: bytes, path: Path, *, known_types_only: bool = True) -> McapContents:
     """`read_mcap` on bytes already read; `path` names the source in messages."""
     try:
-        contents = _parse(path, data)
+        contents = _Reader(path, data).contents()
     except McapFileError:
         raise
+    except MemoryError:
+        raise McapFileError(f"{path}: too large to read into memory") from None
     except Exception as error:  # any library or parsing failure is a damaged file
         raise CorruptFileError(
             f"{path}: damaged MCAP file ({error or type(error).__name__})"
@@ -991,159 +1099,311 @@ def _corrupt(path: Path, what: str) -> CorruptFileError:
     return CorruptFileError(f"{path}: damaged MCAP file: {what}")
 
 
-def _parse(path: Path, data: bytes) -> McapContents:
-    n = len(data)
-    if n == 0:
-        raise CorruptFileError(f"{path}: empty file, not an MCAP file")
-    if not data.startswith(MAGIC[: min(n, len(MAGIC))]):
-        raise CorruptFileError(f"{path}: not an MCAP file (no MCAP magic at its start)")
-    footer_pos = n - len(MAGIC) - _FOOTER_SIZE
-    if footer_pos < len(MAGIC) or data[-len(MAGIC) :] != MAGIC:
-        raise CorruptFileError(
-            f"{path}: truncated or unfinished MCAP file (no MCAP magic at its end)"
-        )
-    opcode, length, summary_start, _, summary_crc = struct.unpack_from("<BQQQI", data, footer_pos)
-    if opcode != _FOOTER or length != 20:
-        raise _corrupt(path, "no footer record before the end magic")
+@dataclass(frozen=True)
+class _Chunk:
+    """A chunk record: where its compressed bytes are in the file, how they decompress."""
 
-    records = _walk(data, len(MAGIC), footer_pos)
-    ends = [i for i, r in enumerate(records) if r[0] == _DATA_END]
-    if not ends:
-        raise _corrupt(path, "no DataEnd record")
-    _, data_end_pos, data_end_stop = records[ends[0]]
-    if data_end_stop - data_end_pos < 13 or not records or records[0][0] != _HEADER:
-        raise _corrupt(path, "bad Header or DataEnd record")
-    cursor = _Cursor(data, records[0][1] + 9, records[0][2])
-    profile, library = cursor.string(), cursor.string()
-    ours = library.startswith("rtcli/")
-
-    (data_crc,) = struct.unpack_from("<I", data, data_end_pos + 9)
-    if data_crc != 0 and zlib.crc32(memoryview(data)[:data_end_pos]) != data_crc:
-        raise _corrupt(path, "the data section CRC does not match")
-    if summary_start not in (0, data_end_stop) or (
-        summary_start == 0 and ends[0] != len(records) - 1
-    ):
-        raise _corrupt(path, "the footer points to no summary section")
-    crc = zlib.crc32(memoryview(data)[data_end_stop : footer_pos + _FOOTER_SIZE - 4])
-    if summary_crc not in (0, crc):
-        raise _corrupt(path, "the summary CRC does not match")
-    if ours and (data_crc == 0 or summary_crc == 0):
-        raise _corrupt(path, "a CRC is missing in a file written by rtcli")
-
-    reader = _RecordReader(path, data, strict=ours)
-    for opcode, start, stop in records[1 : ends[0]]:
-        reader.read(opcode, start, stop, top_level=True)
-    for opcode, start, _ in records[ends[0] + 1 :]:
-        if opcode == _STATISTICS:
-            (message_count,) = struct.unpack_from("<Q", data, start + 9)
-            if message_count != len(reader.starts):
-                raise _corrupt(
-                    path,
-                    f"the summary counts {message_count} messages, "
-                    f"the data section holds {len(reader.starts)}",
-                )
-    return reader.contents(profile, library)
+    at: int
+    compressed: tuple[int, int]
+    size: int
+    crc: int
+    compression: str
 
 
-class _RecordReader:
-    """Collects schemas, channels, messages, metadata and attachments, record by record."""
+class _Reader:
+    """One pass over the file: the top-level records, then every chunk, decompressed into one
+    buffer; messages are kept as offsets into it (arrays, not an object per record)."""
 
-    def __init__(self, path: Path, data: bytes, strict: bool) -> None:
-        self.path, self.data, self.strict = path, data, strict
+    def __init__(self, path: Path, data: bytes) -> None:
+        self.path, self.data = path, data
         self.schemas: dict[int, tuple[str, str, str]] = {}
         self.channels: dict[int, tuple[int, str, str]] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.attachments: dict[str, Attachment] = {}
-        self.parts: list[bytes] = []
-        self.size = 0
-        self.starts: list[int] = []
-        self.lengths: list[int] = []
+        self.definitions = 0
+        self.starts = array("q")  # message records in the content buffer
+        self.lengths = array("q")
+        self.strict = False
 
-    def read(self, opcode: int, start: int, stop: int, top_level: bool) -> None:
-        data = self.data if top_level else self.parts[-1]
-        base = 0 if top_level else self.size - len(data)
-        c = _Cursor(data, start + 9, stop)
+    def contents(self) -> McapContents:
+        data, path = self.data, self.path
+        n = len(data)
+        if n == 0:
+            raise CorruptFileError(f"{path}: empty file, not an MCAP file")
+        if not data.startswith(MAGIC[: min(n, len(MAGIC))]):
+            raise CorruptFileError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+        footer_pos = n - len(MAGIC) - _FOOTER_SIZE
+        if footer_pos < len(MAGIC) or data[-len(MAGIC) :] != MAGIC:
+            raise CorruptFileError(
+                f"{path}: truncated or unfinished MCAP file (no MCAP magic at its end)"
+            )
+        opcode, length, summary_start, _, summary_crc = struct.unpack_from(
+            "<BQQQI", data, footer_pos
+        )
+        if opcode != _FOOTER or length != 20:
+            raise _corrupt(path, "no footer record before the end magic")
+        opcodes, starts, stops = _walk(data, len(MAGIC), footer_pos)
+        ends = [i for i, op in enumerate(opcodes) if op == _DATA_END]
+        if not ends:
+            raise _corrupt(path, "no DataEnd record")
+        data_end = ends[0]
+        if stops[data_end] - starts[data_end] < 13 or not opcodes or opcodes[0] != _HEADER:
+            raise _corrupt(path, "bad Header or DataEnd record")
+        cursor = _Cursor(data, starts[0] + 9, stops[0])
+        profile, library = cursor.string(), cursor.string()
+        self.strict = library.startswith("rtcli/")
+
+        (data_crc,) = struct.unpack_from("<I", data, starts[data_end] + 9)
+        view = memoryview(data)
+        if data_crc != 0 and zlib.crc32(view[: starts[data_end]]) != data_crc:
+            raise _corrupt(path, "the data section CRC does not match")
+        data_end_stop = stops[data_end]
+        if summary_start not in (0, data_end_stop) or (
+            summary_start == 0 and data_end != len(opcodes) - 1
+        ):
+            raise _corrupt(path, "the footer points to no summary section")
+        crc = zlib.crc32(view[data_end_stop : footer_pos + _FOOTER_SIZE - 4])
+        if summary_crc not in (0, crc):
+            raise _corrupt(path, "the summary CRC does not match")
+        if self.strict and (data_crc == 0 or summary_crc == 0):
+            raise _corrupt(path, "a CRC is missing in a file written by rtcli")
+
+        chunks: list[_Chunk] = []
+        indexes: list[list[NDArray[np.int64]]] = []  # per chunk: its message indexes' offsets
+        top_messages: list[tuple[int, int]] = []
+        for i in range(1, data_end):
+            opcode, start, stop = opcodes[i], starts[i], stops[i]
+            if opcode == _MESSAGE:
+                top_messages.append((start, stop))
+            elif opcode == _CHUNK:
+                chunks.append(self._chunk_header(start, stop))
+                indexes.append([])
+            elif opcode == _MESSAGE_INDEX and indexes:
+                indexes[-1].append(_index_offsets(data, start, stop))
+            else:
+                self._top_level(opcode, start, stop)
+        content = self._content(chunks, indexes, top_messages)
+        for opcode, start in zip(opcodes[data_end + 1 :], starts[data_end + 1 :], strict=True):
+            if opcode == _STATISTICS:
+                (message_count,) = struct.unpack_from("<Q", data, start + 9)
+                if message_count != len(self.starts):
+                    raise _corrupt(
+                        path,
+                        f"the summary counts {message_count} messages, "
+                        f"the data section holds {len(self.starts)}",
+                    )
+        container = Container(
+            chunks=len(chunks),
+            compressions=tuple(sorted({c.compression or "none" for c in chunks})),
+            chunk_bytes=sum(c.size for c in chunks),
+            unchunked_messages=len(top_messages),
+            summary=summary_start != 0,
+        )
+        return self._collect(profile, library, content, container)
+
+    # -- records -------------------------------------------------------------------------------
+
+    def _definition(self, opcode: int, c: _Cursor) -> None:
+        """A schema or channel record (top level or in a chunk)."""
+        self.definitions += 1
+        if self.definitions > MAX_MCAP_DEFINITIONS:
+            raise _corrupt(
+                self.path,
+                f"more than MAX_MCAP_DEFINITIONS = {MAX_MCAP_DEFINITIONS:,} schema and "
+                "channel records",
+            )
         if opcode == _SCHEMA:
             sid, name, encoding = c.u16(), c.string(), c.string()
             schema = (name, encoding, c.raw(c.u32()).decode("utf-8"))
             if sid == 0 or self.schemas.setdefault(sid, schema) != schema:
                 raise _corrupt(self.path, f"schema id {sid} is invalid or defined twice")
-        elif opcode == _CHANNEL:
+        else:
             cid, sid, topic, encoding = c.u16(), c.u16(), c.string(), c.string()
             c.string_map()
             if sid != 0 and sid not in self.schemas:
                 raise _corrupt(self.path, f"channel {topic} refers to a missing schema {sid}")
             if self.channels.setdefault(cid, (sid, topic, encoding)) != (sid, topic, encoding):
                 raise _corrupt(self.path, f"channel id {cid} is defined twice")
-        elif opcode == _MESSAGE:
-            if stop - start < _MESSAGE_PREFIX:
-                raise _corrupt(self.path, f"a message record at byte {start} is too short")
-            if top_level:
-                self.parts.append(data[start:stop])
-                self.starts.append(self.size)
-                self.size += stop - start
-            else:
-                self.starts.append(base + start)
-            self.lengths.append(stop - start)
-        elif opcode == _CHUNK and top_level:
-            self._chunk(c)
-        elif opcode == _METADATA and top_level:
+
+    def _top_level(self, opcode: int, start: int, stop: int) -> None:
+        c = _Cursor(self.data, start + 9, stop)
+        if opcode in (_SCHEMA, _CHANNEL):
+            self._definition(opcode, c)
+        elif opcode == _METADATA:
             name = c.string()
+            if name in self.metadata:
+                raise _corrupt(self.path, f"two metadata records are named {name[:40]!r}")
             self.metadata[name] = c.string_map()
-        elif opcode == _ATTACHMENT and top_level:
+        elif opcode == _ATTACHMENT:
             c.unpack("<QQ")  # log time, create time
             name, media_type = c.string(), c.string()
-            blob = c.raw(c.u64())
+            lo, hi = c.span(c.u64())
             crc = c.u32()
-            if (crc != 0 or self.strict) and crc != zlib.crc32(data[start + 9 : c.pos - 4]):
-                raise _corrupt(self.path, f"the CRC of attachment {name!r} does not match")
-            self.attachments[name] = Attachment(name, media_type, blob)
-        elif opcode in (_HEADER, _FOOTER, _DATA_END, _CHUNK):
+            if (crc != 0 or self.strict) and crc != zlib.crc32(
+                memoryview(self.data)[start + 9 : c.pos - 4]
+            ):
+                raise _corrupt(self.path, f"the CRC of attachment {name[:40]!r} does not match")
+            if name in self.attachments:
+                raise _corrupt(self.path, f"two attachments are named {name[:40]!r}")
+            self.attachments[name] = Attachment(name, media_type, self.data[lo:hi])
+        elif opcode in (_HEADER, _FOOTER, _DATA_END) or opcode == 0:
             raise _corrupt(self.path, f"unexpected record (opcode 0x{opcode:02x}) at byte {start}")
 
-    def _chunk(self, c: _Cursor) -> None:
+    def _chunk_header(self, start: int, stop: int) -> _Chunk:
+        c = _Cursor(self.data, start + 9, stop)
         _, _, size, crc = c.unpack("<QQQI")
         compression = c.string()
-        compressed = c.raw(c.u64())
-        if size > _MAX_CHUNK:
-            raise _corrupt(self.path, f"a chunk claims an implausible size of {size} bytes")
-        records = _decompress(compressed, compression, size)
-        if len(records) != size:
-            raise _corrupt(self.path, "a chunk does not decompress to its declared size")
-        if (crc != 0 or self.strict) and zlib.crc32(records) != crc:
-            raise _corrupt(self.path, "a chunk CRC does not match")
-        self.parts.append(records)
-        self.size += len(records)
-        for opcode, start, stop in _walk(records, 0, len(records)):
-            self.read(opcode, start, stop, top_level=False)
+        compressed = c.span(c.u64())
+        if compression not in ("", "zstd", "lz4"):
+            raise UnsupportedContentError(
+                f"{self.path}: a chunk is compressed with {compression[:20]!r}; rtcli reads "
+                "zstd, lz4 and uncompressed chunks"
+            )
+        if size > MAX_CHUNK_BYTES:
+            raise _corrupt(
+                self.path,
+                f"a chunk claims {size:,} bytes uncompressed, more than MAX_CHUNK_BYTES = "
+                f"{MAX_CHUNK_BYTES:,}",
+            )
+        return _Chunk(start, compressed, size, crc, compression)
 
-    def contents(self, profile: str, library: str) -> McapContents:
-        blob = np.frombuffer(b"".join(self.parts), dtype=np.uint8)
-        starts = np.array(self.starts, dtype=np.int64)
-        lengths = np.array(self.lengths, dtype=np.int64)
-        header = blob[starts[:, None] + np.arange(_MESSAGE_PREFIX)].reshape(-1)
-        header = header.view(_MESSAGE_HEADER)
+    def _content(
+        self,
+        chunks: list[_Chunk],
+        indexes: list[list[NDArray[np.int64]]],
+        top_messages: list[tuple[int, int]],
+    ) -> bytearray:
+        """One buffer with the message records outside chunks, then every chunk's records;
+        its size is checked against the limits before it is allocated."""
+        declared = sum(c.size for c in chunks)
+        allowance = content_allowance(len(self.data))
+        if declared > allowance:
+            raise _corrupt(
+                self.path,
+                f"its chunks claim {declared:,} bytes uncompressed from a file of "
+                f"{len(self.data):,}, more than rtcli reads (MAX_COMPRESSION_RATIO = "
+                f"{MAX_COMPRESSION_RATIO}× the file, or {MIN_CONTENT_ALLOWANCE >> 20} MiB); "
+                "a decompression bomb or a damaged size field",
+            )
+        outside = sum(stop - start for start, stop in top_messages)
+        content = bytearray(outside + declared + _PADDING)
+        view = memoryview(content)
+        pos = 0
+        for start, stop in top_messages:
+            if stop - start < _MESSAGE_PREFIX:
+                raise _corrupt(self.path, f"a message record at byte {start} is too short")
+            view[pos : pos + stop - start] = memoryview(self.data)[start:stop]
+            self.starts.append(pos)
+            self.lengths.append(stop - start)
+            pos += stop - start
+        blob = np.frombuffer(content, dtype=np.uint8)
+        for chunk, offsets in zip(chunks, indexes, strict=True):
+            region = view[pos : pos + chunk.size]
+            lo, hi = chunk.compressed
+            _decompress_into(region, memoryview(self.data)[lo:hi], chunk.compression)
+            if (chunk.crc != 0 or self.strict) and zlib.crc32(region) != chunk.crc:
+                raise _corrupt(self.path, f"the CRC of the chunk at byte {chunk.at} does not match")
+            if not self._indexed_chunk(blob, pos, chunk.size, offsets):
+                self._walk_chunk(content, pos, pos + chunk.size)
+            pos += chunk.size
+        return content
+
+    def _indexed_chunk(
+        self, blob: NDArray[np.uint8], pos: int, size: int, offsets: list[NDArray[np.int64]]
+    ) -> bool:
+        """The chunk's records found from its message indexes, all at once: true if the
+        indexed offsets are message records that tile the chunk exactly (then they are all
+        its records); false (walk the chunk) otherwise, e.g. for a chunk with schemas."""
+        if not offsets:
+            return False
+        at = np.sort(np.concatenate(offsets))
+        if at.size == 0 or at[0] != 0 or at[-1] >= size:
+            return False
+        head = _gather(blob, pos + at, 9)
+        length = head[:, 1:].copy().view("<u8").reshape(-1)
+        ends = at + 9 + length.astype(np.int64)
+        if (
+            np.any(head[:, 0] != _MESSAGE)
+            or np.any(length < _MESSAGE_PREFIX - 9)
+            or np.any(length > size)
+            or np.any(ends[:-1] != at[1:])
+            or ends[-1] != size
+        ):
+            return False
+        self.starts.frombytes((pos + at).tobytes())
+        self.lengths.frombytes((ends - at).tobytes())
+        return True
+
+    def _walk_chunk(self, content: bytearray, pos: int, end: int) -> None:
+        """The records of one chunk: messages noted by offset, schemas and channels read."""
+        header = _RECORD_HEADER.unpack_from
+        starts, lengths = self.starts, self.lengths
+        while pos < end:
+            if pos + 9 > end:
+                raise ValueError(f"a record header at byte {pos} of a chunk runs past its end")
+            opcode, length = header(content, pos)
+            stop = pos + 9 + length
+            if stop > end:
+                raise ValueError(f"a record at byte {pos} of a chunk runs past its end")
+            if opcode == _MESSAGE:
+                if length < _MESSAGE_PREFIX - 9:
+                    raise ValueError(f"a message record at byte {pos} of a chunk is too short")
+                starts.append(pos)
+                lengths.append(stop - pos)
+            elif opcode in (_SCHEMA, _CHANNEL):
+                self._definition(opcode, _Cursor(content, pos + 9, stop))
+            else:
+                raise ValueError(f"a chunk holds a record of opcode 0x{opcode:02x}")
+            pos = stop
+
+    # -- messages ------------------------------------------------------------------------------
+
+    def _collect(
+        self, profile: str, library: str, content: bytearray, container: Container
+    ) -> McapContents:
+        blob = np.frombuffer(content, dtype=np.uint8)
+        starts = (
+            np.frombuffer(self.starts, dtype=np.int64) if self.starts else np.zeros(0, np.int64)
+        )
+        lengths = (
+            np.frombuffer(self.lengths, dtype=np.int64) if self.lengths else np.zeros(0, np.int64)
+        )
+        header = _gather(blob, starts + 9, _MESSAGE_PREFIX - 9).reshape(-1).view(_MESSAGE_FIELDS)
         if np.any(header["log_time"] >= 2**63):
             raise _corrupt(self.path, "a message has a log time beyond 2^63 ns")
         channel_ids = header["channel"].astype(np.int64)
-        unknown = set(np.unique(channel_ids).tolist()) - set(self.channels)
-        if unknown:
-            raise _corrupt(self.path, f"messages on undefined channel ids {sorted(unknown)}")
         log_time = header["log_time"].astype(np.int64)
+        order = np.lexsort((log_time, channel_ids))
+        sorted_ids = channel_ids[order]
+        present = np.unique(sorted_ids)
+        unknown = sorted(set(present.tolist()) - set(self.channels))
+        if unknown:
+            raise _corrupt(self.path, f"messages on undefined channel ids {unknown[:10]}")
         infos: list[TopicInfo] = []
         channels: list[_ChannelData] = []
         for cid, (sid, topic, encoding) in sorted(self.channels.items()):
-            mine = np.flatnonzero(channel_ids == cid)
-            mine = mine[np.argsort(log_time[mine], kind="stable")]
+            lo, hi = np.searchsorted(sorted_ids, [cid, cid + 1])
+            mine = order[lo:hi]
             name, schema_encoding, text = self.schemas.get(sid, ("", "", ""))
             t = log_time[mine]
+            if self.strict:
+                sequence = header["sequence"][mine]
+                if np.any(sequence != np.arange(mine.shape[0])):
+                    k = int(np.flatnonzero(sequence != np.arange(mine.shape[0]))[0])
+                    raise _corrupt(
+                        self.path,
+                        f"message {k} on {topic} (in log-time order) has sequence number "
+                        f"{int(sequence[k])}; rtcli numbers them 0, 1, 2, ... as it logs them",
+                    )
             channels.append(
                 _ChannelData(
                     topic, name, schema_encoding, text, encoding, starts[mine], lengths[mine], t
                 )
             )
             first, last = (int(t[0]), int(t[-1])) if t.size else (None, None)
-            infos.append(TopicInfo(topic, name, encoding, int(t.size), first, last))
+            infos.append(
+                TopicInfo(topic, name, encoding, int(t.size), first, last, schema_encoding)
+            )
         return McapContents(
             self.path,
             profile,
@@ -1151,6 +1411,73 @@ class _RecordReader:
             tuple(infos),
             self.metadata,
             self.attachments,
+            container,
+            self.strict,
             blob,
             tuple(channels),
         )
+
+
+def _index_offsets(data: bytes, start: int, stop: int) -> NDArray[np.int64]:
+    """The message offsets of a MessageIndex record (relative to its chunk)."""
+    channel_and_size = struct.Struct("<HI")
+    if stop - start < 9 + channel_and_size.size:
+        raise ValueError(f"a message index at byte {start} is too short")
+    _, size = channel_and_size.unpack_from(data, start + 9)
+    if size % _INDEX_ENTRY.itemsize or start + 15 + size != stop:
+        raise ValueError(f"the message index at byte {start} does not fill its record")
+    entries = np.frombuffer(data, _INDEX_ENTRY, size // _INDEX_ENTRY.itemsize, start + 15)
+    return entries["offset"].astype(np.int64)
+
+
+def _walk(data: bytes, pos: int, end: int) -> tuple[array[int], array[int], array[int]]:
+    """The top-level records of data[pos:end] as arrays of opcodes, starts and ends; they
+    must tile the range exactly."""
+    header = _RECORD_HEADER.unpack_from
+    opcodes, starts, stops = array("B"), array("q"), array("q")
+    while pos < end:
+        if pos + 9 > end:
+            raise ValueError(f"a record header at byte {pos} runs past the end")
+        opcode, length = header(data, pos)
+        stop = pos + 9 + length
+        if stop > end:
+            raise ValueError(f"record (opcode 0x{opcode:02x}) at byte {pos} runs past the end")
+        opcodes.append(opcode)
+        starts.append(pos)
+        stops.append(stop)
+        pos = stop
+    return opcodes, starts, stops
+
+
+def _decompress_into(out: memoryview, data: memoryview, compression: str) -> None:
+    """Decompress `data` into `out`, which it must fill exactly: never more output than
+    `out` holds is produced, whatever the compressed stream claims."""
+    size = len(out)
+    if compression == "":
+        if len(data) != size:
+            raise ValueError("an uncompressed chunk's size differs from its declared size")
+        out[:] = data
+        return
+    if compression == "zstd":
+        import zstandard
+
+        if zstandard.frame_content_size(data) not in (-1, size):
+            raise ValueError("a zstd frame's size differs from its chunk's")
+        reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
+        filled = 0
+        while filled < size:
+            got = reader.readinto(out[filled:])
+            if got == 0:
+                break
+            filled += got
+        extra = reader.read(1)
+    else:
+        import lz4.frame
+
+        decompressor = lz4.frame.LZ4FrameDecompressor()
+        part = decompressor.decompress(bytes(data), max_length=size)
+        filled = len(part)
+        out[:filled] = part
+        extra = b"" if decompressor.eof else b"?"
+    if filled != size or extra:
+        raise ValueError("a chunk does not decompress to its declared size")
