@@ -16,9 +16,14 @@ ProfileOption = typer.Option(None, "--profile", "-p", help=PROFILE_HELP, show_de
 ForceOption = typer.Option(False, "--force", "-f", help=FORCE_HELP)
 OutputOption = typer.Option(..., "--output", "-o", help="The MCAP file to write.")
 QuietOption = typer.Option(False, "--quiet", "-q", help="No progress bar.")
+AllowLongOption = typer.Option(
+    False,
+    "--allow-long",
+    help="Allow paths, sessions and runs of more than an hour of 7 ms samples (up to a day).",
+)
 
 
-NOT_RECORDED = frozenset({"force", "quiet"})
+NOT_RECORDED = frozenset({"force", "quiet", "allow_long"})
 """Options that change how a command behaves, not what it writes."""
 
 

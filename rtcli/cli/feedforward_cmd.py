@@ -6,7 +6,14 @@ from pathlib import Path
 
 import typer
 
-from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.common import (
+    AllowLongOption,
+    ForceOption,
+    OutputOption,
+    ProfileOption,
+    command_of,
+    options_of,
+)
 from rtcli.cli.errors import user_errors
 
 
@@ -24,6 +31,7 @@ def feedforward(
     ),
     model_load: float = typer.Option(0.0, "--model-load", help="Payload the model assumes, kg."),
     force: bool = ForceOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Computed-torque feedforward of the 3-DOF control model, as motor voltages.
 
@@ -37,7 +45,7 @@ def feedforward(
 
         check_target(output, force)  # before the work, not after it
         source = source_from_trajectory_file(
-            read_mcap(trajectory), profile, model_error, model_load
+            read_mcap(trajectory), profile, model_error, model_load, allow_long
         )
         provenance = Provenance("voltages", command_of(ctx), options_of(ctx), None, source.profile)
         write_voltages_file(output, force, source, provenance)

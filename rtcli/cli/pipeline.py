@@ -11,8 +11,10 @@ import numpy as np
 from rtcli.core.closed_loop import RunResult, Schedule
 from rtcli.core.computed_torque import computed_torque
 from rtcli.core.errors import InvalidInputError
+from rtcli.core.limits import check_samples, max_samples
 from rtcli.core.plant import Motors
 from rtcli.core.replay import initial_parameters
+from rtcli.core.skew_sine import path_limits
 from rtcli.core.trajectory import Trajectory
 from rtcli.io.mcap_file import McapContents, McapOutput, read_mcap
 from rtcli.io.profile_yaml import LoadedProfile, load_profile, parse_profile, shipped_file
@@ -23,7 +25,9 @@ from rtcli.io.robot_files import (
     Provenance,
     RunRecord,
     StoredControl,
+    attachment_text,
     read_provenance,
+    read_run_state,
     read_stored_control,
     read_trajectory,
     write_provenance,
@@ -98,19 +102,35 @@ def feedforward_record(model_error: float, model_load: float) -> dict[str, str]:
 
 
 def source_from_trajectory_file(
-    contents: McapContents, profile_option: Path | None, model_error: float, model_load: float
+    contents: McapContents,
+    profile_option: Path | None,
+    model_error: float,
+    model_load: float,
+    allow_long: bool = False,
 ) -> Source:
     """A trajectory (or teach) file: compute its feedforward."""
     profile = profile_for_file(contents, profile_option, strict=False)
-    trajectory = read_trajectory(contents)
+    trajectory = read_trajectory(contents, path_limits(profile.profile))
+    check_path_samples(trajectory, contents, profile, allow_long)
     stored = feedforward_control(trajectory, profile, model_error, model_load)
-    spec = contents.attachments.get(SPEC_ATTACHMENT)
     return Source(
         trajectory,
         stored,
         profile,
         {"feedforward": feedforward_record(model_error, model_load)},
-        spec.data.decode() if spec is not None else None,
+        attachment_text(contents, SPEC_ATTACHMENT),
+    )
+
+
+def check_path_samples(
+    trajectory: Trajectory, contents: McapContents, profile: LoadedProfile, allow_long: bool
+) -> None:
+    """Refuse a path of a file beyond the sample limit, before any work on it."""
+    check_samples(
+        trajectory.samples,
+        f"the path of {contents.path}",
+        profile.profile.controller.sample_time,
+        max_samples(allow_long),
     )
 
 
@@ -119,6 +139,7 @@ def resolve_replay_input(
     profile_option: Path | None,
     model_error: float | None,
     model_load: float | None,
+    allow_long: bool = False,
 ) -> Source:
     """What `rtcli replay` was given: a voltages/run file, a trajectory file, a spec, or
     nothing (the paper's four-wave path on the profile)."""
@@ -132,6 +153,7 @@ def resolve_replay_input(
         spec = load_skew_sine(
             path if path is not None else shipped_file("trajectories", DEFAULT_PATH),
             profile.profile,
+            max_samples(allow_long),
         )
         trajectory = sample(spec.path)
         stored = feedforward_control(trajectory, profile, error, load)
@@ -145,30 +167,32 @@ def resolve_replay_input(
                 f"{path}: holds neither /stored_voltage nor /trajectory",
                 hint="replay takes a voltages, run or trajectory file, or a trajectory spec",
             )
-        return source_from_trajectory_file(contents, profile_option, error, load)
+        return source_from_trajectory_file(contents, profile_option, error, load, allow_long)
     if model_error is not None or model_load is not None:
         raise InvalidInputError(
             f"--model-error and --model-load apply when replay computes the feedforward; "
             f"{path} already holds one",
             hint="recompute it with `rtcli feedforward … --model-error F`",
         )
-    run = contents.metadata.get("run", {})
-    if run.get("diverged") == "true":
+    run = read_run_state(contents)
+    if run.diverged:
+        when = "" if run.diverged_time is None else f" at t = {run.diverged_time:.3f} s"
         raise InvalidInputError(
-            f"{path} diverged at t = {float(run.get('diverged_time') or 'nan'):.3f} s; its "
-            "stored voltages and parameters are no state to continue from",
+            f"{path} diverged{when}; its stored voltages and parameters are no state to "
+            "continue from",
             hint="replay the voltages or run file it was replayed from",
         )
     profile = profile_for_file(contents, profile_option, strict=True)
     carried = {k: dict(v) for k, v in contents.metadata.items() if k in ("feedforward",)}
-    carried["lineage"] = {"generation": run.get("generation", "0")}
-    attached = contents.attachments.get(SPEC_ATTACHMENT)
+    carried["lineage"] = {"generation": str(run.generation)}
+    trajectory = read_trajectory(contents, path_limits(profile.profile))
+    check_path_samples(trajectory, contents, profile, allow_long)
     return Source(
-        read_trajectory(contents),
-        read_stored_control(contents),
+        trajectory,
+        read_stored_control(contents, trajectory),
         profile,
         carried,
-        attached.data.decode() if attached is not None else None,
+        attachment_text(contents, SPEC_ATTACHMENT),
     )
 
 

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from rtcli.cli.common import (
+    AllowLongOption,
     ForceOption,
     ProfileOption,
     QuietOption,
@@ -65,6 +66,7 @@ def replay(
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
     quiet: bool = QuietOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Replay a path on the simulated robot with the PD loop (eq. 8), adaptive on request.
 
@@ -72,13 +74,22 @@ def replay(
     """
     with user_errors():
         from rtcli.cli.pipeline import resolve_replay_input, schedule_of, write_run_file
+        from rtcli.core.errors import InvalidInputError
+        from rtcli.core.limits import MAX_UPDATE_EVERY
         from rtcli.core.replay import ReplaySettings, check_settings
         from rtcli.core.replay import replay as run_replay
         from rtcli.core.statistics import rms
         from rtcli.io.atomic import check_target
         from rtcli.io.robot_files import Provenance
 
-        src = resolve_replay_input(source, profile, model_error, model_load)
+        if update_every is not None and update_every > MAX_UPDATE_EVERY:
+            raise InvalidInputError(
+                f"--update-every {update_every:.3g}: expected at most MAX_UPDATE_EVERY = "
+                f"{MAX_UPDATE_EVERY:,} (the samples of the longest path; an update that never "
+                "comes within a run is no adaptation)"
+            )
+        check_target(output, force)  # before the inputs are read, not after the run
+        src = resolve_replay_input(source, profile, model_error, model_load, allow_long)
         settings = ReplaySettings(
             load=load,
             plant=plant.value,
@@ -89,7 +100,6 @@ def replay(
             seed=seed,
         )
         check_settings(src.profile.profile, settings)
-        check_target(output, force)  # before the simulation, not after it
         with progress_bar("replay", quiet) as progress:
             result = run_replay(src.profile.profile, schedule_of(src.stored), settings, progress)
         generation = int(src.carried.get("lineage", {}).get("generation", "0")) + 1

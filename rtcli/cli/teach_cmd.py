@@ -6,7 +6,14 @@ from pathlib import Path
 
 import typer
 
-from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.common import (
+    AllowLongOption,
+    ForceOption,
+    OutputOption,
+    ProfileOption,
+    command_of,
+    options_of,
+)
 from rtcli.cli.errors import user_errors
 
 
@@ -21,6 +28,7 @@ def teach(
         0, "--seed", min=0, help="Seed of the sensor's and the tacho's noise (>= 0)."
     ),
     force: bool = ForceOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Lead the arm by its force sensor through the script's points; record and smooth.
 
@@ -35,6 +43,7 @@ def teach(
 
         from rtcli.core.force_sensor import force_sensor_of
         from rtcli.core.hand_guiding import teach as run_teach
+        from rtcli.core.limits import max_samples
         from rtcli.core.skew_sine import path_limits
         from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
         from rtcli.io.atomic import check_target
@@ -49,7 +58,8 @@ def teach(
         limits = path_limits(p)
         loaded = load_script(script, limits, sensor)
         check_target(output, force)  # before the session, not after it
-        record = run_teach(p, loaded.script, sensor, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        record = run_teach(p, loaded.script, sensor, rng, max_samples(allow_long))
         ts = p.controller.sample_time
         start = int(np.searchsorted(record.t, record.touch - 1e-9))
         trajectory = nominal_path(record.t, record.q_measured[:, 1:], start, record.motion_end, ts)

@@ -6,7 +6,14 @@ from pathlib import Path
 
 import typer
 
-from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.common import (
+    AllowLongOption,
+    ForceOption,
+    OutputOption,
+    ProfileOption,
+    command_of,
+    options_of,
+)
 from rtcli.cli.errors import user_errors
 
 app = typer.Typer(help="Nominal trajectories.", no_args_is_help=True)
@@ -21,12 +28,14 @@ def skew_sine(
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Sample a skew-sine path at the profile's sample time and write it as MCAP.
 
     Example: rtcli trajectory skew-sine trajectories/four-waves.yaml -o path.mcap
     """
     with user_errors():
+        from rtcli.core.limits import max_samples
         from rtcli.core.skew_sine import sample
         from rtcli.io.atomic import check_target
         from rtcli.io.mcap_file import McapOutput
@@ -41,7 +50,7 @@ def skew_sine(
 
         check_target(output, force)  # before the work, not after it
         loaded_profile = load_profile(profile)
-        loaded = load_skew_sine(spec, loaded_profile.profile)
+        loaded = load_skew_sine(spec, loaded_profile.profile, max_samples(allow_long))
         trajectory = sample(loaded.path)
         provenance = Provenance(
             "trajectory", command_of(ctx), options_of(ctx), None, loaded_profile

@@ -354,6 +354,66 @@ def _limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
     return messages
 
 
+SAMPLED_TOLERANCE = 1e-6
+"""Relative slack of the limits on a sampled path read from a file (its times are whole ns,
+its values rounded by the writer)."""
+
+STEP_TOLERANCE = 0.02
+"""Relative slack of the limits on the steps between two samples: a step |Δq|/Δt is a mean
+of the velocity over the sample (at most the peak, which may fall between samples)."""
+
+
+def sampled_limit_violations(
+    t: NDArray[np.float64],
+    q: NDArray[np.float64],
+    dq: NDArray[np.float64],
+    ddq: NDArray[np.float64],
+    limits: PathLimits,
+) -> list[str]:
+    """Every way a sampled path breaks `limits`, one message each: t (N,) s; q, dq, ddq
+    (N, 2) [turntable, arm]. A position outside the range, a velocity or an acceleration
+    beyond its limit, and a step between two samples faster than the velocity limit allows
+    (or a velocity step faster than the acceleration limit): a path that jumps cannot be
+    followed, whatever its derivatives claim."""
+    messages: list[str] = []
+    dt = np.diff(t)
+    with np.errstate(all="ignore"):
+        for axis, name in enumerate(JOINT_NAMES):
+            lim, unit = limits.axis(axis), AXIS_UNITS[axis]
+            x, v, a = q[:, axis], dq[:, axis], ddq[:, axis]
+            outside = (x < lim.position_min - SAMPLED_TOLERANCE) | (
+                x > lim.position_max + SAMPLED_TOLERANCE
+            )
+            if outside.any():
+                k = int(np.argmax(outside))
+                messages.append(
+                    f"{name}: position {_fixed(float(x[k]), 3)} {unit} at t = {t[k]:.3f} s is "
+                    f"outside {lim.position_min:.3f}…{lim.position_max:.3f} {unit}"
+                )
+            vel, acc = f"{unit}/s", f"{unit}/s²"
+            for what, values, bound, u, slack, limit in (
+                ("velocity", v, lim.velocity, vel, SAMPLED_TOLERANCE, "velocity"),
+                ("acceleration", a, lim.acceleration, acc, SAMPLED_TOLERANCE, "acceleration"),
+                ("a step", np.diff(x) / dt, lim.velocity, vel, STEP_TOLERANCE, "velocity"),
+                (
+                    "a velocity step",
+                    np.diff(v) / dt,
+                    lim.acceleration,
+                    acc,
+                    STEP_TOLERANCE,
+                    "acceleration",
+                ),
+            ):
+                beyond = np.abs(values) > bound * (1.0 + slack)
+                if beyond.any():
+                    k = int(np.argmax(beyond))
+                    messages.append(
+                        f"{name}: {what} of {_fixed(abs(float(values[k])), 3)} {u} at t = "
+                        f"{t[k]:.3f} s, beyond the {limit} limit {_shown_limit(bound)} {u}"
+                    )
+    return messages
+
+
 class PathLimitViolation(LimitViolation):
     """A spec breaks the design limits; `violations` lists every message (without a source)."""
 

@@ -17,11 +17,19 @@ the attachment ``profile.yaml``. Topics (DESIGN.md):
 
 A run file is also a voltages file: its /stored_voltage and its last /control/parameters
 are where the adaptation ended, so replaying it continues from there.
+
+Everything read back is validated as strictly as a YAML input (a file is untrusted, one
+rtcli wrote included): metadata values parsed with errors naming the record and the key;
+attachments decoded as UTF-8 within the YAML size limit, the profile checked against its
+recorded digest; every topic finite, sampled on one uniform grid, the topics of a path
+consistent with each other, the path within the design limits of the profile. What fails
+is an InvalidInputError (exit 1), never a traceback and never a "divergence".
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,12 +38,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli import __version__
-from rtcli.core.errors import InvalidInputError
+from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.seraji import PARAMETER_NAMES
+from rtcli.core.skew_sine import PathLimits, sampled_limit_violations
 from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.io.mcap_file import McapContents, McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
+from rtcli.io.strict_yaml import text_digest, yaml_text
 
 Array = NDArray[np.float64]
 
@@ -70,7 +80,7 @@ class Provenance:
 
 @dataclass(frozen=True)
 class FileInfo:
-    """The provenance read back from a file."""
+    """The provenance read back from a file (`profile_text` checked against its digest)."""
 
     kind: str
     version: str
@@ -99,25 +109,108 @@ def write_provenance(out: McapOutput, provenance: Provenance) -> None:
     out.add_attachment(PROFILE_ATTACHMENT, "application/yaml", provenance.profile.text.encode())
 
 
+def _shown(text: str) -> str:
+    return repr(text if len(text) <= 40 else text[:37] + "...")
+
+
+Metadata = Mapping[str, Mapping[str, str]]
+
+
+def metadata_number(
+    metadata: Metadata, source: Path, record: str, key: str, kind: type[float] | type[int]
+) -> float | int | None:
+    """A finite number (or an integer) of a metadata record of the file `source`; None when
+    absent or empty."""
+    text = metadata.get(record, {}).get(key, "")
+    if text == "":
+        return None
+    try:
+        value = kind(text) if len(text) <= 40 else None
+    except ValueError:
+        value = None
+    if value is None or not math.isfinite(value):
+        expected = "an integer" if kind is int else "a finite number"
+        raise InvalidInputError(
+            f"{source}: metadata '{record}.{key}' = {_shown(text)} is not {expected}"
+        )
+    return value
+
+
+def metadata_flag(metadata: Metadata, source: Path, record: str, key: str) -> bool | None:
+    """A true/false of a metadata record of the file `source`; None when absent or empty."""
+    text = metadata.get(record, {}).get(key, "")
+    if text == "":
+        return None
+    if text.lower() not in ("true", "false"):
+        raise InvalidInputError(
+            f"{source}: metadata '{record}.{key}' = {_shown(text)} is not true or false"
+        )
+    return text.lower() == "true"
+
+
+def attachment_text(contents: McapContents, name: str) -> str | None:
+    """A YAML attachment as text (UTF-8, within the YAML size limit); None when absent."""
+    attachment = contents.attachments.get(name)
+    if attachment is None:
+        return None
+    return yaml_text(attachment.data, f"{contents.path}: attachment {name}", "YAML")
+
+
 def read_provenance(contents: McapContents) -> FileInfo:
-    """The provenance of an rtcli file; a file without it was not written by rtcli."""
+    """The provenance of an rtcli file; a file without it was not written by rtcli, and one
+    whose attached profile no longer matches its recorded digest was altered since."""
     record = contents.metadata.get("rtcli")
-    if record is None or "kind" not in record:
+    if record is None or not record.get("kind"):
         raise InvalidInputError(
             f"{contents.path}: not an rtcli file (no 'rtcli' metadata record)",
             hint="rtcli reads the files that its own commands write",
         )
-    attachment = contents.attachments.get(PROFILE_ATTACHMENT)
-    seed = record.get("seed", "")
+    seed = metadata_number(contents.metadata, contents.path, "rtcli", "seed", int)
+    if seed is not None and seed < 0:
+        raise InvalidInputError(f"{contents.path}: metadata 'rtcli.seed' = {seed} is negative")
+    text = attachment_text(contents, PROFILE_ATTACHMENT)
+    digest = record.get("profile_digest", "")
+    if text is not None and digest and text_digest(text) != digest:
+        raise InvalidInputError(
+            f"{contents.path}: the attached {PROFILE_ATTACHMENT} does not match the recorded "
+            f"profile_digest ({digest[:19]}…): the file was altered after rtcli wrote it",
+            hint="recreate the file with the rtcli command that made it",
+        )
     return FileInfo(
         kind=record["kind"],
         version=record.get("version", ""),
         command=record.get("command", ""),
         options=dict(contents.metadata.get("options", {})),
-        seed=int(seed) if seed else None,
+        seed=int(seed) if seed is not None else None,
         profile_name=record.get("profile", ""),
-        profile_digest=record.get("profile_digest", ""),
-        profile_text=attachment.data.decode("utf-8") if attachment is not None else None,
+        profile_digest=digest,
+        profile_text=text,
+    )
+
+
+@dataclass(frozen=True)
+class RunState:
+    """What the ``run`` record says of a run file: its generation (0 for a file that is no
+    run), whether it diverged and when (s)."""
+
+    generation: int
+    diverged: bool
+    diverged_time: float | None
+
+
+def read_run_state(contents: McapContents) -> RunState:
+    """The generation and divergence of a file's ``run`` record, validated."""
+    meta, path = contents.metadata, contents.path
+    generation = metadata_number(meta, path, "run", "generation", int)
+    if generation is not None and generation < 0:
+        raise InvalidInputError(
+            f"{contents.path}: metadata 'run.generation' = {generation} is negative"
+        )
+    diverged_time = metadata_number(meta, path, "run", "diverged_time", float)
+    return RunState(
+        generation=int(generation or 0),
+        diverged=metadata_flag(meta, path, "run", "diverged") is True,
+        diverged_time=None if diverged_time is None else float(diverged_time),
     )
 
 
@@ -126,12 +219,18 @@ def _spans(values: Array) -> str:
 
 
 def _read_spans(text: str, what: str, path: Path) -> Array:
+    """(S, 2) [start, end] spans of a ``path`` record: finite, each start before its end."""
     try:
         data = np.array(json.loads(text), dtype=float).reshape(-1, 2)
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, RecursionError) as exc:
         raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' is not a list of spans: {exc}"
+            f"{path}: metadata 'path.{what}' is not a list of spans: {str(exc)[:80]}"
         ) from None
+    if not np.all(np.isfinite(data)) or np.any(data[:, 1] < data[:, 0]):
+        raise InvalidInputError(
+            f"{path}: metadata 'path.{what}' holds a span that is not finite or ends before "
+            "it starts"
+        )
     return data
 
 
@@ -161,30 +260,78 @@ def write_trajectory(out: McapOutput, trajectory: Trajectory) -> None:
     )
 
 
-def read_trajectory(contents: McapContents) -> Trajectory:
-    """The path of any rtcli file that holds /trajectory."""
+def _finite(contents: McapContents, topic: str, values: Array) -> None:
+    bad = ~np.isfinite(values)
+    if bad.any():
+        k = int(np.argmax(bad.reshape(bad.shape[0], -1).any(axis=1)))
+        raise InvalidInputError(
+            f"{contents.path}: {topic} holds a value that is not finite (NaN or ±inf) at "
+            f"sample {k}",
+            hint="a file that rtcli wrote holds finite numbers: it was altered or damaged",
+        )
+
+
+TIME_GRID_TOLERANCE_NS = 2
+"""ns: how far a sample's time may lie from its uniform grid (times are stored rounded)."""
+
+
+def _uniform(contents: McapContents, topic: str, t_ns: NDArray[np.int64]) -> None:
+    """Times that start at 0 and rise by one sample time each, to the ns."""
+    if t_ns.shape[0] < 3:
+        raise InvalidInputError(
+            f"{contents.path}: {topic} holds {t_ns.shape[0]} samples; a path needs at least 3"
+        )
+    step = (t_ns[-1] - t_ns[0]) / (t_ns.shape[0] - 1)
+    grid = t_ns[0] + np.round(step * np.arange(t_ns.shape[0])).astype(np.int64)
+    off = np.abs(t_ns - grid) > TIME_GRID_TOLERANCE_NS
+    if t_ns[0] != 0 or step <= 0 or off.any():
+        k = int(np.argmax(off)) if off.any() else 0
+        raise InvalidInputError(
+            f"{contents.path}: {topic} is not sampled on a uniform grid from t = 0 "
+            f"(sample {k} at {int(t_ns[k])} ns)"
+        )
+
+
+def read_trajectory(contents: McapContents, limits: PathLimits | None = None) -> Trajectory:
+    """The path of any rtcli file that holds /trajectory: finite, on a uniform grid from 0,
+    its spans finite, and within `limits` (the design limits of the file's profile) if
+    given."""
     jt = contents.joint_trajectory(TRAJECTORY)
     if tuple(jt.joint_names) != JOINT_NAMES:
         raise InvalidInputError(
-            f"{contents.path}: /trajectory has joints {list(jt.joint_names)}, "
+            f"{contents.path}: /trajectory has joints {list(jt.joint_names)[:4]}, "
             f"expected {list(JOINT_NAMES)}"
         )
-    t = jt.time_from_start
-    if t.shape[0] < 3 or not np.all(np.diff(t) > 0.0):
-        raise InvalidInputError(
-            f"{contents.path}: /trajectory needs at least 3 points at increasing times"
-        )
+    _uniform(contents, TRAJECTORY, jt.time_from_start_ns)
+    for values in (jt.positions, jt.velocities, jt.accelerations):
+        if values.shape[1] != len(JOINT_NAMES):
+            raise InvalidInputError(
+                f"{contents.path}: /trajectory points need positions, velocities and "
+                "accelerations of both joints"
+            )
+        _finite(contents, TRAJECTORY, values)
     spans = contents.metadata.get("path", {})
     segments = _read_spans(spans.get("segments", "[]"), "segments", contents.path)
     waves = _read_spans(spans.get("waves", "[]"), "waves", contents.path)
-    return Trajectory(
-        t=t - t[0],
+    trajectory = Trajectory(
+        t=jt.time_from_start,
         q=np.asarray(jt.positions, dtype=float),
         dq=np.asarray(jt.velocities, dtype=float),
         ddq=np.asarray(jt.accelerations, dtype=float),
         segments=segments,
         waves=waves,
     )
+    if limits is not None:
+        violations = sampled_limit_violations(
+            trajectory.t, trajectory.q, trajectory.dq, trajectory.ddq, limits
+        )
+        if violations:
+            raise LimitViolation(
+                f"{contents.path}: /trajectory breaks the design limits of its profile: "
+                + "; ".join(violations),
+                hint="a path that rtcli wrote keeps them: the file was altered or damaged",
+            )
+    return trajectory
 
 
 @dataclass(frozen=True)
@@ -248,8 +395,12 @@ def write_stored_control(
     )
 
 
-def read_stored_control(contents: McapContents) -> StoredControl:
-    """The desired states, stored voltages and latest parameters of a voltages or run file."""
+def read_stored_control(
+    contents: McapContents, trajectory: Trajectory | None = None
+) -> StoredControl:
+    """The desired states, stored voltages and latest parameters of a voltages or run file:
+    finite, the states and the voltages on one uniform grid from 0 and, given the file's
+    `trajectory`, at its times and on its path."""
     for topic in (CONTROL_STATES, STORED_VOLTAGE, PARAMETERS):
         if not contents.has_topic(topic):
             raise InvalidInputError(
@@ -259,18 +410,33 @@ def read_stored_control(contents: McapContents) -> StoredControl:
     states = contents.flat(CONTROL_STATES, CONTROL_STATE)
     stored = contents.flat(STORED_VOLTAGE, MOTOR_VOLTAGE)
     params = contents.flat(PARAMETERS, CONTROL_PARAMETERS)
+    if not np.array_equal(states.t_ns, stored.t_ns):
+        raise InvalidInputError(
+            f"{contents.path}: /desired/control_states and /stored_voltage are sampled "
+            f"differently ({states.t_ns.shape[0]} and {stored.t_ns.shape[0]} samples)"
+        )
+    _uniform(contents, CONTROL_STATES, states.t_ns)
     names = CONTROL_DOF_NAMES
     q_d = np.column_stack([states.values[n] for n in names])
     dq_d = np.column_stack([states.values[f"{n}_velocity"] for n in names])
     ddq_d = np.column_stack([states.values[f"{n}_acceleration"] for n in names])
     u = np.column_stack([stored.values["rotation_feedforward"], stored.values["arm_feedforward"]])
-    if not np.array_equal(states.t_ns, stored.t_ns):
-        raise InvalidInputError(
-            f"{contents.path}: /desired/control_states and /stored_voltage are sampled differently"
-        )
+    for topic, values in ((CONTROL_STATES, np.hstack([q_d, dq_d, ddq_d])), (STORED_VOLTAGE, u)):
+        _finite(contents, topic, values)
     if params.t_ns.shape[0] == 0:
         raise InvalidInputError(f"{contents.path}: /control/parameters holds no message")
     theta = np.array([params.values[name][-1] for name in PARAMETER_NAMES])
+    _finite(contents, PARAMETERS, theta[None, :])
+    if trajectory is not None:
+        if not np.array_equal(states.t_ns, seconds_to_ns(trajectory.t)):
+            raise InvalidInputError(
+                f"{contents.path}: /desired/control_states has {states.t_ns.shape[0]} samples, "
+                f"/trajectory {trajectory.samples}: they must be sampled alike"
+            )
+        if not np.array_equal(q_d[:, 1:], trajectory.q):
+            raise InvalidInputError(
+                f"{contents.path}: /desired/control_states does not follow /trajectory"
+            )
     return StoredControl(states.t, q_d, dq_d, ddq_d, u, theta)
 
 
@@ -313,7 +479,8 @@ def write_run(out: McapOutput, run: RunRecord) -> None:
 
 
 def read_run(contents: McapContents) -> RunRecord:
-    """The per-sample signals of a run file."""
+    """The per-sample signals of a run file: its topics alike sampled, at most as many
+    samples as the desired states (a diverged run stops early)."""
     if not contents.has_topic(TRACKING):
         raise InvalidInputError(
             f"{contents.path}: has no {TRACKING}; it is not a run file",
@@ -321,10 +488,26 @@ def read_run(contents: McapContents) -> RunRecord:
         )
     errors = contents.flat(TRACKING, TRACKING_ERROR)
     measured = contents.joint_states(MEASURED)
-    volts = contents.flat(VOLTAGE, MOTOR_VOLTAGE).values
+    volts_series = contents.flat(VOLTAGE, MOTOR_VOLTAGE)
     states = contents.flat(CONTROL_STATES, CONTROL_STATE)
-    names = CONTROL_DOF_NAMES
     k = errors.t_ns.shape[0]
+    for topic, t_ns in ((MEASURED, measured.t_ns), (VOLTAGE, volts_series.t_ns)):
+        if not np.array_equal(t_ns, errors.t_ns):
+            raise InvalidInputError(
+                f"{contents.path}: {topic} and {TRACKING} are sampled differently "
+                f"({t_ns.shape[0]} and {k} samples)"
+            )
+    if k > states.t_ns.shape[0] or not np.array_equal(states.t_ns[:k], errors.t_ns):
+        raise InvalidInputError(
+            f"{contents.path}: {TRACKING} is not sampled like /desired/control_states"
+        )
+    if measured.names != CONTROL_DOF_NAMES:
+        raise InvalidInputError(
+            f"{contents.path}: {MEASURED} has joints {list(measured.names)[:4]}, expected "
+            f"{list(CONTROL_DOF_NAMES)}"
+        )
+    names = CONTROL_DOF_NAMES
+    volts = volts_series.values
     q_desired = np.column_stack([states.values[n][:k] for n in names])
 
     def pair(kind: str) -> Array:

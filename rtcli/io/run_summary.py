@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.errors import InvalidInputError
 from rtcli.core.statistics import (
     AxisErrorStatistics,
     AxisPathStatistics,
@@ -31,6 +30,7 @@ from rtcli.core.statistics import (
 )
 from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.io.mcap_file import McapContents, read_mcap
+from rtcli.io.profile_yaml import parse_profile
 from rtcli.io.robot_files import (
     MEASURED,
     PARAMETERS,
@@ -41,11 +41,16 @@ from rtcli.io.robot_files import (
     TRAJECTORY,
     FileInfo,
     RunRecord,
+    attachment_text,
+    metadata_flag,
+    metadata_number,
     read_provenance,
     read_run,
+    read_stored_control,
     read_trajectory,
 )
-from rtcli.io.ros2_types import CONTROL_PARAMETERS, MOTOR_VOLTAGE
+from rtcli.io.ros2_types import CONTROL_PARAMETERS
+from rtcli.io.strict_yaml import ProfileError, parse_yaml
 
 Array = NDArray[np.float64]
 Setting = str | float | int | bool | None
@@ -88,21 +93,26 @@ class FileData:
 
 
 def load_file(path: Path) -> FileData:
-    """Read an rtcli file of any kind (CRCs checked; a foreign or damaged file is an
+    """Read an rtcli file of any kind (CRCs checked, contents validated as
+    `rtcli.io.robot_files` does; a foreign, damaged or altered file is an
     `InvalidInputError` naming it)."""
+    from rtcli.core.plant import Motors
+    from rtcli.core.seraji import PARAMETER_NAMES
+    from rtcli.core.skew_sine import path_limits
+
     contents = read_mcap(path)
     info = read_provenance(contents)
-    from rtcli.core.seraji import PARAMETER_NAMES
-
-    trajectory = read_trajectory(contents) if contents.has_topic(TRAJECTORY) else None
+    profile = None
+    if info.profile_text is not None:
+        profile = parse_profile(info.profile_text, f"{contents.path}:{PROFILE_ATTACHMENT}")
+    trajectory = None
+    if contents.has_topic(TRAJECTORY):
+        trajectory = read_trajectory(contents, path_limits(profile) if profile else None)
     run = read_run(contents) if contents.has_topic(TRACKING) else None
     stored_t = stored_voltage = None
     if contents.has_topic(STORED_VOLTAGE):
-        series = contents.flat(STORED_VOLTAGE, MOTOR_VOLTAGE)
-        stored_t = series.t
-        stored_voltage = np.column_stack(
-            [series.values["rotation_feedforward"], series.values["arm_feedforward"]]
-        ).astype(np.float64)
+        stored = read_stored_control(contents, trajectory)
+        stored_t, stored_voltage = stored.t, stored.u_stored.astype(np.float64)
     parameter_t = parameters = None
     if contents.has_topic(PARAMETERS):
         series = contents.flat(PARAMETERS, CONTROL_PARAMETERS)
@@ -131,60 +141,32 @@ def load_file(path: Path) -> FileData:
         parameters=parameters,
         measured=measured,
         wrench=wrench,
-        voltage_limit=_voltage_limit(contents, info),
+        voltage_limit=None if profile is None else np.asarray(Motors.of(profile).voltage_limit),
         description=_description(contents),
     )
 
 
-def _voltage_limit(contents: McapContents, info: FileInfo) -> Array | None:
-    if PROFILE_ATTACHMENT not in contents.attachments or info.profile_text is None:
-        return None
-    from rtcli.core.plant import Motors
-    from rtcli.io.profile_yaml import parse_profile
-
-    profile = parse_profile(info.profile_text, f"{contents.path}:{PROFILE_ATTACHMENT}")
-    return np.asarray(Motors.of(profile).voltage_limit, dtype=np.float64)
-
-
 def _description(contents: McapContents) -> str | None:
-    spec = contents.attachments.get(SPEC_ATTACHMENT)
-    if spec is None:
+    text = attachment_text(contents, SPEC_ATTACHMENT)
+    if text is None:
         return None
-    import yaml
-
     try:
-        data = yaml.safe_load(spec.data.decode("utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError):
-        return None
-    text = data.get("description") if isinstance(data, dict) else None
-    return str(text) if text else None
+        data = parse_yaml(text, f"{contents.path}: attachment {SPEC_ATTACHMENT}")
+    except ProfileError:
+        return None  # the description is a courtesy; a spec that does not parse has none
+    description = data.get("description") if isinstance(data, dict) else None
+    return str(description)[:200] if description else None
 
 
 # --- settings ---------------------------------------------------------------------------------
 
 
 def _number(data: FileData, record: str, key: str, kind: type[float] | type[int]) -> Setting:
-    text = data.metadata.get(record, {}).get(key, "")
-    if text == "":
-        return None
-    try:
-        value = kind(text)
-    except ValueError:
-        raise InvalidInputError(
-            f"{data.path}: metadata '{record}.{key}' = {text!r} is not a number"
-        ) from None
-    return float(value) if kind is float else value
+    return metadata_number(data.metadata, data.path, record, key, kind)
 
 
 def _flag(data: FileData, record: str, key: str) -> Setting:
-    text = data.metadata.get(record, {}).get(key, "")
-    if text == "":
-        return None
-    if text.lower() not in ("true", "false"):
-        raise InvalidInputError(
-            f"{data.path}: metadata '{record}.{key}' = {text!r} is not true or false"
-        )
-    return text.lower() == "true"
+    return metadata_flag(data.metadata, data.path, record, key)
 
 
 def settings_of(data: FileData) -> dict[str, Setting]:
