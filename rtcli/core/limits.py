@@ -76,6 +76,9 @@ MAX_CHUNK_BYTES = 1 << 30
 MAX_MCAP_DEFINITIONS = 1 << 17
 """Schema and channel records in one MCAP file, repetitions included (ids are 16-bit)."""
 
+MAX_SAMPLE_BYTES = 1 << 20
+"""`rtcli inspect` decodes the first message of a channel as a sample up to this size."""
+
 
 def content_allowance(file_size: int) -> int:
     """Bytes that the chunks of an MCAP file of `file_size` bytes may decompress to."""

@@ -825,6 +825,10 @@ class McapContents:
         """The bytes of message `index` (in log-time order) on `topic`."""
         return self._payload(self._find(topic), index)
 
+    def message_size(self, topic: str, index: int) -> int:
+        """The size of message `index` on `topic` in bytes (its payload's)."""
+        return int(self._find(topic).length[index]) - _MESSAGE_PREFIX
+
     def _find(self, topic: str) -> _ChannelData:
         found = [c for c in self._channels if c.topic == topic]
         if not found:
@@ -1230,9 +1234,7 @@ class _Reader:
         if opcode in (_SCHEMA, _CHANNEL):
             self._definition(opcode, c)
         elif opcode == _METADATA:
-            name = c.string()
-            if name in self.metadata:
-                raise _corrupt(self.path, f"two metadata records are named {name[:40]!r}")
+            name = self._unique(c.string(), self.metadata, "metadata records")
             self.metadata[name] = c.string_map()
         elif opcode == _ATTACHMENT:
             c.unpack("<QQ")  # log time, create time
@@ -1243,11 +1245,19 @@ class _Reader:
                 memoryview(self.data)[start + 9 : c.pos - 4]
             ):
                 raise _corrupt(self.path, f"the CRC of attachment {name[:40]!r} does not match")
-            if name in self.attachments:
-                raise _corrupt(self.path, f"two attachments are named {name[:40]!r}")
+            name = self._unique(name, self.attachments, "attachments")
             self.attachments[name] = Attachment(name, media_type, self.data[lo:hi])
         elif opcode in (_HEADER, _FOOTER, _DATA_END) or opcode == 0:
             raise _corrupt(self.path, f"unexpected record (opcode 0x{opcode:02x}) at byte {start}")
+
+    def _unique(self, name: str, taken: Mapping[str, object], what: str) -> str:
+        """`name`, or in another tool's file `name (2)`, `name (3)`, ... when it is taken
+        (MCAP does not forbid it; in a file of rtcli's it is damage)."""
+        if name not in taken:
+            return name
+        if self.strict:
+            raise _corrupt(self.path, f"two {what} are named {name[:40]!r}")
+        return next(f"{name} ({k})" for k in itertools.count(2) if f"{name} ({k})" not in taken)
 
     def _chunk_header(self, start: int, stop: int) -> _Chunk:
         c = _Cursor(self.data, start + 9, stop)
