@@ -62,9 +62,9 @@ profile's deepest value sits at depth 5."""
 
 # --- MCAP ------------------------------------------------------------------------------------
 
-MAX_COMPRESSION_RATIO = 100
+MAX_COMPRESSION_RATIO = 50
 """The chunks of an MCAP file may decompress to at most this many times the file's size
-(rtcli's own files compress 3-6×, zstd reaches 100× only on near-constant data) ..."""
+(rtcli's own files compress 3-7×, an hour at rest included) ..."""
 
 MIN_CONTENT_ALLOWANCE = 16 << 20
 """... or to this many bytes (16 MiB), whichever is more, so that small files of constant

@@ -63,10 +63,6 @@ _MESSAGE_HEADER = np.dtype(
         ("publish_time", "<u8"),
     ]
 )
-_MESSAGE_FIELDS = np.dtype(
-    [("channel", "<u2"), ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8")]
-)
-"""A message record after its opcode and length."""
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 _MAX_T_NS = (2**31 - 1) * NS_PER_S  # header stamps hold int32 seconds
 
@@ -782,8 +778,10 @@ class _ChannelData:
 class McapContents:
     """A validated MCAP file: topics, metadata, attachments and typed accessors.
 
-    `strict` marks a file written by rtcli: its messages must then also be stamped with
-    their log times (a message's header holds the time it is logged at).
+    `strict` marks a file written by rtcli (every CRC required, messages numbered 0, 1, 2,
+    ... per channel). In such a file, and in any file that says it is rtcli's (an ``rtcli``
+    metadata record), the messages must be stamped with their log times: a header's stamp is
+    the time the message is logged at, so that swapped log times are damage, not data.
     """
 
     path: Path
@@ -882,10 +880,15 @@ class McapContents:
         if payloads is None or layout.first_mismatch(payloads) >= 0:
             return None
         records = layout.view(payloads)
-        if self.strict:
+        if self._stamped:
             stamped = records["sec"].astype(np.int64) * NS_PER_S + records["nanosec"]
             self._check_stamps(c, stamped)
         return records
+
+    @property
+    def _stamped(self) -> bool:
+        """Whether headers must hold the log times (see the class's docstring)."""
+        return self.strict or "rtcli" in self.metadata
 
     def _check_stamps(self, c: _ChannelData, stamped: NDArray[np.int64]) -> None:
         wrong = np.flatnonzero(stamped != c.log_time)
@@ -903,7 +906,7 @@ class McapContents:
     def _messages(self, c: _ChannelData) -> list[dict[str, Any]]:
         """Every message on `c`, decoded one by one (messages of varying layouts)."""
         messages = [self._decode(c, i) for i in range(c.log_time.shape[0])]
-        if self.strict:
+        if self._stamped:
             stamps = [m["header"]["stamp"] for m in messages]
             self._check_stamps(
                 c, np.array([s["sec"] * NS_PER_S + s["nanosec"] for s in stamps], dtype=np.int64)
@@ -1371,45 +1374,39 @@ class _Reader:
     def _collect(
         self, profile: str, library: str, content: bytearray, container: Container
     ) -> McapContents:
+        """Messages grouped by channel in log-time order, as offsets: about 26 bytes a
+        message (48 while several channels are sorted apart), nothing per message else."""
         blob = np.frombuffer(content, dtype=np.uint8)
-        starts = (
-            np.frombuffer(self.starts, dtype=np.int64) if self.starts else np.zeros(0, np.int64)
-        )
-        lengths = (
-            np.frombuffer(self.lengths, dtype=np.int64) if self.lengths else np.zeros(0, np.int64)
-        )
-        header = _gather(blob, starts + 9, _MESSAGE_PREFIX - 9).reshape(-1).view(_MESSAGE_FIELDS)
-        if np.any(header["log_time"] >= 2**63):
+        starts = np.frombuffer(self.starts, dtype=np.int64)
+        lengths = np.frombuffer(self.lengths, dtype=np.int64)
+        log_time = _field_at(blob, starts + 15, "<u8")
+        if np.any(log_time >= 2**63):
             raise _corrupt(self.path, "a message has a log time beyond 2^63 ns")
-        channel_ids = header["channel"].astype(np.int64)
-        log_time = header["log_time"].astype(np.int64)
-        order = np.lexsort((log_time, channel_ids))
-        sorted_ids = channel_ids[order]
-        present = np.unique(sorted_ids)
-        unknown = sorted(set(present.tolist()) - set(self.channels))
+        log_time = log_time.view(np.int64)
+        channel_ids = _field_at(blob, starts + 9, "<u2")
+        unknown = sorted(set(np.unique(channel_ids).tolist()) - set(self.channels))
         if unknown:
             raise _corrupt(self.path, f"messages on undefined channel ids {unknown[:10]}")
+        single = bool(np.all(channel_ids == channel_ids[0])) if channel_ids.size else True
+        order = None if single else np.argsort(channel_ids, kind="stable")
+        sorted_ids = channel_ids if order is None else channel_ids[order]
         infos: list[TopicInfo] = []
         channels: list[_ChannelData] = []
         for cid, (sid, topic, encoding) in sorted(self.channels.items()):
             lo, hi = np.searchsorted(sorted_ids, [cid, cid + 1])
-            mine = order[lo:hi]
-            name, schema_encoding, text = self.schemas.get(sid, ("", "", ""))
+            mine: slice | NDArray[np.int64] = slice(lo, hi) if order is None else order[lo:hi]
             t = log_time[mine]
-            if self.strict:
-                sequence = header["sequence"][mine]
-                if np.any(sequence != np.arange(mine.shape[0])):
-                    k = int(np.flatnonzero(sequence != np.arange(mine.shape[0]))[0])
-                    raise _corrupt(
-                        self.path,
-                        f"message {k} on {topic} (in log-time order) has sequence number "
-                        f"{int(sequence[k])}; rtcli numbers them 0, 1, 2, ... as it logs them",
-                    )
-            channels.append(
-                _ChannelData(
-                    topic, name, schema_encoding, text, encoding, starts[mine], lengths[mine], t
-                )
+            if np.any(t[1:] < t[:-1]):
+                within = np.argsort(t, kind="stable")
+                mine = np.arange(lo, hi)[within] if order is None else order[lo:hi][within]
+                t = t[within]
+            name, schema_encoding, text = self.schemas.get(sid, ("", "", ""))
+            data = _ChannelData(
+                topic, name, schema_encoding, text, encoding, starts[mine], lengths[mine], t
             )
+            if self.strict:
+                self._check_sequence(blob, data)
+            channels.append(data)
             first, last = (int(t[0]), int(t[-1])) if t.size else (None, None)
             infos.append(
                 TopicInfo(topic, name, encoding, int(t.size), first, last, schema_encoding)
@@ -1426,6 +1423,26 @@ class _Reader:
             blob,
             tuple(channels),
         )
+
+    def _check_sequence(self, blob: NDArray[np.uint8], c: _ChannelData) -> None:
+        """In a file of rtcli's the messages of a channel are numbered 0, 1, 2, ... in
+        log-time order (two messages with swapped log times are damage, not data)."""
+        sequence = _field_at(blob, c.start + 11, "<u4")
+        wrong = np.flatnonzero(sequence != np.arange(sequence.shape[0]))
+        if wrong.size:
+            k = int(wrong[0])
+            raise _corrupt(
+                self.path,
+                f"message {k} on {c.topic} (in log-time order) has sequence number "
+                f"{int(sequence[k])}; rtcli numbers them 0, 1, 2, ... as it logs them",
+            )
+
+
+def _field_at(blob: NDArray[np.uint8], offsets: NDArray[np.int64], dtype: str) -> NDArray[Any]:
+    """The little-endian numbers of `dtype` at byte `offsets` of `blob` (unaligned)."""
+    size = np.dtype(dtype).itemsize
+    view = np.ndarray((blob.shape[0] - size + 1,), dtype=dtype, buffer=blob, strides=(1,))
+    return view[offsets]
 
 
 def _index_offsets(data: bytes, start: int, stop: int) -> NDArray[np.int64]:

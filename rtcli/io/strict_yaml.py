@@ -303,12 +303,12 @@ def _build(tp: Any, data: Any, path: str, problems: list[Problem]) -> Any:
         if data is None:
             return None
         return _build(args[0], data, path, problems)
-    if tp is float:
-        return _build_float(data, path, problems)
     if isinstance(data, OutOfRange) and tp in (float, int):
         expected = "a finite number" if tp is float else "an integer within ±2^63"
         problems.append((path, f"{data.description}: too large, expected {expected}"))
         return math.nan if tp is float else 0
+    if tp is float:
+        return _build_float(data, path, problems)
     if tp is int:
         if isinstance(data, bool) or not isinstance(data, int):
             problems.append((path, f"{_describe(data)}: expected an integer"))
