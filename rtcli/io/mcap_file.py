@@ -8,9 +8,15 @@ channels, statistics, chunk/attachment/metadata indexes, summary offsets), with 
 (data section, chunks, attachments, summary) filled in. No wall clock: same inputs, same bytes.
 
 Fixed-layout messages (flat types, JointState with fixed names, WrenchStamped) are encoded and
-decoded for all samples at once with numpy; the container is written and parsed here too,
-so that one pass validates every CRC and every record bound and no exception of a library
-reaches the user: every read failure is an `McapFileError` naming the file.
+decoded for all samples at once with numpy, and so are the points of a JointTrajectory; the
+container is written and parsed here too, so that one pass validates every CRC and every
+record bound and no exception of a library reaches the user: every read failure is an
+`McapFileError` naming the file.
+
+Reading is bounded: the chunks' declared sizes are checked against the limits of
+`rtcli.core.limits` before anything is decompressed, decompression never produces more than
+a chunk declares, and messages are kept as offsets into one buffer (found at once from a
+chunk's message indexes when they tile it, by a walk otherwise), never as an object each.
 """
 
 from __future__ import annotations
@@ -65,6 +71,11 @@ _MESSAGE_HEADER = np.dtype(
 )
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 _MAX_T_NS = (2**31 - 1) * NS_PER_S  # header stamps hold int32 seconds
+_RECORD_HEADER = struct.Struct("<BQ")
+_GATHER_BLOCK = 1 << 20
+"""Index entries of one gather or scatter (8 MiB of int64): bounds their transient."""
+_PADDING = 8
+"""Bytes after the reader's buffer, so that `_gather` may read whole words past a record."""
 
 
 class McapFileError(InvalidInputError):
@@ -584,14 +595,6 @@ class _Sink:
 
 
 # --- reading ----------------------------------------------------------------------------------
-
-_RECORD_HEADER = struct.Struct("<BQ")
-_GATHER_BLOCK = 1 << 20
-"""Index entries of one gather (8 MiB of int64): bounds the transient of `_gather`."""
-
-
-_PADDING = 8
-"""Bytes after the reader's buffer, so that `_gather` may read whole words past a record."""
 
 
 def _gather(buf: NDArray[np.uint8], starts: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
