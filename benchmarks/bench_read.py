@@ -6,8 +6,8 @@ topic a replay writes (/trajectory as one JointTrajectory, /desired/joint_states
 /tracking_error, /motor/voltage), synthetic but shaped like a real run, is written and
 read back the way `rtcli report` and `rtcli replay` read it (`read_mcap`, then the path,
 the stored control and the run's signals). Each phase runs in a fresh interpreter, so
-that its peak resident memory (ru_maxrss) is its own; the figure printed is the peak
-beyond that of an interpreter that only imported rtcli.
+that its peak resident memory (VmHWM) is its own; the figure printed is the peak beyond
+that of an interpreter that only imported rtcli.
 
     python benchmarks/bench_read.py [--seconds 1000] [--repeats 3]
 
@@ -36,7 +36,14 @@ BEFORE = {"write": (3.09, 526.0), "read": (3.43, 566.0)}
 
 
 def _peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    """Peak resident memory of this process image (VmHWM: ru_maxrss would carry over the
+    parent's size at fork); ru_maxrss where /proc is missing."""
+    try:
+        with open("/proc/self/status") as status:
+            line = next(line for line in status if line.startswith("VmHWM:"))
+        return float(line.split()[1]) / 1024.0
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _write(path: Path, seconds: float) -> None:

@@ -449,12 +449,9 @@ class McapOutput:
 
     # -- serialisation -------------------------------------------------------------------------
 
-    def to_bytes(self) -> bytes:
-        """The whole MCAP file (what `__exit__` writes)."""
-        return b"".join(self._parts())
-
     def _parts(self) -> list[bytes]:
-        """The MCAP file as the consecutive pieces it is made of (no copy into one)."""
+        """The whole MCAP file (what `__exit__` writes) as the consecutive pieces it is
+        made of, not copied into one."""
         sink = _Sink()
         sink.put(MAGIC)
         sink.put(_record(_HEADER, _string(PROFILE) + _string(LIBRARY)))

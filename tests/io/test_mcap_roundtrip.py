@@ -487,3 +487,61 @@ def test_reads_unchunked_messages(sample: tuple[Path, dict[str, Any]], tmp_path:
     states = read_mcap(flat).joint_states("/js")
     np.testing.assert_array_equal(states.t_ns, d["t"])
     np.testing.assert_array_equal(states.position, d["q"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    points=st.integers(0, 40),
+    joints=st.integers(0, 4),
+    frame=st.text(max_size=9),
+    names=st.lists(st.text(max_size=5), max_size=3),
+    seed=st.integers(0, 2**16),
+)
+def test_trajectory_columns_match_the_generic_codec(
+    points: int, joints: int, frame: str, names: list[str], seed: int
+) -> None:
+    """Points as Columns encode to the bytes of the point-by-point codec, whatever the
+    phase they start at (frame and joint names shift it), and decode back as Columns."""
+    from rtcli.io.cdr import Columns, decode, encode
+    from rtcli.io.ros2_types import MSG_DEFS
+
+    rng = np.random.default_rng(seed)
+    q, dq, ddq = (rng.standard_normal((points, joints)) for _ in range(3))
+    sec = rng.integers(0, 2**31 - 1, points).astype(np.int32)
+    nanosec = rng.integers(0, 10**9, points).astype(np.uint32)
+    header = {"stamp": {"sec": 1, "nanosec": 2}, "frame_id": frame}
+    one_by_one = [
+        {
+            "positions": q[i],
+            "velocities": dq[i],
+            "accelerations": ddq[i],
+            "effort": np.zeros(0),
+            "time_from_start": {"sec": int(sec[i]), "nanosec": int(nanosec[i])},
+        }
+        for i in range(points)
+    ]
+    columns = Columns(
+        points,
+        {
+            "positions": q,
+            "velocities": dq,
+            "accelerations": ddq,
+            "effort": np.zeros((points, 0)),
+            "time_from_start": Columns(points, {"sec": sec, "nanosec": nanosec}),
+        },
+    )
+    name = "trajectory_msgs/msg/JointTrajectory"
+    expected = encode(
+        MSG_DEFS, name, {"header": header, "joint_names": names, "points": one_by_one}
+    )
+    assert encode(MSG_DEFS, name, {"header": header, "joint_names": names, "points": columns}) == (
+        expected
+    )
+    decoded = decode(MSG_DEFS, name, expected)["points"]
+    assert len(decoded) == points
+    if points > 1:
+        assert isinstance(decoded, Columns)
+        np.testing.assert_array_equal(decoded["positions"], q)
+        np.testing.assert_array_equal(decoded["accelerations"], ddq)
+        np.testing.assert_array_equal(decoded["time_from_start"]["sec"], sec)
+        np.testing.assert_array_equal(decoded["time_from_start"]["nanosec"], nanosec)
