@@ -4,7 +4,10 @@ interrupt (SIGINT, SIGTERM, SIGHUP) into exit 128 + the signal's number.
 An interrupt before an output is committed stops the command: its temporary file is
 removed and nothing is written (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). Once the
 output's commit has begun (`rtcli.io.atomic.commit_begun`) the output is complete, and an
-interrupt is ignored: the command finishes and its exit code says how the write went.
+interrupt is ignored: the command finishes (it has nothing left to do but print) and its
+exit code says how the write went. This holds for the commands that write one output, last;
+one that writes several in turn in this process must decide for itself what an interrupt
+between them means.
 """
 
 from __future__ import annotations
@@ -20,7 +23,10 @@ import typer
 from rtcli.core.errors import RtcliError
 from rtcli.io.atomic import commit_begun
 
-HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+HANDLED_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+"""The signals that stop a command cleanly (SIGHUP does not exist on every system)."""
 
 
 class Interrupted(BaseException):
