@@ -271,6 +271,10 @@ def _finite(contents: McapContents, topic: str, values: Array) -> None:
         )
 
 
+PATH_TOLERANCE = 1e-9
+"""Relative difference between the desired states' [φ, x] and the path's (they are the same
+samples, whatever arithmetic the feedforward did on them)."""
+
 TIME_GRID_TOLERANCE_NS = 2
 """ns: how far a sample's time may lie from its uniform grid (times are stored rounded)."""
 
@@ -433,9 +437,12 @@ def read_stored_control(
                 f"{contents.path}: /desired/control_states has {states.t_ns.shape[0]} samples, "
                 f"/trajectory {trajectory.samples}: they must be sampled alike"
             )
-        if not np.array_equal(q_d[:, 1:], trajectory.q):
+        off = np.abs(q_d[:, 1:] - trajectory.q) > PATH_TOLERANCE * (1.0 + np.abs(trajectory.q))
+        if off.any():
+            k = int(np.argmax(off.any(axis=1)))
             raise InvalidInputError(
-                f"{contents.path}: /desired/control_states does not follow /trajectory"
+                f"{contents.path}: /desired/control_states does not follow /trajectory "
+                f"(from sample {k} on)"
             )
     return StoredControl(states.t, q_d, dq_d, ddq_d, u, theta)
 

@@ -149,7 +149,7 @@ STORED_CASES = {
     ),
     "state-off-path": (
         {"/desired/control_states": _set("turntable", 300, 0.25)},
-        "/desired/control_states does not follow /trajectory",
+        "/desired/control_states does not follow /trajectory (from sample 300 on)",
     ),
 }
 
