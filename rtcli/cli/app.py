@@ -7,6 +7,8 @@ so that `rtcli --help` starts fast. How errors become exit codes and how help re
 
 from __future__ import annotations
 
+import sys
+
 import typer
 
 from rtcli import __version__
@@ -23,6 +25,7 @@ from rtcli.cli import (
     trajectory_cmd,
 )
 from rtcli.cli.command_line import CONTEXT_SETTINGS, RtcliCommand, RtcliGroup
+from rtcli.cli.errors import Interrupted, install_signal_handlers, report_interrupt
 
 app = typer.Typer(
     name="rtcli",
@@ -70,5 +73,10 @@ app.command("plot", cls=RtcliCommand)(plot_cmd.plot)
 
 
 def main() -> None:
-    """Console-script entry point (exits with the command's code)."""
-    app(prog_name="rtcli")
+    """Console-script entry point (exits with the command's code; a handled signal with
+    128 + its number)."""
+    install_signal_handlers()
+    try:
+        app(prog_name="rtcli")
+    except Interrupted as interrupt:  # outside a command's own handling (e.g. while parsing)
+        sys.exit(report_interrupt(interrupt))

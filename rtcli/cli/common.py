@@ -43,7 +43,14 @@ def check_seed(seed: int) -> None:
         raise InvalidInputError(f"--seed {seed}: expected an integer >= 0")
 
 
-NOT_RECORDED = frozenset({"force", "quiet"})
+AllowLongOption = typer.Option(
+    False,
+    "--allow-long",
+    help="Allow paths, sessions and runs of more than an hour of 7 ms samples (up to a day).",
+)
+
+
+NOT_RECORDED = frozenset({"force", "quiet", "allow_long"})
 """Options that change how a command behaves, not what it writes."""
 
 

@@ -7,7 +7,14 @@ from pathlib import Path
 import typer
 
 from rtcli.cli.command_line import number
-from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.common import (
+    AllowLongOption,
+    ForceOption,
+    OutputOption,
+    ProfileOption,
+    command_of,
+    options_of,
+)
 from rtcli.cli.errors import user_errors
 
 
@@ -37,6 +44,7 @@ def feedforward(
         help="The payload the control model assumes, kg. Default: 0.",
     ),
     force: bool = ForceOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Compute a path's motor voltages by computed torque.
 
@@ -50,11 +58,13 @@ def feedforward(
     """
     with user_errors():
         from rtcli.cli.pipeline import source_from_trajectory_file, write_voltages_file
+        from rtcli.io.atomic import check_target
         from rtcli.io.mcap_file import read_mcap
         from rtcli.io.robot_files import Provenance
 
+        check_target(output, force)  # before the work, not after it
         source = source_from_trajectory_file(
-            read_mcap(trajectory), profile, model_error, model_load
+            read_mcap(trajectory), profile, model_error, model_load, allow_long
         )
         provenance = Provenance("voltages", command_of(ctx), options_of(ctx), None, source.profile)
         write_voltages_file(output, force, source, provenance)

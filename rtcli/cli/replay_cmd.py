@@ -10,6 +10,7 @@ import typer
 
 from rtcli.cli.command_line import choice, integer, number
 from rtcli.cli.common import (
+    AllowLongOption,
     ForceOption,
     ProfileOption,
     QuietOption,
@@ -19,13 +20,14 @@ from rtcli.cli.common import (
     progress_bar,
     seed_option,
 )
-from rtcli.cli.errors import user_errors
+from rtcli.cli.errors import Interrupted, report_interrupt, user_errors
 from rtcli.core.errors import DivergedError
 
 if TYPE_CHECKING:
     import numpy as np
 
-    from rtcli.core.closed_loop import RunResult
+    from rtcli.cli.pipeline import Source
+    from rtcli.core.closed_loop import RunResult, Schedule
     from rtcli.core.profile import Controller
     from rtcli.core.replay import ReplaySettings
 
@@ -140,6 +142,7 @@ def replay(
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
     quiet: bool = QuietOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Replay a path on the simulated robot with the 7 ms PD loop.
 
@@ -155,23 +158,26 @@ def replay(
       rtcli replay skew-sine.yaml -o gen.mcap --adaptive --load 50 --generations 5
     """
     with user_errors():
-        from rtcli.cli.pipeline import (
-            Source,
-            model_error_of,
-            resolve_replay_input,
-            schedule_of,
-            write_run_file,
-        )
+        from rtcli.cli.pipeline import Source, model_error_of, resolve_replay_input, schedule_of
         from rtcli.core.errors import InvalidInputError
+        from rtcli.core.limits import MAX_UPDATE_EVERY
         from rtcli.core.replay import ReplaySettings, check_settings
-        from rtcli.core.replay import replay as run_replay
-        from rtcli.io.atomic import check_target
-        from rtcli.io.robot_files import Provenance, StoredControl
+        from rtcli.io.atomic import check_target, forget_commits
+        from rtcli.io.robot_files import StoredControl
 
         check_seed(seed)
         if generations < 1:
             raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
-        src = resolve_replay_input(source, profile, model_error, model_load)
+        if update_every is not None and update_every > MAX_UPDATE_EVERY:
+            raise InvalidInputError(
+                f"--update-every {update_every:.3g}: expected at most MAX_UPDATE_EVERY = "
+                f"{MAX_UPDATE_EVERY:,} (the samples of the longest path; an update that never "
+                "comes within a run is no adaptation)"
+            )
+        outputs = generation_outputs(output, generations)
+        for out in outputs:
+            check_target(out, force)  # before the inputs are read, not after the run
+        src = resolve_replay_input(source, profile, model_error, model_load, allow_long)
         for warning in src.warnings:
             typer.echo(f"Warning: {warning}", err=True)
         settings = ReplaySettings(
@@ -185,26 +191,18 @@ def replay(
             seed=seed,
         )
         check_settings(src.profile.profile, settings)
-        outputs = generation_outputs(output, generations)
-        for out in outputs:
-            check_target(out, force)  # before the simulation, not after it
         schedule = schedule_of(src.stored, model_error_of(src))
         first = int(src.carried.get("lineage", {}).get("generation", "0")) + 1
         controller = src.profile.profile.controller
         for k, out in enumerate(outputs):
-            label = "replay" if generations == 1 else f"replay {k + 1}/{generations}"
-            with progress_bar(label, quiet) as progress:
-                result = run_replay(src.profile.profile, schedule, settings, progress)
-            record = run_record(settings, result, first + k, controller)
-            provenance = Provenance("run", command_of(ctx), options_of(ctx), seed, src.profile)
-            write_run_file(out, force, src, result, provenance, record)
-            if result.divergence is not None:
-                d = result.divergence
-                raise DivergedError(
-                    f"the run diverged at t = {d.time:.3f} s on the {d.axis}: {d.reason}; "
-                    f"the {result.samples} samples before are kept in {out} (marked diverged)",
-                    hint="lower the PD gains or the adaptation gains, or check the model error",
-                )
+            try:
+                result = replay_one(
+                    ctx, out, force, quiet, src, schedule, settings, first + k, controller,
+                    label="replay" if generations == 1 else f"replay {k + 1}/{generations}",
+                )  # fmt: skip
+            except Interrupted as interrupt:
+                raise typer.Exit(report_interrupt(interrupt, outputs[:k])) from None
+            forget_commits()  # OUT-k is complete: an interrupt may stop the next replay
             typer.echo(summary_line(out, result))
             worse = worsening(result, src.trajectory.waves) if adaptive else None
             if worse:
@@ -221,6 +219,38 @@ def replay(
             src = Source(
                 src.trajectory, stored, src.profile, src.carried, src.spec_text, src.warnings
             )
+
+
+def replay_one(
+    ctx: typer.Context,
+    out: Path,
+    force: bool,
+    quiet: bool,
+    src: Source,
+    schedule: Schedule,
+    settings: ReplaySettings,
+    generation: int,
+    controller: Controller,
+    label: str,
+) -> RunResult:
+    """One replay written to `out`; DivergedError (exit 3) after writing a diverged run."""
+    from rtcli.cli.pipeline import write_run_file
+    from rtcli.core.replay import replay as run_replay
+    from rtcli.io.robot_files import Provenance
+
+    with progress_bar(label, quiet) as progress:
+        result = run_replay(src.profile.profile, schedule, settings, progress)
+    record = run_record(settings, result, generation, controller)
+    provenance = Provenance("run", command_of(ctx), options_of(ctx), settings.seed, src.profile)
+    write_run_file(out, force, src, result, provenance, record)
+    if result.divergence is not None:
+        d = result.divergence
+        raise DivergedError(
+            f"the run diverged at t = {d.time:.3f} s on the {d.axis}: {d.reason}; "
+            f"the {result.samples} samples before are kept in {out} (marked diverged)",
+            hint="lower the PD gains or the adaptation gains, or check the model error",
+        )
+    return result
 
 
 def generation_outputs(output: Path, generations: int) -> list[Path]:

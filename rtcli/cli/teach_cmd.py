@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from rtcli.cli.common import (
+    AllowLongOption,
     ForceOption,
     OutputOption,
     ProfileOption,
@@ -37,6 +38,7 @@ def teach(
         "(otherwise that is an error, exit 1, and nothing is written).",
     ),
     force: bool = ForceOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Teach a path by leading the arm through the script's points.
 
@@ -55,6 +57,7 @@ def teach(
 
         from rtcli.core.errors import InvalidInputError
         from rtcli.core.hand_guiding import teach as run_teach
+        from rtcli.core.limits import max_samples
         from rtcli.core.skew_sine import path_limits
         from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
         from rtcli.io.atomic import check_target
@@ -70,7 +73,8 @@ def teach(
         limits = path_limits(p)
         loaded = load_script(script, limits, sensor)
         check_target(output, force)  # before the session, not after it
-        record = run_teach(p, loaded.script, sensor, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        record = run_teach(p, loaded.script, sensor, rng, max_samples(allow_long))
         ts = p.controller.sample_time
         start = int(np.searchsorted(record.t, record.touch - 1e-9))
         trajectory = nominal_path(record.t, record.q_measured[:, 1:], start, record.motion_end, ts)

@@ -8,7 +8,14 @@ from pathlib import Path
 import typer
 
 from rtcli.cli.command_line import RtcliCommand, RtcliGroup
-from rtcli.cli.common import ForceOption, OutputOption, ProfileOption, command_of, options_of
+from rtcli.cli.common import (
+    AllowLongOption,
+    ForceOption,
+    OutputOption,
+    ProfileOption,
+    command_of,
+    options_of,
+)
 from rtcli.cli.errors import user_errors
 
 app = typer.Typer(
@@ -52,6 +59,7 @@ def skew_sine(
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
+    allow_long: bool = AllowLongOption,
 ) -> None:
     """Sample a skew-sine path from a spec and write it as MCAP.
 
@@ -63,7 +71,9 @@ def skew_sine(
       rtcli trajectory skew-sine four-waves.yaml -o path.mcap
     """
     with user_errors():
+        from rtcli.core.limits import max_samples
         from rtcli.core.skew_sine import off_sample_boundaries, sample
+        from rtcli.io.atomic import check_target
         from rtcli.io.mcap_file import McapOutput
         from rtcli.io.profile_yaml import load_profile
         from rtcli.io.robot_files import (
@@ -74,8 +84,9 @@ def skew_sine(
         )
         from rtcli.io.trajectory_spec import load_skew_sine
 
+        check_target(output, force)  # before the work, not after it
         loaded_profile = load_profile(profile)
-        loaded = load_skew_sine(spec, loaded_profile.profile)
+        loaded = load_skew_sine(spec, loaded_profile.profile, max_samples(allow_long))
         trajectory = sample(loaded.path)
         provenance = Provenance(
             "trajectory", command_of(ctx), options_of(ctx), None, loaded_profile

@@ -5,10 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rtcli.core.errors import InvalidInputError
 from rtcli.core.profile import Profile, profile_problems
 from rtcli.io.shipped import check_kind, not_found_hint, resolve, shipped_file
-from rtcli.io.strict_yaml import load_dataclass, parse_yaml, text_digest
+from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 
 DEFAULT_PROFILE_NAME = "rt-robot.yaml"
 
@@ -43,12 +42,5 @@ def load_profile(path: Path | None = None) -> LoadedProfile:
     """Load and validate a profile file (the default profile when `path` is None; a shipped
     profile by its bare name)."""
     path = default_profile_path() if path is None else resolve(path, "profiles")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInputError(
-            f"{path}: no such profile file", hint=not_found_hint("profile")
-        ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{path}: cannot read: {exc}") from None
+    text = read_yaml_file(path, "profile", not_found_hint("profile"))
     return LoadedProfile(parse_profile(text, str(path)), str(path), text)
