@@ -16,7 +16,6 @@ import numpy as np
 
 from rtcli.core.force_sensor import DEFAULT_SENSOR, ForceSensor, force_sensor_problems
 from rtcli.core.limits import (
-    MAX_MASS_CONDITION,
     MAX_SAMPLE_TIME,
     MAX_UPDATE_EVERY,
     MIN_SAMPLE_TIME,
@@ -336,46 +335,4 @@ def profile_problems(profile: Profile) -> list[tuple[str, str]]:
                 "(MIN_SAMPLE_TIME, MAX_SAMPLE_TIME in rtcli/core/limits.py; the paper's is 7 ms)",
             )
         )
-    if not problems:
-        problems.extend(model_problems(profile))
     return problems
-
-
-def model_problems(profile: Profile) -> list[tuple[str, str]]:
-    """A profile whose values are each in range but whose models cannot be simulated: a mass
-    matrix that is not finite, not positive definite or too ill-conditioned to solve (e.g. a
-    moving mass of 1e308 kg), on either plant, at both stroke ends, without and with the
-    maximum load. The models are built from a profile, so they are imported here."""
-    from rtcli.core.robot_model import extended_model
-    from rtcli.core.simulation_model import simulation_model
-
-    arm = profile.arm
-    with np.errstate(all="ignore"):
-        for build in (simulation_model, extended_model):
-            for load in (0.0, arm.max_load):
-                model = build(profile, load)
-                for x in (arm.stroke_min, arm.stroke_max):
-                    m = model.matrices(x)
-                    matrices = (m.mass, m.damping, m.stiffness, m.mass_dx, m.stiffness_dx)
-                    if not all(np.all(np.isfinite(a)) for a in matrices):
-                        why = "has non-finite entries"
-                    else:
-                        eig = np.linalg.eigvalsh(m.mass)
-                        if eig[0] <= 0.0:
-                            why = "is not positive definite"
-                        elif eig[-1] / eig[0] > MAX_MASS_CONDITION:
-                            why = (
-                                f"has a condition number of {eig[-1] / eig[0]:.2g}, beyond "
-                                f"MAX_MASS_CONDITION = {MAX_MASS_CONDITION:.0e}"
-                            )
-                        else:
-                            continue
-                    where = f"at x = {x:g} m with {load:g} kg"
-                    return [
-                        (
-                            "",
-                            f"the {model.name} model's mass matrix {why} {where}: no simulation "
-                            "can solve it; check the masses, inertias and stiffnesses",
-                        )
-                    ]
-    return []

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rtcli.core.profile import Profile, profile_problems
+from rtcli.core.model_check import all_problems
+from rtcli.core.profile import Profile
 from rtcli.io.shipped import check_kind, not_found_hint, resolve, shipped_file
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 
@@ -35,7 +36,7 @@ def parse_profile(text: str, source: str) -> Profile:
     """Validate profile YAML text; raises ProfileError listing every problem."""
     data = parse_yaml(text, source)
     check_kind(data, source, "profile")
-    return load_dataclass(Profile, data, source, profile_problems)
+    return load_dataclass(Profile, data, source, all_problems)
 
 
 def load_profile(path: Path | None = None) -> LoadedProfile:

@@ -56,7 +56,7 @@ def test_an_unknown_name_lists_the_shipped_ones(elsewhere: Path) -> None:
     code, out, err = run("trajectory", "skew-sine", "five-waves.yaml", "-o", "x.mcap")
     assert (code, out) == (1, "")
     assert err.splitlines() == [
-        "Error: five-waves.yaml: no such trajectory spec",
+        "Error: five-waves.yaml: no such trajectory spec file",
         "Hint: shipped trajectory specs, usable by name from any folder: four-waves.yaml, "
         "skew-sine.yaml; 'rtcli trajectory list' describes them",
     ]

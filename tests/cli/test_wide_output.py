@@ -90,10 +90,13 @@ def test_inspect_prints_one_metadata_key_a_line(made: Made) -> None:
     result = CliRunner(env={"COLUMNS": "80"}).invoke(app, ["inspect", str(made.fixed)])
     assert result.exit_code == 0, result.output
     out = result.stdout
-    assert "(MCAP profile 'ros2', written by rtcli/" in out
+    assert "MCAP profile 'ros2', written by 'rtcli/" in out
     lines = out.splitlines()
-    start = lines.index("metadata (empty values left out):")
-    record = lines[start + 1 :]
-    assert record[0] == "  rtcli:"
-    assert "    kind=run" in record and "    command=rtcli replay" in record
-    assert not [line for line in record if line.startswith("    ") and line.endswith("=")]
+    record = lines[lines.index("metadata:") + 1 :]
+    assert record[0] == "  rtcli"
+    keys = {line.split()[0]: line.split()[1:] for line in record if line.startswith("    ")}
+    assert keys["kind"] == ["run"] and keys["command"] == ["rtcli", "replay"]
+    # one key a line: every line is a record's name or a key and its value, none a wrap
+    metadata = record[: next((i for i, line in enumerate(record) if not line.startswith("  ")),
+                             len(record))]  # fmt: skip
+    assert all(re.match(r"^  \S+$|^    \S+ +\S|^    \(empty: ", line) for line in metadata)
