@@ -160,7 +160,6 @@ def replay(
     with user_errors():
         from rtcli.cli.pipeline import Source, model_error_of, resolve_replay_input, schedule_of
         from rtcli.core.errors import InvalidInputError
-        from rtcli.core.limits import MAX_UPDATE_EVERY
         from rtcli.core.replay import ReplaySettings, check_settings
         from rtcli.io.atomic import check_target, forget_commits
         from rtcli.io.robot_files import StoredControl
@@ -168,12 +167,6 @@ def replay(
         check_seed(seed)
         if generations < 1:
             raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
-        if update_every is not None and update_every > MAX_UPDATE_EVERY:
-            raise InvalidInputError(
-                f"--update-every {update_every:.3g}: expected at most MAX_UPDATE_EVERY = "
-                f"{MAX_UPDATE_EVERY:,} (the samples of the longest path; an update that never "
-                "comes within a run is no adaptation)"
-            )
         outputs = generation_outputs(output, generations)
         for out in outputs:
             check_target(out, force)  # before the inputs are read, not after the run

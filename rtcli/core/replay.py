@@ -8,6 +8,7 @@ runs the closed loop (`rtcli.core.closed_loop.run`).
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -17,6 +18,7 @@ from rtcli.core import compiled_loop
 from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
 from rtcli.core.computed_torque import CONTROL_MASTERS, Feedforward, control_model
 from rtcli.core.errors import InvalidInputError
+from rtcli.core.limits import MAX_UPDATE_EVERY
 from rtcli.core.plant import (
     Motors,
     Plant,
@@ -183,8 +185,8 @@ def plant_of(profile: Profile, kind: str, load: float) -> Plant:
 
 
 def check_settings(profile: Profile, settings: ReplaySettings) -> None:
-    """Refuse a load beyond the arm's rating, an unknown structure, N < 1, a non-positive
-    scale."""
+    """Refuse a load beyond the arm's rating, an unknown structure, N outside 1 ..
+    MAX_UPDATE_EVERY, a scale that is not a finite number > 0."""
     if not 0.0 <= settings.load <= profile.arm.max_load:
         raise InvalidInputError(
             f"--load {settings.load:g} kg: expected 0 to {profile.arm.max_load:g} kg "
@@ -195,10 +197,16 @@ def check_settings(profile: Profile, settings: ReplaySettings) -> None:
             f"--structure {settings.structure!r}: expected one of "
             f"{', '.join(ADAPTATION_STRUCTURES)}"
         )
-    if settings.update_every is not None and settings.update_every < 1:
-        raise InvalidInputError(f"--update-every {settings.update_every}: expected an integer >= 1")
-    if settings.adaptation_scale is not None and not settings.adaptation_scale > 0.0:
-        raise InvalidInputError(f"--adaptation-scale {settings.adaptation_scale:g}: expected > 0")
+    every = settings.update_every
+    if every is not None and not 1 <= every <= MAX_UPDATE_EVERY:
+        raise InvalidInputError(
+            f"--update-every {every:.3g}: expected an integer from 1 to MAX_UPDATE_EVERY = "
+            f"{MAX_UPDATE_EVERY:,} (the samples of the longest path; an update that never "
+            "comes within a run is no adaptation)"
+        )
+    scale = settings.adaptation_scale
+    if scale is not None and not (math.isfinite(scale) and scale > 0.0):
+        raise InvalidInputError(f"--adaptation-scale {scale:g}: expected a finite number > 0")
 
 
 def replay(

@@ -117,10 +117,18 @@ def test_rtcli_own_usage_errors_exit_2_too(voltages: Path, tmp_path: Path) -> No
 @pytest.mark.parametrize(
     ("argv", "error"),
     [
-        (["--update-every", "0"], "Error: --update-every 0: expected an integer >= 1"),
+        (
+            ["--update-every", "0"],
+            "Error: --update-every 0: expected an integer from 1 to MAX_UPDATE_EVERY = 514,287 "
+            "(the samples of the longest path; an update that never comes within a run is no "
+            "adaptation)",
+        ),
         (["--seed", "-1"], "Error: --seed -1: expected an integer >= 0"),
         (["--load", "60"], "Error: --load 60 kg: expected 0 to 50 kg (the arm's maximum load)"),
-        (["--adaptation-scale", "-2"], "Error: --adaptation-scale -2: expected > 0"),
+        (
+            ["--adaptation-scale", "-2"],
+            "Error: --adaptation-scale -2: expected a finite number > 0",
+        ),
     ],
 )
 def test_replay_values_out_of_range_exit_1(

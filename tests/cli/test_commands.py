@@ -211,7 +211,7 @@ def test_voltages_hold_the_control_states_and_initial_parameters(files: dict[str
     ("option", "message"),
     [
         (["--load", "60"], "Error: --load 60 kg: expected 0 to 50 kg (the arm's maximum load)"),
-        (["--adaptation-scale", "0"], "Error: --adaptation-scale 0: expected > 0"),
+        (["--adaptation-scale", "0"], "Error: --adaptation-scale 0: expected a finite number > 0"),
         (["--model-error", "-0.3"], "Error: --model-error and --model-load apply when replay"),
     ],
 )
@@ -229,7 +229,7 @@ def test_update_every_zero_is_out_of_range(files: dict[str, Path], tmp_path: Pat
         "replay", files["voltages"], "-o", tmp_path / "r.mcap", "--update-every", "0"
     )
     assert code == 1  # read, but out of its range
-    assert err == "Error: --update-every 0: expected an integer >= 1\n"
+    assert err.startswith("Error: --update-every 0: expected an integer from 1 to ")
 
 
 def test_voltages_of_another_profile_are_refused(files: dict[str, Path], tmp_path: Path) -> None:
