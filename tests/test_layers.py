@@ -1,4 +1,5 @@
-"""The package's layering: core below io below cli, and no module importing itself back."""
+"""The package's layering: core below io below api below cli, the command line only parsing
+and printing, and no module importing itself back."""
 
 from __future__ import annotations
 
@@ -32,12 +33,54 @@ def import_graph() -> dict[str, set[str]]:
     return graph
 
 
-def test_core_imports_neither_io_nor_cli_and_io_not_cli() -> None:
+LAYERS = ("rtcli.core", "rtcli.io", "rtcli.api", "rtcli.cli")
+"""Lowest first: a module imports from its own layer and those below it."""
+
+
+def _layer(module: str) -> int:
+    return next((i for i, prefix in enumerate(LAYERS) if module.startswith(prefix)), -1)
+
+
+def test_each_layer_imports_only_the_layers_below_it() -> None:
     for name, imports in import_graph().items():
-        if name.startswith("rtcli.core"):
-            assert not {i for i in imports if i.startswith(("rtcli.io", "rtcli.cli"))}, name
-        if name.startswith("rtcli.io"):
-            assert not {i for i in imports if i.startswith("rtcli.cli")}, name
+        if _layer(name) < 0:
+            continue  # the package's own namespace re-exports the API
+        above = sorted(i for i in imports if _layer(i) > _layer(name))
+        assert not above, f"{name} imports {above}"
+
+
+def _runtime_imports(tree: ast.AST) -> set[str]:
+    """The modules a module imports when it runs: not those under ``if TYPE_CHECKING:``."""
+    found: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING":
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+        elif isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return found
+
+
+CLI_MAY_IMPORT = ("rtcli.cli", "rtcli.api", "rtcli.core.errors")
+"""What a command-line module imports at run time: the API, the error types every layer
+raises, and itself. core and io it names only for types (under TYPE_CHECKING): the
+workflow lives in the API, not in the commands."""
+
+
+def test_the_command_line_holds_no_workflow() -> None:
+    for path in sorted((PACKAGE / "cli").glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        rtcli_imports = {m for m in _runtime_imports(tree) if m.startswith("rtcli.")}
+        outside = sorted(m for m in rtcli_imports if not m.startswith(CLI_MAY_IMPORT))
+        assert not outside, f"{path.name} imports {outside} at run time"
 
 
 def test_no_import_cycles() -> None:

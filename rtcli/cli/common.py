@@ -10,7 +10,6 @@ from typing import Any
 import typer
 
 from rtcli.cli.command_line import integer
-from rtcli.core.errors import InvalidInputError
 
 PROFILE_HELP = "Robot profile YAML. Default: the paper's robot (profiles/rt-robot.yaml)."
 FORCE_HELP = "Overwrite the output file if it exists."
@@ -31,16 +30,10 @@ QuietOption = typer.Option(False, "--quiet", "-q", help="Show no progress bar.")
 
 
 def seed_option(what: str) -> Any:
-    """``--seed N``: the seed of `what` (checked by `check_seed`)."""
+    """``--seed N``: the seed of `what` (the API checks it is >= 0)."""
     return typer.Option(
         0, "--seed", metavar="N", parser=integer, help=f"Seed of {what}, >= 0. Default: 0."
     )
-
-
-def check_seed(seed: int) -> None:
-    """A seed must be >= 0 (numpy's generators refuse others); exit 1 otherwise."""
-    if seed < 0:
-        raise InvalidInputError(f"--seed {seed}: expected an integer >= 0")
 
 
 AllowLongOption = typer.Option(

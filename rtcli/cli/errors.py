@@ -3,7 +3,7 @@ interrupt (SIGINT, SIGTERM, SIGHUP) into exit 128 + the signal's number.
 
 An interrupt before an output is committed stops the command: its temporary file is
 removed and nothing is written (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). Once the
-output's commit has begun (`rtcli.io.atomic.commit_begun`) the output is complete, and an
+output's commit has begun (`rtcli.api.outputs.commit_begun`) the output is complete, and an
 interrupt is ignored: the command finishes (it has nothing left to do but print) and its
 exit code says how the write went. This holds for the commands that write one output, last;
 one that writes several in turn in this process must decide for itself what an interrupt
@@ -21,8 +21,8 @@ from types import FrameType
 
 import typer
 
+from rtcli.api.outputs import commit_begun
 from rtcli.core.errors import RtcliError
-from rtcli.io.atomic import commit_begun
 
 HANDLED_SIGNALS = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)

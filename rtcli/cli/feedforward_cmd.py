@@ -57,18 +57,15 @@ def feedforward(
       rtcli feedforward path.mcap -o voltages.mcap --model-error -0.3
     """
     with user_errors():
-        from rtcli.cli.pipeline import source_from_trajectory_file, write_voltages_file
-        from rtcli.io.atomic import check_target
-        from rtcli.io.mcap_file import read_mcap
-        from rtcli.io.robot_files import Provenance
+        from rtcli.api.inputs import read_path
+        from rtcli.api.outputs import check_target
+        from rtcli.api.replaying import feedforward as compute
 
         check_target(output, force)  # before the work, not after it
-        source = source_from_trajectory_file(
-            read_mcap(trajectory), profile, model_error, model_load, allow_long
-        )
-        provenance = Provenance("voltages", command_of(ctx), options_of(ctx), None, source.profile)
-        write_voltages_file(output, force, source, provenance)
-        u = source.stored.u_stored
+        path = read_path(trajectory, profile=profile, allow_long=allow_long)
+        voltages = compute(path, model_error=model_error, model_load=model_load)
+        voltages.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
+        u = voltages.voltage
         typer.echo(
             f"{output}: {u.shape[0]} samples; peak voltage "
             f"rotation motor {abs(u[:, 0]).max():.1f} V, "

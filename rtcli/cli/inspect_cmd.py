@@ -14,7 +14,7 @@ from rtcli.cli.errors import user_errors
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from rtcli.io.mcap_file import McapContents
+    from rtcli.api.inspection import Inspection
 
 _ITEMS = 6
 """Items of a list shown in a sample before the rest is counted."""
@@ -41,7 +41,7 @@ def render_value(value: Any, width: int) -> str:
 def _render(value: Any, budget: int) -> str:
     import numpy as np
 
-    from rtcli.io.cdr import Columns
+    from rtcli.api.inspection import Columns
 
     if budget <= 0:
         return ""
@@ -74,20 +74,19 @@ def _render(value: Any, budget: int) -> str:
 
 def _row(column: Any) -> Any:
     """The first element of a column of `Columns`."""
-    from rtcli.io.cdr import Columns
+    from rtcli.api.inspection import Columns
 
     if isinstance(column, Columns):
         return {name: _row(inner) for name, inner in column.fields.items()}
     return column[0]
 
 
-def show(contents: McapContents, console: Console) -> None:
+def show(inspection: Inspection, console: Console) -> None:
     """Print what one file holds."""
     from rich.markup import escape
     from rich.table import Table
 
-    from rtcli.io.message_sample import first_messages
-
+    contents = inspection.contents
     width = console.width
     layout = contents.container
     messages = sum(t.count for t in contents.topics)
@@ -137,7 +136,7 @@ def show(contents: McapContents, console: Console) -> None:
             )
         console.print(topics)
 
-    samples = first_messages(contents)
+    samples = inspection.samples
     if samples:
         console.print("first message of each topic:")
         for sample in samples:
@@ -191,11 +190,11 @@ def inspect(
     """
     from rich.console import Console
 
-    from rtcli.io.mcap_file import read_mcap
+    from rtcli.api.inspection import inspect as read_whole
 
     with user_errors():
-        contents = read_mcap(file, known_types_only=False)
+        inspection = read_whole(file)
         console = Console()
         if not console.is_terminal:  # piped: keep names whole rather than fit 80 columns
             console = Console(width=160)
-        show(contents, console)
+        show(inspection, console)

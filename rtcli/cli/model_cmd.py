@@ -3,21 +3,15 @@
 from __future__ import annotations
 
 import json
-import math
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import typer
 
 from rtcli.cli.command_line import RtcliCommand, RtcliGroup, choice, integer, number
 from rtcli.cli.common import ProfileOption
 from rtcli.cli.errors import user_errors
-from rtcli.core.errors import InvalidInputError
-
-if TYPE_CHECKING:
-    from rtcli.core.margins import LoopAnalysis, Pole
-    from rtcli.core.profile import PDGains
 
 app = typer.Typer(cls=RtcliGroup, help="The robot's lumped-parameter models.", no_args_is_help=True)
 
@@ -66,71 +60,29 @@ def modes_command(
       rtcli model modes --model simulation --x -0.27 --x 0.365 --load 50
     """
     with user_errors():
-        from rtcli.core.derived import model_of, stroke_points
-        from rtcli.core.modal import lowest_flexible, modes
-        from rtcli.io.profile_yaml import load_profile
+        from rtcli.api.models import modes
 
-        p = load_profile(profile).profile
-        if not 0.0 <= load <= p.arm.max_load:
-            raise InvalidInputError(
-                f"--load {load:g} kg: expected 0 to {p.arm.max_load:g} kg (the arm's maximum load)"
-            )
-        positions = list(x) if x else list(stroke_points(p))
-        for xi in positions:
-            if not p.arm.stroke_min <= xi <= p.arm.stroke_max:
-                raise InvalidInputError(
-                    f"--x {xi:g} m: outside the stroke "
-                    f"[{p.arm.stroke_min:g}, {p.arm.stroke_max:g}] m"
-                )
-        m = model_of(p, model.value, load)
-        result: list[dict[str, Any]] = []
-        for xi in positions:
-            found = modes(m, xi)
-            lowest = {a: lowest_flexible(found, a) for a in ("rotation", "translation")}
-            flexible = {f"lowest_{a}_hz": None if math.isnan(f) else f for a, f in lowest.items()}
-            result.append(
-                {
-                    "x": xi,
-                    **flexible,
-                    "modes": [
-                        {
-                            "frequency": md.frequency,
-                            "axis": md.axis,
-                            "rigid": md.rigid,
-                            "shape": dict(zip(m.coordinates, md.shape.tolist(), strict=True)),
-                        }
-                        for md in found
-                    ],
-                }
-            )
+        found = modes(model.value, x=x or (), load=load, profile=profile)
         if as_json:
-            typer.echo(
-                json.dumps(
-                    {
-                        "model": m.name,
-                        "load": load,
-                        "coordinates": m.coordinates,
-                        "positions": result,
-                    },
-                    indent=2,
-                )
-            )
+            typer.echo(json.dumps(found.document, indent=2))
             return
         from rich.table import Table
 
         from rtcli.cli.render import console
 
-        table = Table(title=f"{m.name} model, {m.dof} DOF, load {load:g} kg: eigenfrequencies (Hz)")
+        table = Table(
+            title=f"{found.model} model, {found.dof} DOF, load {load:g} kg: eigenfrequencies (Hz)"
+        )
         table.add_column("mode", justify="right")
         table.add_column("axis")
-        for xi in positions:
-            table.add_column(f"x={xi:+.3f} m", justify="right")
-        for k in range(m.dof):
-            first = result[0]["modes"][k]
+        for position in found.positions:
+            table.add_column(f"x={position['x']:+.3f} m", justify="right")
+        for k in range(found.dof):
+            first = found.positions[0]["modes"][k]
             table.add_row(
                 str(k + 1),
                 first["axis"] + (" (rigid)" if first["rigid"] else ""),
-                *(f"{r['modes'][k]['frequency']:.2f}" for r in result),
+                *(f"{r['modes'][k]['frequency']:.2f}" for r in found.positions),
             )
         console().print(table)
 
@@ -177,85 +129,13 @@ def margins_command(
       rtcli model margins --load 50 --x -0.27 --x 0.365 --delay 1
     """
     with user_errors():
-        from rtcli.core.margins import analyse, check_operating_point, operating_points
-        from rtcli.io.profile_yaml import load_profile
+        from rtcli.api.models import margins
 
-        p = load_profile(profile).profile
-        points = operating_points(p, x or (), load or ())
-        for xi, li in points:
-            check_operating_point(p, xi, li)
-        analyses = [analyse(p, xi, li, delay) for xi, li in points]
-        document = _margins_document(
-            p.name, p.controller.sample_time, p.controller.pd, delay, analyses
-        )
+        document = margins(load=load or (), x=x or (), delay=delay, profile=profile).document
         if as_json:
             typer.echo(json.dumps(document, indent=2, allow_nan=False))
         else:
             _print_margins(document)
-
-
-def _finite(value: float | None) -> float | None:
-    """value, or None for a missing or non-finite one (JSON has no infinity)."""
-    return value if value is not None and math.isfinite(value) else None
-
-
-def _margins_document(
-    name: str, sample_time: float, pd: PDGains, delay: int, analyses: list[LoopAnalysis]
-) -> dict[str, Any]:
-    """The JSON document of `rtcli model margins`: per operating point, per gain its
-    `gain_margin` (null: none up to `margin_search.highest`, or the loop is unstable as
-    it stands) and `lower_gain_margin` (null: reducing it down to `lowest` never
-    destabilises the loop), the poles and the turntable's mode."""
-    import dataclasses
-
-    from rtcli.core.margins import MARGIN_TOLERANCE, MAX_FACTOR, MIN_FACTOR
-    from rtcli.core.quantity import field_unit
-    from rtcli.core.seraji import GAIN_NAMES
-
-    def pole(p: Pole) -> dict[str, Any]:
-        return {
-            "frequency": _finite(p.frequency),
-            "damping": p.damping,
-            "axis": p.axis,
-            "magnitude": abs(p.z),
-        }
-
-    points = []
-    for a in analyses:
-        margins = {m.gain: m for m in a.margins}
-        loops = {}
-        for gain in GAIN_NAMES:
-            m = margins.get(gain)
-            loops[gain] = {
-                "gain_margin": None if m is None else m.upper,
-                "lower_gain_margin": None if m is None else m.lower,
-            }
-        points.append(
-            {
-                "x": a.x,
-                "load": a.load,
-                "stable": a.stable,
-                "spectral_radius": a.spectral_radius,
-                "turntable_mode": None if a.turntable_mode is None else pole(a.turntable_mode),
-                "loops": loops,
-                "poles": [pole(p) for p in a.poles],
-            }
-        )
-    return {
-        "schema": "rtcli.margins/1",
-        "profile": name,
-        "model": "simulation",
-        "sample_time": sample_time,
-        "delay": delay,
-        "gains": dict(zip(GAIN_NAMES, (float(v) for v in pd.as_array()), strict=True)),
-        "units": {f.name: field_unit(f) for f in dataclasses.fields(pd)},
-        "margin_search": {
-            "highest": MAX_FACTOR,
-            "lowest": MIN_FACTOR,
-            "tolerance": MARGIN_TOLERANCE,
-        },
-        "points": points,
-    }
 
 
 def _print_margins(document: dict[str, Any]) -> None:

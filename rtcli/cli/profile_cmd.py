@@ -9,7 +9,6 @@ import typer
 
 from rtcli.cli.command_line import RtcliCommand, RtcliGroup
 from rtcli.cli.errors import print_error, user_errors
-from rtcli.core.errors import RtcliError
 
 app = typer.Typer(
     cls=RtcliGroup,
@@ -37,7 +36,8 @@ def check(
     Example:
       rtcli profile check profiles/rt-robot.yaml
     """
-    from rtcli.io.profile_yaml import load_profile
+    from rtcli.api.inputs import load_profile
+    from rtcli.core.errors import RtcliError
 
     failed = 0
     for path in profiles:
@@ -74,15 +74,13 @@ def show(
       rtcli profile show --json
     """
     with user_errors():
+        from rtcli.api.inputs import load_profile
+        from rtcli.api.models import profile_figures
         from rtcli.cli.render import print_profile
-        from rtcli.core.derived import derived_figures
-        from rtcli.io.profile_yaml import load_profile
 
         loaded = load_profile(profile)
-        figures = derived_figures(loaded.profile)
+        figures = profile_figures(loaded)
         if as_json:
-            typer.echo(
-                json.dumps({"source": loaded.source, "digest": loaded.digest, **figures}, indent=2)
-            )
+            typer.echo(json.dumps(figures, indent=2))
         else:
             print_profile(loaded, figures)

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from rtcli.io.profile_yaml import LoadedProfile
+if TYPE_CHECKING:
+    from rtcli.io.profile_yaml import LoadedProfile
 
 
 def console() -> Console:

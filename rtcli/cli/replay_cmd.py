@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -14,7 +15,6 @@ from rtcli.cli.common import (
     ForceOption,
     ProfileOption,
     QuietOption,
-    check_seed,
     command_of,
     options_of,
     progress_bar,
@@ -24,12 +24,7 @@ from rtcli.cli.errors import Interrupted, report_interrupt, user_errors
 from rtcli.core.errors import DivergedError
 
 if TYPE_CHECKING:
-    import numpy as np
-
-    from rtcli.cli.pipeline import Source
-    from rtcli.core.closed_loop import RunResult, Schedule
-    from rtcli.core.profile import Controller
-    from rtcli.core.replay import ReplaySettings
+    from rtcli.api.results import Run
 
 
 class PlantName(StrEnum):
@@ -158,92 +153,46 @@ def replay(
       rtcli replay skew-sine.yaml -o gen.mcap --adaptive --load 50 --generations 5
     """
     with user_errors():
-        from rtcli.cli.pipeline import Source, model_error_of, resolve_replay_input, schedule_of
-        from rtcli.core.errors import InvalidInputError
-        from rtcli.core.replay import ReplaySettings, check_settings
-        from rtcli.io.atomic import check_target, forget_commits
-        from rtcli.io.robot_files import StoredControl
+        from rtcli.api.inputs import voltages_of
+        from rtcli.api.outputs import check_target, forget_commits
+        from rtcli.api.replaying import check_generations, replay_voltages, settings_of
 
-        check_seed(seed)
-        if generations < 1:
-            raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
+        settings = settings_of(
+            load=load, plant=plant.value, no_feedforward=no_feedforward, adaptive=adaptive,
+            structure=None if structure is None else structure.value,
+            update_every=update_every, adaptation_scale=adaptation_scale, seed=seed,
+        )  # fmt: skip
+        check_generations(generations)
         outputs = generation_outputs(output, generations)
         for out in outputs:
             check_target(out, force)  # before the inputs are read, not after the run
-        src = resolve_replay_input(source, profile, model_error, model_load, allow_long)
-        for warning in src.warnings:
+        voltages = voltages_of(
+            source, profile=profile, model_error=model_error, model_load=model_load,
+            allow_long=allow_long,
+        )  # fmt: skip
+        for warning in voltages.path.warnings:
             typer.echo(f"Warning: {warning}", err=True)
-        settings = ReplaySettings(
-            load=load,
-            plant=plant.value,
-            feedforward=not no_feedforward,
-            adaptive=adaptive,
-            structure=None if structure is None else structure.value,
-            update_every=update_every,
-            adaptation_scale=adaptation_scale,
-            seed=seed,
-        )
-        check_settings(src.profile.profile, settings)
-        schedule = schedule_of(src.stored, model_error_of(src))
-        first = int(src.carried.get("lineage", {}).get("generation", "0")) + 1
-        controller = src.profile.profile.controller
         for k, out in enumerate(outputs):
+            label = "replay" if generations == 1 else f"replay {k + 1}/{generations}"
             try:
-                result = replay_one(
-                    ctx, out, force, quiet, src, schedule, settings, first + k, controller,
-                    label="replay" if generations == 1 else f"replay {k + 1}/{generations}",
-                )  # fmt: skip
+                with progress_bar(label, quiet) as progress:
+                    run = replay_voltages(voltages, settings, progress)
+                run.to_mcap(out, force=force, command=command_of(ctx), options=options_of(ctx))
             except Interrupted as interrupt:
                 raise typer.Exit(report_interrupt(interrupt, outputs[:k])) from None
             forget_commits()  # OUT-k is complete: an interrupt may stop the next replay
-            typer.echo(summary_line(out, result))
-            worse = worsening(result, src.trajectory.waves) if adaptive else None
+            if run.divergence is not None:
+                d = run.divergence
+                raise DivergedError(
+                    f"the run diverged at t = {d.time:.3f} s on the {d.axis}: {d.reason}; "
+                    f"the {run.samples} samples before are kept in {out} (marked diverged)",
+                    hint="lower the PD gains or the adaptation gains, or check the model error",
+                )
+            typer.echo(summary_line(out, run))
+            worse = worsening(run) if adaptive else None
             if worse:
                 typer.echo(f"Warning: {out}: {worse}", err=True)
-            schedule = result.next_schedule
-            stored = StoredControl(
-                schedule.t,
-                schedule.q_d,
-                schedule.dq_d,
-                schedule.ddq_d,
-                schedule.u_stored,
-                schedule.parameters,
-            )
-            src = Source(
-                src.trajectory, stored, src.profile, src.carried, src.spec_text, src.warnings
-            )
-
-
-def replay_one(
-    ctx: typer.Context,
-    out: Path,
-    force: bool,
-    quiet: bool,
-    src: Source,
-    schedule: Schedule,
-    settings: ReplaySettings,
-    generation: int,
-    controller: Controller,
-    label: str,
-) -> RunResult:
-    """One replay written to `out`; DivergedError (exit 3) after writing a diverged run."""
-    from rtcli.cli.pipeline import write_run_file
-    from rtcli.core.replay import replay as run_replay
-    from rtcli.io.robot_files import Provenance
-
-    with progress_bar(label, quiet) as progress:
-        result = run_replay(src.profile.profile, schedule, settings, progress)
-    record = run_record(settings, result, generation, controller)
-    provenance = Provenance("run", command_of(ctx), options_of(ctx), settings.seed, src.profile)
-    write_run_file(out, force, src, result, provenance, record)
-    if result.divergence is not None:
-        d = result.divergence
-        raise DivergedError(
-            f"the run diverged at t = {d.time:.3f} s on the {d.axis}: {d.reason}; "
-            f"the {result.samples} samples before are kept in {out} (marked diverged)",
-            hint="lower the PD gains or the adaptation gains, or check the model error",
-        )
-    return result
+            voltages = run.next
 
 
 def generation_outputs(output: Path, generations: int) -> list[Path]:
@@ -254,35 +203,28 @@ def generation_outputs(output: Path, generations: int) -> list[Path]:
     return [output.with_name(name) for name in names]
 
 
-def summary_line(output: Path, result: RunResult) -> str:
+def summary_line(output: Path, run: Run) -> str:
     """'run.mcap: 3401 samples, RMS error turntable … rad, arm … m, rotation motor … rad'
     (and the identified payload of an adaptive run)."""
-    from rtcli.core.seraji import PAYLOAD
-    from rtcli.core.statistics import rms
-
-    e = rms(result.e)
+    e = run.rms
     line = (
-        f"{output}: {result.samples} samples, RMS error turntable {e[1]:.3g} rad, "
-        f"arm {e[2]:.3g} m, rotation motor {e[0]:.3g} rad"
+        f"{output}: {run.samples} samples, RMS error turntable {e['turntable']:.3g} rad, "
+        f"arm {e['arm']:.3g} m, rotation motor {e['rotation_motor']:.3g} rad"
     )
-    if result.parameter_history.shape[0] > 1:
-        line += f"; payload {result.final_parameters[PAYLOAD]:.1f} kg"
+    if run.settings.adaptive:
+        line += f"; payload {run.payload:.1f} kg"
     return line
 
 
-def worsening(result: RunResult, waves: np.ndarray) -> str | None:
+def worsening(run: Run) -> str | None:
     """A warning when the last wave's RMS error is `WORSENING` × the first's, else None."""
-    import numpy as np
-
-    from rtcli.core.statistics import span_rms
-
-    if waves.shape[0] < 2:
+    if run.source.path.waves.shape[0] < 2:
         return None
-    per_wave = span_rms(result.t, result.e, waves)
+    per_wave = run.per_wave
     worse = []
-    for axis, column, unit in (("turntable", 1, "rad"), ("arm", 2, "m")):
-        first, last = per_wave[0, column], per_wave[-1, column]
-        if np.isfinite(first) and np.isfinite(last) and last > WORSENING * first:
+    for axis, unit in (("turntable", "rad"), ("arm", "m")):
+        first, last = per_wave[axis][0], per_wave[axis][-1]
+        if math.isfinite(first) and math.isfinite(last) and last > WORSENING * first:
             worse.append(f"{axis} {first:.3g} → {last:.3g} {unit}")
     if not worse:
         return None
@@ -291,27 +233,3 @@ def worsening(result: RunResult, waves: np.ndarray) -> str | None:
         + ", ".join(worse)
         + "); its adaptation gains may be too high for this path"
     )
-
-
-def run_record(
-    settings: ReplaySettings, result: RunResult, generation: int, controller: Controller
-) -> dict[str, str]:
-    """The ``run`` metadata record."""
-    adaptation = controller.adaptation
-    d = result.divergence
-    return {
-        "load": repr(settings.load),
-        "plant": settings.plant,
-        "feedforward": str(settings.feedforward).lower(),
-        "adaptive": str(settings.adaptive).lower(),
-        "structure": settings.structure or adaptation.structure,
-        "update_every": str(settings.update_every or adaptation.update_every),
-        "adaptation_scale": repr(settings.adaptation_scale or adaptation.scale),
-        "seed": str(settings.seed),
-        "generation": str(generation),
-        "samples": str(result.samples),
-        "diverged": "true" if d is not None else "false",
-        "diverged_time": "" if d is None else repr(d.time),
-        "diverged_axis": "" if d is None else d.axis,
-        "diverged_reason": "" if d is None else d.reason,
-    }

@@ -10,9 +10,8 @@ a bad file, or a gate on a file without tracking error.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -20,50 +19,17 @@ from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
 if TYPE_CHECKING:
+    from rtcli.api.reports import Check, Threshold
     from rtcli.io.run_summary import FileSummary
-
-AXES = ("turntable", "arm", "rotation_motor")
-UNITS = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
-FIGURES = {"--max-rms": ("rms", "RMS"), "--max-abs": ("max_abs", "max |e|")}
-
-
-@dataclass(frozen=True)
-class Threshold:
-    """A gate: `option` (--max-rms or --max-abs) on `axis`, `limit` in the axis's unit."""
-
-    option: str
-    axis: str
-    limit: float
-
-
-@dataclass(frozen=True)
-class Check:
-    """A gate applied: the figure measured, whether it held, and the sentence saying so."""
-
-    threshold: Threshold
-    value: float
-    passed: bool
-    message: str
-
-    def document(self) -> dict[str, Any]:
-        """The entry of ``checks`` in the JSON document."""
-        from rtcli.io.run_summary import number
-
-        return {
-            "option": self.threshold.option,
-            "axis": self.threshold.axis,
-            "figure": FIGURES[self.threshold.option][0],
-            "limit": float(self.threshold.limit),
-            "value": number(self.value),
-            "passed": self.passed,
-            "message": self.message,
-        }
 
 
 def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
     """``AXIS=VALUE`` texts of one option → thresholds; UsageError (exit 2) for a
     malformed text, an unknown axis (listing the known ones) or a value that is no finite
     number; InvalidInputError (exit 1) for a negative limit."""
+    from rtcli.api.reports import UNITS, Threshold
+    from rtcli.api.results import AXES
+
     out = []
     for text in texts or []:
         axis, sep, value = text.partition("=")
@@ -90,40 +56,6 @@ def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
             raise InvalidInputError(f"{option} {text!r}: expected a limit >= 0 {UNITS[axis]}")
         out.append(Threshold(option, axis, limit))
     return out
-
-
-def _pair(value: float, limit: float) -> tuple[str, str]:
-    """Both figures with the fewest digits (3 or more) that tell them apart."""
-    for digits in range(2, 9):
-        a, b = f"{value:.{digits}e}", f"{limit:.{digits}e}"
-        if a != b or value == limit:
-            return a, b
-    return a, b
-
-
-def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[Check]:
-    """Apply each gate to a run's statistics (a NaN figure fails)."""
-    if not thresholds:
-        return []
-    if summary.errors is None:
-        raise InvalidInputError(
-            f"{summary.file}: a {summary.kind} file holds no tracking error; "
-            "--max-rms and --max-abs need a run file",
-            hint="make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
-        )
-    checks = []
-    for th in thresholds:
-        key, name = FIGURES[th.option]
-        value = float(getattr(summary.errors[th.axis], key))
-        passed = value <= th.limit and not summary.diverged
-        shown, limit = _pair(value, th.limit)
-        unit = UNITS[th.axis]
-        verb = "within" if value <= th.limit else "exceeds"
-        message = f"{th.axis}: {name} {shown} {unit} {verb} {th.option} {limit} {unit}"
-        if summary.diverged:
-            message += " but fails: the run diverged"
-        checks.append(Check(th, value, passed, message))
-    return checks
 
 
 def report(
@@ -172,21 +104,18 @@ def report(
     """
     with user_errors():
         thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
-        from rtcli.io.run_summary import load_file, summarize, summary_document
+        from rtcli.api.reports import report_with
 
-        summary = summarize(load_file(file))
-        checks = check_thresholds(summary, thresholds)
+        result = report_with(file, thresholds)
         if json_output:
             import json
 
-            document = summary_document(summary)
-            document["checks"] = [c.document() for c in checks]
-            typer.echo(json.dumps(document, indent=2, allow_nan=False))
+            typer.echo(json.dumps(result.document, indent=2, allow_nan=False))
         else:
             from rtcli.cli.report_render import print_report, report_console
 
-            print_report(summary, report_console())
-        finish_checks(summary, checks)
+            print_report(result.summary, report_console())
+        finish_checks(result.summary, list(result.checks))
 
 
 def finish_checks(summary: FileSummary, checks: list[Check]) -> None:

@@ -11,6 +11,9 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from rtcli.api.reports import UNITS as AXIS_UNITS
+from rtcli.api.reports import times
+from rtcli.api.results import PARAMETER_NAMES, PARAMETER_UNITS
 from rtcli.cli.render import console
 
 if TYPE_CHECKING:
@@ -33,15 +36,6 @@ def fmt(value: float | None, digits: int = 3) -> str:
     if value is None or not math.isfinite(value):
         return "-"
     return f"{value:.{digits}g}"
-
-
-def times(ratio: float, digits: int = 3) -> str:
-    """A ratio as people read one: ``0.386``, ``6.3``, ``150`` (never ``1.5e+02``)."""
-    if not math.isfinite(ratio):
-        return "-" if math.isnan(ratio) else "∞"
-    if abs(ratio) >= 10 ** (digits - 1):
-        return f"{ratio:.0f}"
-    return f"{ratio:.{digits}g}"
 
 
 def setting_text(value: Setting) -> str:
@@ -68,8 +62,6 @@ def error_table(s: FileSummary) -> Table | None:
     """Per-axis tracking-error statistics of a run."""
     if s.errors is None:
         return None
-    from rtcli.io.run_summary import AXIS_UNITS
-
     waves = s.spans.shape[0]
     per_wave = 0 < waves <= MAX_WAVE_COLUMNS
     noun = "wave" if s.spans_kind == "waves" else "segment"
@@ -151,8 +143,6 @@ def parameter_table(s: FileSummary) -> Table | None:
     """Initial and final control parameters of an adaptive run, their units and change."""
     if s.parameters is None or not s.adaptive:
         return None
-    from rtcli.core.seraji import PARAMETER_NAMES, PARAMETER_UNITS
-
     p = s.parameters
     structure = s.settings.get("structure")
     how = f"structure {structure}, " if isinstance(structure, str) else ""
@@ -189,8 +179,6 @@ def settings_table(s: FileSummary) -> Table:
 
 def print_report(s: FileSummary, out: Console) -> None:
     """`rtcli report` on a terminal: every table the file has something for."""
-    from rtcli.io.run_summary import AXIS_UNITS
-
     out.print(_title(s))
     if s.diverged:
         reason = s.settings.get("diverged_reason") or "unknown reason"
@@ -230,7 +218,6 @@ def _comparison_tables(
     names: Sequence[str],
 ) -> list[Table]:
     """The tracking-error, effort and differing-settings tables, one column per run."""
-    from rtcli.io.run_summary import AXIS_UNITS
 
     def table(title: str, first: str) -> Table:
         t = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False)

@@ -11,7 +11,6 @@ from rtcli.cli.common import (
     ForceOption,
     OutputOption,
     ProfileOption,
-    check_seed,
     command_of,
     options_of,
     seed_option,
@@ -53,64 +52,37 @@ def teach(
       rtcli teach operator-four-points.yaml -o teach.mcap --seed 1
     """
     with user_errors():
-        import numpy as np
-
-        from rtcli.core.errors import InvalidInputError
-        from rtcli.core.hand_guiding import teach as run_teach
-        from rtcli.core.limits import max_samples
-        from rtcli.core.skew_sine import path_limits
-        from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
-        from rtcli.io.atomic import check_target
-        from rtcli.io.mcap_file import McapOutput
-        from rtcli.io.operator_script import load_script, write_teach
-        from rtcli.io.profile_yaml import load_profile
-        from rtcli.io.robot_files import Provenance
-
-        check_seed(seed)
-        loaded_profile = load_profile(profile)
-        p = loaded_profile.profile
-        sensor = p.force_sensor
-        limits = path_limits(p)
-        loaded = load_script(script, limits, sensor)
-        check_target(output, force)  # before the session, not after it
-        rng = np.random.default_rng(seed)
-        record = run_teach(p, loaded.script, sensor, rng, max_samples(allow_long))
-        ts = p.controller.sample_time
-        start = int(np.searchsorted(record.t, record.touch - 1e-9))
-        trajectory = nominal_path(record.t, record.q_measured[:, 1:], start, record.motion_end, ts)
-        check_limits(trajectory, limits)
-        tol = np.array([loaded.script.tolerance.turntable, loaded.script.tolerance.arm])
-        passed = passage_errors(trajectory, record.points, tol)
-        missed = [i + 1 for i, e in enumerate(passed) if np.any(e > tol)]
-        worst = passed.max(axis=0) if passed.shape[0] else np.zeros(2)
-        passage = f"{worst[0]:.2g} rad, {worst[1]:.2g} m; tolerance {tol[0]:g} rad, {tol[1]:g} m"
-        clamps = record.clamped.sum(axis=0)
-        clamped = (
-            f"the guided motion was clamped at the design limits for {clamps[0]} (turntable) "
-            f"and {clamps[1]} (arm) samples"
+        from rtcli.api.outputs import check_target
+        from rtcli.api.teaching import (
+            MissedPointsError,
+            clamp_text,
+            passage_text,
         )
-        if missed and not allow_missed_points:
-            raise InvalidInputError(
-                f"the taught path misses point(s) {', '.join(map(str, missed))} of "
-                f"{passed.shape[0]} (worst passage {passage}); {output} is not written",
-                hint=(f"{clamped}; " if clamps.any() else "")
-                + "a lower hand.speed, more dwell or a firmer grip (hand.stiffness) help; "
-                "--allow-missed-points writes the path anyway",
-            )
-        provenance = Provenance("teach", command_of(ctx), options_of(ctx), seed, loaded_profile)
-        with McapOutput(output, force=force) as out:
-            write_teach(out, provenance, loaded.text, record, trajectory, passed, tol)
+        from rtcli.api.teaching import teach as run_teach
+
+        check_target(output, force)  # before the session, not after it
+        try:
+            session = run_teach(
+                script, seed=seed, profile=profile, allow_missed_points=allow_missed_points,
+                allow_long=allow_long,
+            )  # fmt: skip
+        except MissedPointsError as error:
+            message = f"{error.message}; {output} is not written"
+            raise MissedPointsError(message, error.hint) from None
+        session.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
+        record, trajectory = session.record, session.path.trajectory
+        points = session.passage.shape[0]
         typer.echo(
             f"{output}: {record.t.shape[0]} samples recorded ({record.t[-1]:.3f} s), taught path "
             f"{trajectory.samples} samples ({trajectory.duration:.3f} s), "
             f"{trajectory.segments.shape[0]} segment(s)"
         )
-        if missed:
+        if session.missed:
             typer.echo(
-                f"misses point(s) {', '.join(map(str, missed))} of {passed.shape[0]} (worst "
-                f"passage {passage}); written as --allow-missed-points asks"
+                f"misses point(s) {', '.join(map(str, session.missed))} of {points} (worst "
+                f"passage {passage_text(session)}); written as --allow-missed-points asks"
             )
-        elif passed.shape[0]:
-            typer.echo(f"passes the {passed.shape[0]} points (worst passage {passage})")
-        if clamps.any():
-            typer.echo(f"Warning: {clamped}", err=True)
+        elif points:
+            typer.echo(f"passes the {points} points (worst passage {passage_text(session)})")
+        if record.clamped.any():
+            typer.echo(f"Warning: {clamp_text(session)}", err=True)

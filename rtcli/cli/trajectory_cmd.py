@@ -71,36 +71,18 @@ def skew_sine(
       rtcli trajectory skew-sine four-waves.yaml -o path.mcap
     """
     with user_errors():
-        from rtcli.core.limits import max_samples
-        from rtcli.core.skew_sine import off_sample_boundaries, sample
-        from rtcli.io.atomic import check_target
-        from rtcli.io.mcap_file import McapOutput
-        from rtcli.io.profile_yaml import load_profile
-        from rtcli.io.robot_files import (
-            SPEC_ATTACHMENT,
-            Provenance,
-            write_provenance,
-            write_trajectory,
-        )
-        from rtcli.io.trajectory_spec import load_skew_sine
+        from rtcli.api.inputs import skew_sine as sample_spec
+        from rtcli.api.outputs import check_target
 
         check_target(output, force)  # before the work, not after it
-        loaded_profile = load_profile(profile)
-        loaded = load_skew_sine(spec, loaded_profile.profile, max_samples(allow_long))
-        trajectory = sample(loaded.path)
-        provenance = Provenance(
-            "trajectory", command_of(ctx), options_of(ctx), None, loaded_profile
-        )
-        with McapOutput(output, force=force) as out:
-            write_provenance(out, provenance)
-            out.add_attachment(SPEC_ATTACHMENT, "application/yaml", loaded.text.encode())
-            write_trajectory(out, trajectory)
+        path = sample_spec(spec, profile=profile, allow_long=allow_long)
+        path.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
+        trajectory = path.trajectory
         typer.echo(
             f"{output}: {trajectory.samples} samples, {trajectory.duration:.3f} s, "
             f"{len(trajectory.waves)} wave(s)"
         )
-        warning = off_sample_boundaries(loaded.path)
-        if warning is not None:
+        for warning in path.warnings:
             typer.echo(f"Warning: {warning}", err=True)
 
 
@@ -115,7 +97,7 @@ def list_shipped() -> None:
     Example:
       rtcli trajectory list
     """
-    from rtcli.io.shipped import TAKEN_BY, shipped_documents
+    from rtcli.api.inputs import TAKEN_BY, shipped_documents
 
     documents = shipped_documents()
     width = max(len(d.name) for d in documents)

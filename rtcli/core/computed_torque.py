@@ -22,6 +22,7 @@ the model assumes.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -69,6 +70,7 @@ def scaled_model(model: MechanicalModel, factor: float) -> MechanicalModel:
     )
 
 
+@functools.lru_cache(maxsize=32)
 def control_model(
     profile: Profile, load: float = 0.0, model_error: float = 0.0, coulomb: bool = False
 ) -> MechanicalModel:
@@ -76,6 +78,7 @@ def control_model(
 
     It knows the viscous friction but not, by default, the Coulomb friction: that is what
     the real robot holds beyond its control model (DESIGN.md), and what F adapts to.
+    Built once per set of arguments.
     """
     reduced = reduce_model(extended_model(profile, load), CONTROL_MASTERS, "control")
     if not coulomb:

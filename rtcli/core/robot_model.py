@@ -20,6 +20,7 @@ The same form holds for the Guyan-reduced models (`rtcli.core.guyan`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -86,6 +87,11 @@ class MechanicalModel:
     friction_levels: Vector
     friction_velocities: Vector
     matrices: Callable[[float], ModelMatrices]
+
+    def __post_init__(self) -> None:
+        for array in (self.input_matrix, self.friction_directions, self.friction_levels,
+                      self.friction_velocities):  # fmt: skip
+            array.flags.writeable = False  # models are shared (cached): never changed
 
     @property
     def dof(self) -> int:
@@ -222,8 +228,10 @@ def translation_chain(profile: Profile, x: float, load: float) -> Chain:
     return Chain(bodies, links)
 
 
+@functools.lru_cache(maxsize=32)
 def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
-    """The 11-DOF model with the payload `load` (kg) at the arm's tip."""
+    """The 11-DOF model with the payload `load` (kg) at the arm's tip (built once per
+    profile and load: a model is immutable, its arrays read-only)."""
     rot0 = rotation_chain(profile, 0.0, load)
     tr0 = translation_chain(profile, 0.0, load)
     n_rot = len(rot0.bodies)
@@ -247,7 +255,7 @@ def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
         return ModelMatrices(
             mass=mass,
             mass_dx=mass_dx,
-            damping=damping,
+            damping=damping.copy(),
             stiffness=stiffness0 + (spindle_stiffness(profile, x) - k_s0) * spindle_pattern,
             stiffness_dx=spindle_stiffness_dx(profile, x) * spindle_pattern,
         )

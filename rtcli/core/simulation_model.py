@@ -8,6 +8,8 @@ translational modes (and the second rotational one within a few per cent), so it
 
 from __future__ import annotations
 
+import functools
+
 from rtcli.core.guyan import reduce_model
 from rtcli.core.profile import Profile
 from rtcli.core.robot_model import MechanicalModel, extended_model
@@ -15,6 +17,8 @@ from rtcli.core.robot_model import MechanicalModel, extended_model
 SIMULATION_MASTERS: tuple[str, ...] = ("phi0", "phi7", "gamma", "psi0", "x")
 
 
+@functools.lru_cache(maxsize=32)
 def simulation_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
-    """The extended model with payload `load` (kg) condensed onto the five masters."""
+    """The extended model with payload `load` (kg) condensed onto the five masters (built
+    once per profile and load)."""
     return reduce_model(extended_model(profile, load), SIMULATION_MASTERS, "simulation")

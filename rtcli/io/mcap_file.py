@@ -279,6 +279,11 @@ class McapOutput:
     def _check_target(self) -> None:
         check_target(self.path, self.force)
 
+    def to_bytes(self) -> bytes:
+        """The whole file as bytes, without writing it (what the ``with`` block commits; for
+        reading a result back in memory)."""
+        return b"".join(self._parts())
+
     def _commit(self, parts: list[bytes]) -> None:
         write_atomically(self.path, parts, self.force)
 

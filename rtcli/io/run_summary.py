@@ -97,11 +97,16 @@ def load_file(path: Path) -> FileData:
     """Read an rtcli file of any kind (CRCs checked, contents validated as
     `rtcli.io.robot_files` does; a foreign, damaged or altered file is an
     `InvalidInputError` naming it)."""
+    return load_contents(read_mcap(path))
+
+
+def load_contents(contents: McapContents) -> FileData:
+    """`load_file` of a file already read (and its CRCs checked)."""
     from rtcli.core.plant import Motors
     from rtcli.core.seraji import PARAMETER_NAMES
     from rtcli.core.skew_sine import path_limits
 
-    contents = read_mcap(path)
+    path = contents.path
     info = read_provenance(contents)
     profile = None
     if info.profile_text is not None:

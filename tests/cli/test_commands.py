@@ -11,6 +11,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from rtcli import __version__
 from rtcli.cli.app import app
 from rtcli.core.seraji import FEEDBACK_GAINS
 from rtcli.core.skew_sine import sample
@@ -54,7 +55,7 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 def test_version_and_help() -> None:
     code, out, _ = rtcli("--version")
-    assert code == 0 and out.strip() == "rtcli 0.1.0"
+    assert code == 0 and out.strip() == f"rtcli {__version__}"
     for command in ("replay", "feedforward", "teach", "report", "inspect"):
         code, out, _ = rtcli(command, "--help")
         assert code == 0 and "Example" in out

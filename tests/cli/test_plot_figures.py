@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtcli.cli.plot_cmd import (
+from rtcli.api.figures import (
     PARAMETER_COLORS,
     TITLE_WIDTH,
     errors_figure,

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from rtcli.cli.report_cmd import Threshold, check_thresholds, finish_checks
+from rtcli.api.reports import Threshold, check_thresholds
+from rtcli.cli.report_cmd import finish_checks
 from rtcli.core.errors import ThresholdError
 from rtcli.core.seraji import PARAMETER_NAMES
 from rtcli.io.run_summary import load_file, summarize

@@ -10,10 +10,10 @@ from pathlib import Path
 from rich.console import Console
 from typer.testing import CliRunner
 
+from rtcli.api.reports import differing_settings, ratios_to_base, sentence, times
 from rtcli.cli.app import app
-from rtcli.cli.compare_cmd import differing_settings, ratios_to_base, sentence
 from rtcli.cli.render import parameter_rows
-from rtcli.cli.report_render import print_comparison, times
+from rtcli.cli.report_render import print_comparison
 from rtcli.io.profile_yaml import load_profile
 from rtcli.io.run_summary import load_file, summarize
 from tests.cli.report_fixtures import Made, made

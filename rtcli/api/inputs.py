@@ -1,0 +1,258 @@
+"""What rtcli's steps start from: profiles, trajectory specs, files, and the results of
+earlier steps; which profile goes with a file; what a replay's input resolves to."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TypeAlias
+
+import numpy as np
+
+from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
+from rtcli.core.computed_torque import computed_torque
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.limits import check_samples, max_samples
+from rtcli.core.replay import initial_parameters
+from rtcli.core.skew_sine import off_sample_boundaries, path_limits, sample
+from rtcli.io.mcap_file import McapContents, read_mcap
+from rtcli.io.profile_yaml import LoadedProfile, parse_profile
+from rtcli.io.profile_yaml import load_profile as _load_profile_file
+from rtcli.io.robot_files import (
+    PROFILE_ATTACHMENT,
+    SPEC_ATTACHMENT,
+    STORED_VOLTAGE,
+    TRAJECTORY,
+    StoredControl,
+    attachment_text,
+    metadata_number,
+    read_provenance,
+    read_run_state,
+    read_stored_control,
+    read_trajectory,
+)
+from rtcli.io.shipped import TAKEN_BY, resolve, shipped_documents, shipped_file
+from rtcli.io.trajectory_spec import load_skew_sine
+
+__all__ = [
+    "DEFAULT_PATH",
+    "TAKEN_BY",
+    "ProfileLike",
+    "Source",
+    "compute_voltages",
+    "load_profile",
+    "profile_for_file",
+    "read",
+    "read_path",
+    "shipped_documents",
+    "skew_sine",
+    "voltages_of",
+]
+
+DEFAULT_PATH = "four-waves.yaml"
+"""The paper's four-wave path (§4.3), replayed when `replay` gets no input."""
+
+ProfileLike: TypeAlias = str | Path | LoadedProfile | None
+"""A profile: a file (a shipped one by its name), one already loaded, or None (the paper's
+robot, profiles/rt-robot.yaml)."""
+Source: TypeAlias = str | Path | NominalPath | TeachSession | Voltages | Run | None
+"""What a replay starts from (see `voltages_of`)."""
+
+
+def load_profile(path: ProfileLike = None) -> LoadedProfile:
+    """Load and validate a robot profile; every problem of a bad one in one
+    `InvalidInputError`.
+
+    Example: ``rtcli.load_profile("rt-robot.yaml").profile.controller.pd``
+    """
+    if isinstance(path, LoadedProfile):
+        return path
+    return _load_profile_file(None if path is None else Path(path))
+
+
+def skew_sine(
+    spec: str | Path = DEFAULT_PATH, *, profile: ProfileLike = None, allow_long: bool = False
+) -> NominalPath:
+    """A skew-sine path from a spec (a shipped one by its name, e.g. ``four-waves.yaml``),
+    sampled at the profile's 7 ms; refused with every violation if it breaks a design limit,
+    and beyond an hour of samples unless `allow_long`.
+
+    Example: ``rtcli.skew_sine("skew-sine.yaml").t[-1]`` → 7.0 (s)
+    """
+    loaded = load_profile(profile)
+    file = resolve(Path(spec), "trajectories")
+    spec_file = load_skew_sine(file, loaded.profile, max_samples(allow_long))
+    warning = off_sample_boundaries(spec_file.path)
+    return NominalPath(
+        sample(spec_file.path),
+        loaded,
+        spec_file.text,
+        () if warning is None else (warning,),
+        options={"spec": str(spec), "allow_long": str(allow_long)},
+    )
+
+
+def compute_voltages(
+    path: NominalPath, model_error: float = 0.0, model_load: float = 0.0
+) -> Voltages:
+    """The computed-torque voltages of a path on its profile's control model (see
+    `rtcli.feedforward`)."""
+    p = path.profile.profile
+    if not -0.9 <= model_error <= 1.0:
+        raise InvalidInputError(f"--model-error {model_error:g}: expected -0.9 to 1.0")
+    if not 0.0 <= model_load <= p.arm.max_load:
+        raise InvalidInputError(
+            f"--model-load {model_load:g} kg: expected 0 to {p.arm.max_load:g} kg"
+        )
+    ts = p.controller.sample_time
+    if not np.allclose(np.diff(path.t), ts, rtol=1e-6, atol=1e-9):
+        raise InvalidInputError(
+            f"the path is not sampled at the controller's sample time {ts:g} s",
+            hint="write it with this profile (`rtcli trajectory skew-sine --profile …`)",
+        )
+    ff = computed_torque(p, path.trajectory, model_load, model_error)
+    stored = StoredControl(ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(p, ff))
+    return Voltages(path, stored, model_error, model_load)
+
+
+def profile_for_file(contents: McapContents, option: ProfileLike, strict: bool) -> LoadedProfile:
+    """The profile an input file was made with (its attachment); a profile given must be
+    that one when `strict` (a file that holds voltages: they were computed on it)."""
+    info = read_provenance(contents)
+    if option is None:
+        if info.profile_text is None:
+            return load_profile(None)
+        return LoadedProfile(
+            parse_profile(info.profile_text, f"{contents.path}:{PROFILE_ATTACHMENT}"),
+            f"{contents.path} (attached profile)",
+            info.profile_text,
+        )
+    given = load_profile(option)
+    if strict and given.digest != info.profile_digest:
+        raise InvalidInputError(
+            f"{contents.path} was made with profile '{info.profile_name}' "
+            f"({info.profile_digest[:19]}…), but --profile {given.source} is another "
+            f"({given.digest[:19]}…)",
+            hint="omit --profile to use the profile stored in the file, or recompute the "
+            "feedforward with `rtcli feedforward`",
+        )
+    return given
+
+
+def _path_of(contents: McapContents, profile: LoadedProfile, allow_long: bool) -> NominalPath:
+    """The nominal path a file holds, checked against the profile's limits."""
+    trajectory = read_trajectory(contents, path_limits(profile.profile))
+    check_samples(
+        trajectory.samples,
+        f"the path of {contents.path}",
+        profile.profile.controller.sample_time,
+        max_samples(allow_long),
+    )
+    info = read_provenance(contents)
+    kind = info.kind if info.kind in ("trajectory", "teach") else "trajectory"
+    return NominalPath(
+        trajectory, profile, attachment_text(contents, SPEC_ATTACHMENT), (), kind,
+        info.command, dict(info.options),
+    )  # fmt: skip
+
+
+def read_path(
+    file: str | Path, *, profile: ProfileLike = None, allow_long: bool = False
+) -> NominalPath:
+    """The nominal path of any rtcli file that holds one (/trajectory): a trajectory or
+    teach file's, or the path a voltages or run file's table follows, on the file's profile
+    or `profile`.
+
+    Example: ``rtcli.read_path("run.mcap").t[-1]`` → the path's end, s
+    """
+    contents = read_mcap(Path(file))
+    return _path_of(contents, profile_for_file(contents, profile, strict=False), allow_long)
+
+
+def read(
+    file: str | Path, *, profile: ProfileLike = None, allow_long: bool = False
+) -> NominalPath | Voltages:
+    """What an rtcli file gives the next step: the nominal path of a trajectory or teach
+    file, the voltages of a voltages file, and of a run file the voltages its adaptation
+    ended with (replaying it continues from there; `rtcli.report` gives its statistics).
+    Every CRC is checked and every content validated; a foreign, damaged or altered file
+    is an `InvalidInputError` naming it.
+
+    Example: ``rtcli.read("run.mcap").parameters["payload"]`` → the identified payload, kg
+    """
+    contents = read_mcap(Path(file))
+    if not contents.has_topic(STORED_VOLTAGE):
+        if not contents.has_topic(TRAJECTORY):
+            raise InvalidInputError(
+                f"{file}: holds neither /stored_voltage nor /trajectory",
+                hint="rtcli reads voltages, run, trajectory and teach files",
+            )
+        loaded = profile_for_file(contents, profile, strict=False)
+        return _path_of(contents, loaded, allow_long)
+    run = read_run_state(contents)
+    if run.diverged:
+        when = "" if run.diverged_time is None else f" at t = {run.diverged_time:.3f} s"
+        raise InvalidInputError(
+            f"{file} diverged{when}; its stored voltages and parameters are no state to "
+            "continue from",
+            hint="replay the voltages or run file it was replayed from",
+        )
+    loaded = profile_for_file(contents, profile, strict=True)
+    path = _path_of(contents, loaded, allow_long)
+    stored = read_stored_control(contents, path.trajectory)
+    model_error = metadata_number(
+        contents.metadata, contents.path, "feedforward", "model_error", float
+    )
+    model_load = metadata_number(
+        contents.metadata, contents.path, "feedforward", "model_load", float
+    )
+    lineage = metadata_number(contents.metadata, contents.path, "lineage", "generation", int)
+    generation = run.generation or int(lineage or 0)
+    info = read_provenance(contents)
+    return Voltages(
+        path, stored, float(model_error or 0.0), float(model_load or 0.0), generation,
+        info.command, dict(info.options),
+    )  # fmt: skip
+
+
+def voltages_of(
+    source: Source,
+    *,
+    profile: ProfileLike = None,
+    model_error: float | None = None,
+    model_load: float | None = None,
+    allow_long: bool = False,
+) -> Voltages:
+    """What a replay starts from. `source`: a voltages or run file, or `Voltages`, or a
+    `Run` (continuing where its adaptation ended); a trajectory or teach file, a spec file
+    (a shipped one by its name), a `NominalPath` or a `TeachSession` (their feedforward is
+    computed with `model_error` and `model_load`); None: the paper's four-wave path.
+    `model_error` and `model_load` apply only where the feedforward is computed."""
+    if isinstance(source, Run):
+        if source.diverged:
+            raise InvalidInputError(
+                "the run diverged; its stored voltages and parameters are no state to "
+                "continue from",
+                hint="replay the voltages it was replayed from",
+            )
+        source = source.next
+    if isinstance(source, TeachSession):
+        source = source.path
+    if source is None or isinstance(source, str | Path):
+        file = Path(shipped_file("trajectories", DEFAULT_PATH) if source is None else source)
+        file = resolve(file, "trajectories")
+        if file.suffix.lower() in (".yaml", ".yml"):
+            source = skew_sine(file, profile=profile, allow_long=allow_long)
+        else:
+            source = read(file, profile=profile, allow_long=allow_long)
+            where = str(file)
+    else:
+        where = "the voltages given"
+    if isinstance(source, NominalPath):
+        return compute_voltages(source, model_error or 0.0, model_load or 0.0)
+    if model_error is not None or model_load is not None:
+        raise InvalidInputError(
+            "--model-error and --model-load apply when replay computes the feedforward; "
+            f"{where} already holds one",
+            hint="recompute it with `rtcli feedforward … --model-error F`",
+        )
+    return source

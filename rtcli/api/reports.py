@@ -1,0 +1,413 @@
+"""Reports and comparisons: the error statistics that `rtcli report` and `rtcli compare
+runs` show and gate CI on, of run files or of runs in memory.
+
+Ratios are other / base (below 1: the other run is better). A diverged run fails every
+gate and is no base to gate on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.statistics import percent_worse, ratio
+from rtcli.io.mcap_file import parse_mcap
+from rtcli.io.run_summary import (
+    AXES,
+    AXIS_UNITS,
+    FileData,
+    FileSummary,
+    Setting,
+    load_contents,
+    load_file,
+    number,
+    same_path,
+    summarize,
+    summary_document,
+)
+
+UNITS = AXIS_UNITS
+FIGURES = {"--max-rms": ("rms", "RMS"), "--max-abs": ("max_abs", "max |e|")}
+"""The gates: option → (figure of the statistics, how a sentence names it)."""
+METRICS = ("rms", "max_abs", "p95", "last")
+"""Figures compared: RMS, max |e|, 95th percentile of |e|, RMS of the last wave."""
+SAME = 0.01
+"""Ratios within 1 ± SAME read 'about the same'."""
+IGNORED_SETTINGS = ("profile_digest",)
+"""Settings not listed as differing (the profile's name says it; a digest gets a warning)."""
+
+
+class InMemory(Protocol):
+    """A result in memory (`rtcli.Run`, `Voltages`, …): the bytes of the file it writes."""
+
+    def to_bytes(self) -> bytes:
+        """The MCAP file's bytes."""
+        ...
+
+
+Input = str | Path | InMemory
+"""A run file (or any rtcli file, for `report`) or a result in memory."""
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """A gate: `option` (--max-rms or --max-abs) on `axis`, `limit` in the axis's unit."""
+
+    option: str
+    axis: str
+    limit: float
+
+
+@dataclass(frozen=True)
+class Check:
+    """A gate applied: the figure measured, whether it held, and the sentence saying so."""
+
+    threshold: Threshold
+    value: float
+    passed: bool
+    message: str
+
+    def document(self) -> dict[str, Any]:
+        """The entry of ``checks`` in the JSON document."""
+        return {
+            "option": self.threshold.option,
+            "axis": self.threshold.axis,
+            "figure": FIGURES[self.threshold.option][0],
+            "limit": float(self.threshold.limit),
+            "value": number(self.value),
+            "passed": self.passed,
+            "message": self.message,
+        }
+
+
+def _pair(value: float, limit: float) -> tuple[str, str]:
+    """Both figures with the fewest digits (3 or more) that tell them apart."""
+    for digits in range(2, 9):
+        a, b = f"{value:.{digits}e}", f"{limit:.{digits}e}"
+        if a != b or value == limit:
+            return a, b
+    return a, b
+
+
+def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[Check]:
+    """Apply each gate to a run's statistics (a NaN figure fails)."""
+    if not thresholds:
+        return []
+    if summary.errors is None:
+        raise InvalidInputError(
+            f"{summary.file}: a {summary.kind} file holds no tracking error; "
+            "--max-rms and --max-abs need a run file",
+            hint="make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
+        )
+    checks = []
+    for th in thresholds:
+        key, name = FIGURES[th.option]
+        value = float(getattr(summary.errors[th.axis], key))
+        passed = value <= th.limit and not summary.diverged
+        shown, limit = _pair(value, th.limit)
+        unit = UNITS[th.axis]
+        verb = "within" if value <= th.limit else "exceeds"
+        message = f"{th.axis}: {name} {shown} {unit} {verb} {th.option} {limit} {unit}"
+        if summary.diverged:
+            message += " but fails: the run diverged"
+        checks.append(Check(th, value, passed, message))
+    return checks
+
+
+def _figure(s: FileSummary, axis: str, metric: str) -> float:
+    if s.errors is None:
+        return math.nan
+    st = s.errors[axis]
+    return st.last_span_rms if metric == "last" else float(getattr(st, metric))
+
+
+def ratios_to_base(summaries: Sequence[FileSummary]) -> list[dict[str, dict[str, float]]]:
+    """Per run, per axis, per metric: figure / the base's figure."""
+    base = summaries[0]
+    return [
+        {
+            axis: {m: ratio(_figure(s, axis, m), _figure(base, axis, m)) for m in METRICS}
+            for axis in AXES
+        }
+        for s in summaries
+    ]
+
+
+def differing_settings(summaries: Sequence[FileSummary]) -> dict[str, list[Setting]]:
+    """The settings whose values are not the same in every run, in first-seen order."""
+    keys: list[str] = []
+    for s in summaries:
+        keys += [k for k in s.settings if k not in keys and k not in IGNORED_SETTINGS]
+    out: dict[str, list[Setting]] = {}
+    for key in keys:
+        values = [s.settings.get(key) for s in summaries]
+        if any(v != values[0] for v in values[1:]):
+            out[key] = values
+    return out
+
+
+def times(ratio: float, digits: int = 3) -> str:
+    """A ratio as people read one: ``0.386``, ``6.3``, ``150`` (never ``1.5e+02``)."""
+    if not math.isfinite(ratio):
+        return "-" if math.isnan(ratio) else "∞"
+    if abs(ratio) >= 10 ** (digits - 1):
+        return f"{ratio:.0f}"
+    return f"{ratio:.{digits}g}"
+
+
+def _axis_words(axis: str) -> str:
+    return "the " + axis.replace("_", " ")
+
+
+def sentence(s: FileSummary, base: FileSummary, axis: str, r: float) -> str:
+    """'run.mcap (adaptive, 50 kg, simulation) is 6.3× better on the arm than base.mcap
+    (RMS 6.57e-06 m vs 4.12e-05 m)'."""
+    who = f"{s.file.name} ({s.label})"
+    figures = (
+        f"(RMS {_figure(s, axis, 'rms'):.2e} {UNITS[axis]} vs "
+        f"{_figure(base, axis, 'rms'):.2e} {UNITS[axis]})"
+    )
+    where = f"on {_axis_words(axis)} than {base.file.name}"
+    if math.isnan(r):
+        return f"{who} cannot be compared {where}: no figure"
+    if math.isinf(r):
+        return f"{who} is worse {where}, whose error is zero {figures}"
+    if abs(r - 1.0) <= SAME:
+        return f"{who} is about the same on {_axis_words(axis)} as {base.file.name} {figures}"
+    if r < 1.0:
+        factor = 1.0 / r if r > 0.0 else math.inf
+        amount = f"{(1.0 - r) * 100:.0f} %" if factor < 1.1 else f"{times(factor, 2)}×"
+        return f"{who} is {amount} better {where} {figures}"
+    amount = f"{(r - 1.0) * 100:.0f} %" if r < 1.1 else f"{times(r, 2)}×"
+    return f"{who} is {amount} worse {where} {figures}"
+
+
+def warnings_for(summaries: Sequence[FileSummary], same_paths: Sequence[bool]) -> list[str]:
+    """Warnings for runs of another path or profile than the base's."""
+    base = summaries[0]
+    out = []
+    for s, same in zip(summaries[1:], same_paths[1:], strict=True):
+        if not same:
+            out.append(
+                f"{s.file} follows another path than the base {base.file} "
+                "(its /trajectory differs); the figures are compared anyway"
+            )
+        if s.settings.get("profile_digest") != base.settings.get("profile_digest"):
+            out.append(
+                f"{s.file} was run with another profile ('{s.settings.get('profile')}', "
+                f"{str(s.settings.get('profile_digest'))[:19]}…) than the base "
+                f"('{base.settings.get('profile')}', "
+                f"{str(base.settings.get('profile_digest'))[:19]}…); compared anyway"
+            )
+    return out
+
+
+def worse_checks(
+    summaries: Sequence[FileSummary], percent: float, axes: Sequence[str]
+) -> list[tuple[bool, str]]:
+    """`--fail-if-worse`: (failed, message) for every run after the base and every axis."""
+    base = summaries[0]
+    out = []
+    if base.diverged:
+        out.append((True, f"{base.file}: the base run diverged; it is no base to gate on"))
+    for s in summaries[1:]:
+        if s.diverged:
+            out.append((True, f"{s.file}: the run diverged; it fails --fail-if-worse"))
+            continue
+        for axis in axes:
+            value, ref = _figure(s, axis, "rms"), _figure(base, axis, "rms")
+            worse = percent_worse(value, ref)
+            unit = UNITS[axis]
+            failed = not worse <= percent  # NaN fails
+            change = "n/a" if math.isnan(worse) else f"{worse:+.1f} %"
+            message = (
+                f"{s.file}: {axis} RMS {value:.3g} {unit} vs base {ref:.3g} {unit} "
+                f"({change}) {'exceeds' if failed else 'within'} --fail-if-worse {percent:g} %"
+            )
+            out.append((failed, message))
+    return out
+
+
+def comparison_document(
+    summaries: Sequence[FileSummary],
+    ratios: Sequence[Mapping[str, Mapping[str, float]]],
+    differing: Mapping[str, Sequence[Setting]],
+    sentences: Sequence[str],
+    warnings: Sequence[str],
+    checks: Sequence[tuple[bool, str]],
+    percent: float | None,
+) -> dict[str, Any]:
+    """The JSON document of `compare runs --json` (schema rtcli.compare/1)."""
+    runs = []
+    for s, r in zip(summaries, ratios, strict=True):
+        doc = summary_document(s)
+        runs.append(
+            {
+                "file": doc["file"],
+                "label": doc["label"],
+                "settings": doc["settings"],
+                "axes": doc["axes"],
+                "effort": doc["effort"],
+                "parameters": doc["parameters"],
+                "ratio_to_base": {
+                    axis: {
+                        ("last_wave_rms" if m == "last" else m): number(v) for m, v in per.items()
+                    }
+                    for axis, per in r.items()
+                },
+            }
+        )
+    return {
+        "schema": "rtcli.compare/1",
+        "base": str(summaries[0].file),
+        "runs": runs,
+        "differing_settings": {k: list(v) for k, v in differing.items()},
+        "sentences": list(sentences),
+        "warnings": list(warnings),
+        "fail_if_worse": percent,
+        "checks": [{"passed": not failed, "message": m} for failed, m in checks],
+    }
+
+
+def data_of(item: Input) -> FileData:
+    """What a file (CRCs checked, contents validated) or a result in memory holds, read
+    as the command line reads the file."""
+    if isinstance(item, str | Path):
+        return load_file(Path(item))
+    return load_contents(parse_mcap(item.to_bytes(), Path(f"<{type(item).__name__} in memory>")))
+
+
+@dataclass(frozen=True, eq=False)
+class Report:
+    """`rtcli report` of one file or run: its statistics (`summary`: per axis RMS, max |e|
+    and when, mean, 95th percentile, RMS per wave; effort; parameters; settings), the gates
+    applied (`checks`) and whether they all held."""
+
+    summary: FileSummary
+    checks: tuple[Check, ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        """Whether every gate held (True without gates)."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def document(self) -> dict[str, Any]:
+        """The JSON document of `rtcli report --json` (schema rtcli.report/1)."""
+        document = summary_document(self.summary)
+        document["checks"] = [c.document() for c in self.checks]
+        return document
+
+
+def thresholds_of(option: str, limits: Mapping[str, float] | None) -> list[Threshold]:
+    """{axis: limit} of one gate option → thresholds; InvalidInputError for an unknown axis
+    or a limit that is not a finite number >= 0."""
+    out = []
+    for axis, limit in (limits or {}).items():
+        if axis not in AXES:
+            raise InvalidInputError(f"{option} {axis}: unknown axis; known axes: {', '.join(AXES)}")
+        if not (math.isfinite(limit) and limit >= 0.0):
+            raise InvalidInputError(f"{option} {axis}={limit}: expected a limit >= 0 {UNITS[axis]}")
+        out.append(Threshold(option, axis, float(limit)))
+    return out
+
+
+def report(
+    item: Input,
+    *,
+    max_rms: Mapping[str, float] | None = None,
+    max_abs: Mapping[str, float] | None = None,
+) -> Report:
+    """The statistics of a run (or of any rtcli file: a path's), as `rtcli report` shows
+    them, and the gates `max_rms`, `max_abs` ({axis: limit}, rad or m) applied.
+
+    Example: ``rtcli.report("run.mcap", max_rms={"arm": 2e-4}).passed``
+    """
+    thresholds = thresholds_of("--max-rms", max_rms) + thresholds_of("--max-abs", max_abs)
+    return report_with(item, thresholds)
+
+
+def report_with(item: Input, thresholds: Sequence[Threshold]) -> Report:
+    """`report` with the gates already parsed (the command line's)."""
+    summary = summarize(data_of(item))
+    return Report(summary, tuple(check_thresholds(summary, list(thresholds))))
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """`rtcli compare runs`: the runs' statistics (`summaries`, the base first), per run,
+    axis and metric the ratio to the base, the settings that differ, a sentence per run and
+    axis, warnings (another path or profile than the base's), and the `--fail-if-worse`
+    checks as (failed, message)."""
+
+    summaries: tuple[FileSummary, ...]
+    ratios: tuple[dict[str, dict[str, float]], ...]
+    differing: dict[str, list[Setting]]
+    sentences: tuple[str, ...]
+    warnings: tuple[str, ...]
+    checks: tuple[tuple[bool, str], ...] = ()
+    fail_if_worse: float | None = None
+    axes: tuple[str, ...] = field(default=AXES)
+
+    @property
+    def passed(self) -> bool:
+        """Whether no run is more than `fail_if_worse` % worse (True without the gate)."""
+        return not any(failed for failed, _ in self.checks)
+
+    @property
+    def document(self) -> dict[str, Any]:
+        """The JSON document of `rtcli compare runs --json` (schema rtcli.compare/1)."""
+        return comparison_document(
+            self.summaries, self.ratios, self.differing, self.sentences, self.warnings,
+            self.checks, self.fail_if_worse,
+        )  # fmt: skip
+
+
+def compare(
+    base: Input,
+    *others: Input,
+    fail_if_worse: float | None = None,
+    axes: Sequence[str] | None = None,
+) -> Comparison:
+    """Compare runs with a base run: statistics side by side, ratios to the base ("… is
+    6.3× better on the arm"), the settings that differ; `fail_if_worse` PCT checks every
+    run's RMS on `axes` (default: all three) against the base's.
+
+    Example: ``rtcli.compare(fixed, adaptive).sentences``
+    """
+    chosen = tuple(dict.fromkeys(axes)) if axes else AXES
+    unknown = [a for a in chosen if a not in AXES]
+    if unknown:
+        raise InvalidInputError(
+            f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}"
+        )
+    if fail_if_worse is not None and not (math.isfinite(fail_if_worse) and fail_if_worse >= 0):
+        raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a number >= 0")
+    files = [data_of(item) for item in (base, *others)]
+    for data in files:
+        if data.run is None:
+            raise InvalidInputError(
+                f"{data.path}: a {data.info.kind} file, not a run; compare runs takes run files",
+                hint="make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
+            )
+    summaries = [summarize(d) for d in files]
+    reference = files[0].trajectory
+    same_paths = [
+        d.trajectory is not None and reference is not None and same_path(reference, d.trajectory)
+        for d in files
+    ]
+    ratios = ratios_to_base(summaries)
+    sentences = [
+        sentence(s, summaries[0], a, r[a]["rms"])
+        for s, r in zip(summaries[1:], ratios[1:], strict=True)
+        for a in AXES
+    ]
+    checks = worse_checks(summaries, fail_if_worse, chosen) if fail_if_worse is not None else []
+    return Comparison(
+        tuple(summaries), tuple(ratios), differing_settings(summaries), tuple(sentences),
+        tuple(warnings_for(summaries, same_paths)), tuple(checks), fail_if_worse, chosen,
+    )  # fmt: skip
