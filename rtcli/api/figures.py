@@ -84,7 +84,9 @@ def _subject(files: Sequence[FileData], labels: Sequence[str]) -> str:
     """What was run, for the title: the path's description and the run's label."""
     descriptions = {d.description for d in files}
     path = descriptions.pop() if len(descriptions) == 1 else None
-    what = labels[0] if len(files) == 1 else f"{len(files)} files"
+    kinds = {d.info.kind for d in files}
+    noun = f"{kinds.pop()}s" if len(kinds) == 1 else "files"
+    what = labels[0] if len(files) == 1 else f"{len(files)} {noun}"
     return f"{what}\n{path}" if path else what
 
 
@@ -360,7 +362,7 @@ def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
         raise InvalidInputError(f"--what {what!r}: expected one of {', '.join(WHATS)}")
     from rtcli.api.reports import data_of
 
-    return FIGURES[what]([data_of(item) for item in items])
+    return FIGURES[what]([data_of(item, k) for k, item in enumerate(items, 1)])
 
 
 def plot(*items: Input, what: str = "errors") -> Figure:
@@ -375,7 +377,10 @@ def plot(*items: Input, what: str = "errors") -> Figure:
 
 def save_figure(figure: Figure, output: str | Path, *, force: bool = False) -> Path:
     """Write a figure as .png, .svg or .pdf (by `output`'s suffix), the same bytes for the
-    same figure; an existing file is refused unless `force`."""
+    same figure; an existing file is refused unless `force`.
+
+    Example: ``rtcli.save_figure(rtcli.plot(run, what="parameters"), "theta.svg")``
+    """
     from rtcli.io.atomic import check_target, write_atomically
 
     target = Path(output)

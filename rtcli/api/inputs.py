@@ -23,6 +23,7 @@ from rtcli.io.robot_files import (
     STORED_VOLTAGE,
     TRAJECTORY,
     StoredControl,
+    as_stored,
     attachment_text,
     metadata_number,
     read_provenance,
@@ -83,7 +84,7 @@ def skew_sine(
     spec_file = load_skew_sine(file, loaded.profile, max_samples(allow_long))
     warning = off_sample_boundaries(spec_file.path)
     return NominalPath(
-        sample(spec_file.path),
+        as_stored(sample(spec_file.path)),
         loaded,
         spec_file.text,
         () if warning is None else (warning,),

@@ -273,12 +273,13 @@ def comparison_document(
     }
 
 
-def data_of(item: Input) -> FileData:
+def data_of(item: Input, position: int = 1) -> FileData:
     """What a file (CRCs checked, contents validated) or a result in memory holds, read
-    as the command line reads the file."""
+    as the command line reads the file; a result is named by its kind and `position`
+    among those given ('<Run 2>')."""
     if isinstance(item, str | Path):
         return load_file(Path(item))
-    return load_contents(parse_mcap(item.to_bytes(), Path(f"<{type(item).__name__} in memory>")))
+    return load_contents(parse_mcap(item.to_bytes(), Path(f"<{type(item).__name__} {position}>")))
 
 
 @dataclass(frozen=True, eq=False)
@@ -387,7 +388,7 @@ def compare(
         )
     if fail_if_worse is not None and not (math.isfinite(fail_if_worse) and fail_if_worse >= 0):
         raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a number >= 0")
-    files = [data_of(item) for item in (base, *others)]
+    files = [data_of(item, k) for k, item in enumerate((base, *others), 1)]
     for data in files:
         if data.run is None:
             raise InvalidInputError(

@@ -15,6 +15,7 @@ from rtcli.core.limits import max_samples
 from rtcli.core.skew_sine import path_limits
 from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
 from rtcli.io.operator_script import load_script
+from rtcli.io.robot_files import as_stored
 
 
 class MissedPointsError(InvalidInputError):
@@ -48,7 +49,8 @@ def teach(
     )
     start = int(np.searchsorted(record.t, record.touch - 1e-9))
     ts = p.controller.sample_time
-    trajectory = nominal_path(record.t, record.q_measured[:, 1:], start, record.motion_end, ts)
+    path = nominal_path(record.t, record.q_measured[:, 1:], start, record.motion_end, ts)
+    trajectory = as_stored(path)  # as its file gives it back
     check_limits(trajectory, limits)
     tolerance = np.array([operator.script.tolerance.turntable, operator.script.tolerance.arm])
     passage = passage_errors(trajectory, record.points, tolerance)

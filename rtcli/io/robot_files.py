@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +42,7 @@ from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.seraji import PARAMETER_NAMES
 from rtcli.core.skew_sine import PathLimits, sampled_limit_violations
 from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.io.mcap_file import McapContents, McapOutput
+from rtcli.io.mcap_file import NS_PER_S, McapContents, McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text
@@ -65,6 +65,13 @@ SPEC_ATTACHMENT = "spec.yaml"
 def seconds_to_ns(t: Array) -> NDArray[np.int64]:
     """Simulated time in s → log time in ns (rounded to the nanosecond)."""
     return np.round(np.asarray(t) * 1e9).astype(np.int64)
+
+
+def as_stored(trajectory: Trajectory) -> Trajectory:
+    """The path as a file holds it and gives it back: its times in whole ns (the rest is
+    stored exactly). A path in memory made so is followed to the last bit as its file is."""
+    t = seconds_to_ns(trajectory.t) / NS_PER_S
+    return trajectory if np.array_equal(t, trajectory.t) else replace(trajectory, t=t)
 
 
 @dataclass(frozen=True)

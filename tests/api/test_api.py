@@ -1,0 +1,162 @@
+"""`import rtcli`: the same numbers, files and errors as the command line."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import rtcli
+from rtcli.cli.app import app
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def cli(*args: str | Path) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of one command."""
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        raise result.exception
+    return result.exit_code, result.stdout, result.stderr
+
+
+@pytest.fixture(scope="module")
+def adaptive_50() -> rtcli.Run:
+    return rtcli.replay(load=50, adaptive=True)
+
+
+def test_replay_rms_is_the_command_lines_to_the_last_bit(
+    adaptive_50: rtcli.Run, tmp_path: Path
+) -> None:
+    code, _, _ = cli("replay", "--load", "50", "--adaptive", "-o", tmp_path / "run.mcap")
+    assert code == 0
+    code, out, _ = cli("report", "--json", tmp_path / "run.mcap")
+    axes = json.loads(out)["axes"]
+    assert adaptive_50.rms == {axis: axes[axis]["rms"] for axis in rtcli.AXES}
+    assert adaptive_50.max_abs == {axis: axes[axis]["max_abs"] for axis in rtcli.AXES}
+    assert adaptive_50.per_wave == {
+        axis: tuple(w["rms"] for w in axes[axis]["waves"]) for axis in rtcli.AXES
+    }
+
+
+def test_the_issues_one_liner_prints_the_same_rms(adaptive_50: rtcli.Run) -> None:
+    code = "import rtcli; r = rtcli.replay(load=50, adaptive=True); print(r.rms)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == str(adaptive_50.rms)
+
+
+def test_a_run_in_memory_is_the_file_the_command_writes(
+    adaptive_50: rtcli.Run, tmp_path: Path
+) -> None:
+    run = adaptive_50
+    k = run.samples
+    assert run.t.shape == (k,) and run.e.shape == (k, 3) and not run.diverged
+    assert set(run.parameters) == set(rtcli.PARAMETER_NAMES)
+    assert 40.0 < run.payload < 55.0  # identified from an empty model's start, kg
+    written = run.to_mcap(tmp_path / "run.mcap")
+    assert written.read_bytes() == run.to_bytes()
+    again = rtcli.read(written)  # the voltages the next replay starts from
+    assert isinstance(again, rtcli.Voltages)
+    np.testing.assert_array_equal(again.voltage, run.next.voltage)
+    assert again.parameters == run.next.parameters
+    assert again.generation == 1
+    assert rtcli.report(written).document["axes"] == rtcli.report(run).document["axes"]
+    with pytest.raises(rtcli.InvalidInputError, match="exists"):
+        run.to_mcap(written)
+
+
+def test_generations_continue_where_the_last_replay_ended(tmp_path: Path) -> None:
+    runs = rtcli.replays("skew-sine.yaml", generations=3, load=50, adaptive=True)
+    assert [r.generation for r in runs] == [1, 2, 3]
+    code, _, _ = cli(
+        "replay", "skew-sine.yaml", "-o", tmp_path / "gen.mcap", "--load", "50",
+        "--adaptive", "--generations", "3",
+    )  # fmt: skip
+    assert code == 0
+    for k, run in enumerate(runs, 1):
+        _, report, _ = cli("report", "--json", tmp_path / f"gen-{k}.mcap")
+        assert run.rms["turntable"] == json.loads(report)["axes"]["turntable"]["rms"]
+    # continuing from a run in memory is continuing from its file
+    from_memory = rtcli.replay(runs[0], load=50, adaptive=True)
+    from_file = rtcli.replay(tmp_path / "gen-1.mcap", load=50, adaptive=True)
+    assert from_memory.rms == from_file.rms == runs[1].rms
+
+
+def test_errors_are_the_command_lines(tmp_path: Path) -> None:
+    with pytest.raises(rtcli.InvalidInputError) as raised:
+        rtcli.replay(load=-1)
+    code, _, err = cli("replay", "--load", "-1", "-o", tmp_path / "run.mcap")
+    assert code == 1 and err.splitlines()[0] == f"Error: {raised.value.message}"
+    with pytest.raises(rtcli.InvalidInputError, match=re.escape("--model-error 2: expected -0.9 to 1.0")):
+        rtcli.feedforward(rtcli.skew_sine(), model_error=2.0)
+    with pytest.raises(rtcli.InvalidInputError, match="missing.mcap: no such file"):
+        rtcli.read(tmp_path / "missing.mcap")
+
+
+def test_feedforward_and_teach_write_what_the_commands_write(tmp_path: Path) -> None:
+    path = rtcli.skew_sine("skew-sine.yaml")
+    assert path.t[-1] == pytest.approx(7.0) and path.q.shape == (path.t.size, 2)
+    voltages = rtcli.feedforward(path, model_error=-0.3)
+    cli("trajectory", "skew-sine", "skew-sine.yaml", "-o", tmp_path / "path.mcap")
+    cli("feedforward", tmp_path / "path.mcap", "-o", tmp_path / "v.mcap", "--model-error", "-0.3")
+    from_file = rtcli.read(tmp_path / "v.mcap")
+    assert isinstance(from_file, rtcli.Voltages)
+    np.testing.assert_array_equal(voltages.voltage, from_file.voltage)
+    assert from_file.model_error == -0.3
+
+    session = rtcli.teach("operator-four-points.yaml", seed=1)
+    assert not session.missed and session.path.kind == "teach"
+    cli("teach", "operator-four-points.yaml", "-o", tmp_path / "teach.mcap", "--seed", "1")
+    taught = rtcli.read(tmp_path / "teach.mcap")
+    assert isinstance(taught, rtcli.NominalPath)
+    np.testing.assert_array_equal(taught.q, session.path.q)
+
+
+def test_plot_is_the_command_lines_figure(adaptive_50: rtcli.Run, tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    fixed = rtcli.replay(load=50)
+    figure = rtcli.plot(fixed, adaptive_50)
+    assert isinstance(figure, Figure) and len(figure.axes) == 3
+    assert isinstance(adaptive_50.plot("parameters"), Figure)
+    fixed.to_mcap(tmp_path / "fixed.mcap", command="rtcli replay")
+    adaptive_50.to_mcap(tmp_path / "adaptive.mcap")
+    cli("plot", tmp_path / "fixed.mcap", tmp_path / "adaptive.mcap", "-o", tmp_path / "cli.svg")
+    files = rtcli.plot(tmp_path / "fixed.mcap", tmp_path / "adaptive.mcap")
+    rtcli.save_figure(files, tmp_path / "api.svg")
+    assert (tmp_path / "api.svg").read_bytes() == (tmp_path / "cli.svg").read_bytes()
+
+
+def test_compare_in_memory_names_the_runs(adaptive_50: rtcli.Run) -> None:
+    fixed = rtcli.replay(load=50)
+    comparison = rtcli.compare(fixed, adaptive_50, fail_if_worse=0.0, axes=["turntable"])
+    assert comparison.sentences[0].startswith("<Run 2> (adaptive, 50 kg")
+    assert "better on the turntable than <Run 1>" in comparison.sentences[0]
+    assert comparison.passed  # the adaptive run is better on the turntable
+    assert not rtcli.compare(adaptive_50, fixed, fail_if_worse=0.0).passed
+
+
+def test_modes_and_margins_are_the_commands_documents() -> None:
+    _, out, _ = cli("model", "modes", "--model", "simulation", "--load", "50", "--json")
+    assert rtcli.modes("simulation", load=50).document == json.loads(out)
+    _, out, _ = cli("model", "margins", "--load", "50", "--json")
+    assert rtcli.margins(load=[50]).document == json.loads(out)
+
+
+def test_the_example_runs(tmp_path: Path) -> None:
+    script = ROOT / "examples" / "adaptive_generations.py"
+    figure = tmp_path / "generations.png"
+    out = subprocess.run(
+        [sys.executable, str(script), str(figure)],
+        capture_output=True, text=True, check=True, cwd=tmp_path,
+    )  # fmt: skip
+    lines = out.stdout.splitlines()
+    assert len(lines) == 1 + 2 * 5 + 2  # header, 5 generations at 0 and 50 kg, two sentences
+    assert figure.read_bytes().startswith(b"\x89PNG")
+    assert "better than the first" in lines[-2]
