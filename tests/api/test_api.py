@@ -93,9 +93,10 @@ def test_errors_are_the_command_lines(tmp_path: Path) -> None:
         rtcli.replay(load=-1)
     code, _, err = cli("replay", "--load", "-1", "-o", tmp_path / "run.mcap")
     assert code == 1 and err.splitlines()[0] == f"Error: {raised.value.message}"
-    with pytest.raises(rtcli.InvalidInputError, match=re.escape("--model-error 2: expected -0.9 to 1.0")):
+    expected = "--model-error 2: expected -0.9 to 1.0"
+    with pytest.raises(rtcli.InvalidInputError, match=re.escape(expected)):
         rtcli.feedforward(rtcli.skew_sine(), model_error=2.0)
-    with pytest.raises(rtcli.InvalidInputError, match="missing.mcap: no such file"):
+    with pytest.raises(rtcli.InvalidInputError, match=re.escape("missing.mcap: no such file")):
         rtcli.read(tmp_path / "missing.mcap")
 
 
