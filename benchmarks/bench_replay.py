@@ -31,14 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+import rtcli
 from rtcli.core.closed_loop import RunResult, Schedule
-from rtcli.core.computed_torque import computed_torque
 from rtcli.core.plant import SolveIvp
-from rtcli.core.replay import ReplaySettings, initial_parameters, replay
-from rtcli.core.skew_sine import sample
+from rtcli.core.replay import ReplaySettings, replay
 from rtcli.core.statistics import rms
-from rtcli.io.profile_yaml import load_profile, shipped_file
-from rtcli.io.trajectory_spec import load_skew_sine
 
 CANDIDATES = (
     SolveIvp("RK23", 1e-2),
@@ -101,12 +98,8 @@ def main() -> None:
     )
     args = parser.parse_args()
 
-    profile = load_profile().profile
-    path = sample(load_skew_sine(shipped_file("trajectories", "four-waves.yaml"), profile).path)
-    ff = computed_torque(profile, path)
-    schedule = Schedule(
-        ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(profile, ff)
-    )
+    voltages = rtcli.feedforward(rtcli.skew_sine("four-waves.yaml"))
+    profile, schedule = voltages.profile.profile, voltages.schedule()
     n, duration = schedule.t.shape[0], float(schedule.t[-1])
     print(f"four-wave path: {n} samples, {duration:.2f} s simulated; engine with tables cached")
     print(f"{'plant':<11} {'mode':<9} {'median (ms)':>11} {'min (ms)':>9} {'× real time':>12}")

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from rtcli.api.reports import Input
+    from rtcli.core.sweep import SweepTable
     from rtcli.io.run_summary import FileData
 
 
@@ -333,6 +334,86 @@ def parameters_figure(files: Sequence[FileData]) -> Figure:
     note = f"\nnot adapted, so not drawn: {', '.join(fixed)}" if fixed else ""
     _title(
         fig, f"Adapted control parameters (unchanged ones omitted): {_subject(files, labels)}{note}"
+    )
+    return fig
+
+
+HEATMAP_AXES = ("turntable", "arm")
+"""The axes a sweep's heat map shows by default (the paper's figures' two)."""
+MAX_CELLS = 40
+"""Distinct values of load (or model error) beyond which a sweep is drawn as a scatter of
+its runs (random samples) instead of a grid of cells."""
+MAX_ANNOTATED = 12
+"""Cells per side up to which each cell is labelled with its value."""
+_SCALE = {"turntable": (1e3, "mrad"), "arm": (1e3, "mm"), "rotation_motor": (1.0, "rad")}
+
+
+def sweep_figure(table: SweepTable, axis: str | None = None, description: str = "") -> Figure:
+    """The worst RMS error of a sweep's runs over load (x) × model error (y), one panel per
+    axis (turntable and arm, or `axis`), log colour scale; a cell where a run diverged or
+    failed is marked ×, in red. Sweeps of random loads or model errors are drawn as the
+    runs themselves, coloured by their error."""
+    import numpy as np
+    from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+
+    from rtcli.core.sweep import AXES
+
+    if axis is not None and axis not in AXES:
+        raise InvalidInputError(f"--axis {axis!r}: expected one of {', '.join(AXES)}")
+    if not table.rows:
+        raise InvalidInputError("the sweep has no runs; nothing to plot")
+    shown = (axis,) if axis is not None else HEATMAP_AXES
+    load, error = table.column("load"), table.column("model_error")
+    outcome = table.column("outcome")
+    loads, errors = np.unique(load), np.unique(error)
+    scatter = max(loads.size, errors.size) > MAX_CELLS
+    fig = Figure(figsize=(5.2 * len(shown), 4.6), layout="constrained")
+    panels = np.atleast_1d(fig.subplots(1, len(shown)))
+    for ax, name in zip(panels, shown, strict=True):
+        scale, unit = _SCALE[name]
+        rms = table.column(f"rms_{name}") * scale
+        ok = (outcome == "ok") & np.isfinite(rms) & (rms > 0.0)
+        finite = rms[ok]
+        norm = (
+            LogNorm(finite.min(), max(finite.max(), finite.min() * 1.001)) if finite.size else None
+        )
+        if scatter:
+            image = ax.scatter(
+                load[ok], error[ok] * 100.0, c=finite, norm=norm, cmap="viridis", s=14
+            )
+            bad = ~ok
+            ax.scatter(load[bad], error[bad] * 100.0, marker="x", color="red", s=24)
+        else:
+            grid = np.full((errors.size, loads.size), np.nan)
+            broken = np.zeros(grid.shape, dtype=bool)
+            i, j = np.searchsorted(errors, error), np.searchsorted(loads, load)
+            for k in range(len(table.rows)):
+                if ok[k]:
+                    grid[i[k], j[k]] = np.fmax(grid[i[k], j[k]], rms[k])
+                else:
+                    broken[i[k], j[k]] = True
+            image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm,
+                              interpolation="nearest")  # fmt: skip
+            ax.set_xticks(range(loads.size), [f"{v:g}" for v in loads])
+            ax.set_yticks(range(errors.size), [f"{v * 100:+g}" for v in errors])
+            for bi, bj in zip(*np.nonzero(broken), strict=True):
+                ax.text(bj, bi, "×", ha="center", va="center", color="red", fontsize=14)
+            if max(loads.size, errors.size) <= MAX_ANNOTATED:
+                for (gi, gj), value in np.ndenumerate(grid):
+                    if np.isfinite(value) and not broken[gi, gj]:
+                        ax.text(gj, gi, f"{value:.2g}", ha="center", va="center", fontsize=7,
+                                color="white")  # fmt: skip
+        if finite.size:
+            fig.colorbar(image, ax=ax, label=f"worst RMS {name.replace('_', ' ')} error ({unit})")
+        ax.set_xlabel("load (kg)")
+        ax.set_ylabel("model error (%)")
+        ax.set_title(name.replace("_", " "))
+    counts = table.counts()
+    broken_runs = counts["diverged"] + counts["failed"]
+    note = f"; {broken_runs} diverged or failed (×)" if broken_runs else ""
+    _title(
+        fig, f"Sweep: {len(table.rows)} runs{note}" + (f"\n{description}" if description else "")
     )
     return fig
 

@@ -31,11 +31,18 @@ from rtcli.io.robot_files import (
     read_stored_control,
     read_trajectory,
 )
-from rtcli.io.shipped import TAKEN_BY, resolve, shipped_documents, shipped_file
+from rtcli.io.shipped import (
+    SHIPPED_KINDS,
+    TAKEN_BY,
+    resolve,
+    shipped_documents,
+    shipped_file,
+)
 from rtcli.io.trajectory_spec import load_skew_sine
 
 __all__ = [
     "DEFAULT_PATH",
+    "SHIPPED_KINDS",
     "TAKEN_BY",
     "ProfileLike",
     "Source",

@@ -205,7 +205,12 @@ class Voltages:
         return dict(zip(PARAMETER_NAMES, map(float, self.stored.parameters), strict=True))
 
     def schedule(self) -> Schedule:
-        """The controller's replay table."""
+        """The controller's replay table (one object per voltages: what the replay caches
+        its regressors and adaptation law by)."""
+        return self._schedule
+
+    @cached_property
+    def _schedule(self) -> Schedule:
         s = self.stored
         return Schedule(s.t, s.q_d, s.dq_d, s.ddq_d, s.u_stored, s.parameters, self.model_error)
 

@@ -88,7 +88,7 @@ def skew_sine(
 
 @app.command("list", cls=RtcliCommand)
 def list_shipped() -> None:
-    """List the shipped trajectory specs and operator scripts.
+    """List the shipped trajectory specs, operator scripts and sweeps.
 
     Each can be given by its name from any folder; a file of the same name in the current
     folder comes first. To make your own, copy one from the folder shown and edit it.
@@ -97,13 +97,14 @@ def list_shipped() -> None:
     Example:
       rtcli trajectory list
     """
-    from rtcli.api.inputs import TAKEN_BY, shipped_documents
+    from rtcli.api.inputs import SHIPPED_KINDS, TAKEN_BY, shipped_documents
 
     documents = shipped_documents()
     width = max(len(d.name) for d in documents)
-    for kind in ("trajectory spec", "operator script"):
-        typer.echo(f"{kind}s ({TAKEN_BY[kind]}):")
-        for d in documents:
-            if d.kind == kind:
-                typer.echo(f"  {d.name:<{width}}  {d.description}")
-    typer.echo(f"in {documents[0].path.parent}")
+    for kind in SHIPPED_KINDS:
+        listed = [d for d in documents if d.kind == kind]
+        if not listed:
+            continue
+        typer.echo(f"{kind}s ({TAKEN_BY[kind]}), in {listed[0].path.parent}:")
+        for d in listed:
+            typer.echo(f"  {d.name:<{width}}  {d.description}")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -135,9 +136,10 @@ class RunResult:
     update_times (U,) s and parameter_history (U, P): the parameter sets and when each
     took effect (the initial set at 0 first; an update computed at sample k acts from
     k + 1; the run's last block ends a sample early, so that every set acts within the
-    run); final_parameters (P,) the last set; next_schedule: the table the next replay
-    starts from (the stored voltages and the desired motor path with the model part of the
-    final parameters folded in, `Schedule.adapted`).
+    run); final_parameters (P,) the last set; schedule and regressors: what was replayed;
+    next_schedule: the table the next replay starts from (the stored voltages and the
+    desired motor path with the model part of the final parameters folded in,
+    `Schedule.adapted`).
     """
 
     t: Array
@@ -154,8 +156,14 @@ class RunResult:
     update_times: Array
     parameter_history: Array
     final_parameters: Array
-    next_schedule: Schedule
+    schedule: Schedule
+    regressors: PathRegressors
     divergence: Divergence | None
+
+    @cached_property
+    def next_schedule(self) -> Schedule:
+        """The table the next replay starts from (computed when first asked for)."""
+        return self.schedule.adapted(self.regressors, self.final_parameters)
 
     @property
     def samples(self) -> int:
@@ -298,7 +306,8 @@ def run(
         update_times=np.array(update_times),
         parameter_history=np.array(history),
         final_parameters=theta.copy(),
-        next_schedule=schedule.adapted(regressors, theta),
+        schedule=schedule,
+        regressors=regressors,
         divergence=divergence,
     )
 

@@ -41,7 +41,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 try:
     import numba
 
-    _njit: Any = numba.njit(cache=True)
+    _njit: Any = numba.njit(cache=True, error_model="numpy")
 except ImportError:  # the Python loop of closed_loop.run is used instead
     _njit = None
 
@@ -159,7 +159,7 @@ def _chunk(
     # adaptation
     adaptive: bool,
     windup_weight: float,
-    gain: Any,
+    gain: Any,  # Γ of the adapted parameters only (A, A)
     adapted: Any,
     moving: Any,
     reference: Any,
@@ -218,6 +218,7 @@ def _chunk(
     count = theta.shape[0]
     w = np.empty(count)
     step_w = np.zeros(count)
+    w_adapted = np.empty(adapted.shape[0])
     r = np.empty(3)
     r_u = np.empty(2)
     for k in range(k0, k1):
@@ -327,10 +328,12 @@ def _chunk(
                 w[models + g] = r_u[gain_actuator[g]] * sig[g]
                 if normalized:
                     w[models + g] /= 1.0 + (sig[g] / reference[models + g]) ** 2
+            for j in range(adapted.shape[0]):
+                w_adapted[j] = w[adapted[j]]
             for i in range(adapted.shape[0]):
                 acc = 0.0
                 for j in range(adapted.shape[0]):
-                    acc += gain[adapted[i], adapted[j]] * w[adapted[j]]
+                    acc += gain[i, j] * w_adapted[j]
                 step_w[adapted[i]] = acc
             for i in range(adapted.shape[0]):
                 p = adapted[i]
@@ -466,7 +469,7 @@ def run_compiled(
         RUNAWAY_FACTOR,
         law is not None,
         0.0 if law is None else law.windup_weight,
-        np.zeros((count, count)) if law is None else np.ascontiguousarray(law.gain),
+        np.zeros((0, 0)) if law is None else _adapted_gain(law),
         np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted),
         np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted[:MODEL_COUNT]),
         np.ones(count) if law is None else law.reference.astype(np.float64),
@@ -518,9 +521,16 @@ def run_compiled(
         update_times=update_times[:used].copy(),
         parameter_history=history[:used].copy(),
         final_parameters=final,
-        next_schedule=schedule.adapted(regressors, final),
+        schedule=schedule,
+        regressors=regressors,
         divergence=divergence,
     )
+
+
+def _adapted_gain(law: AdaptationLaw) -> np.ndarray:
+    """Γ restricted to the adapted parameters (A, A), contiguous: the kernel's product."""
+    adapted = np.flatnonzero(law.adapted)
+    return np.ascontiguousarray(law.gain[np.ix_(adapted, adapted)])
 
 
 def _divergence(

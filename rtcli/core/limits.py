@@ -41,6 +41,17 @@ MAX_UPDATE_EVERY = MAX_SAMPLES
 """Samples between two adaptation updates: at most the samples of the longest path
 (an update that never comes within a run is no adaptation)."""
 
+MAX_GENERATIONS = 1_000
+"""Successive replays of one `replay --generations` or sweep run (the adaptation settles
+within a few; the paper study's longest series is 100)."""
+
+MAX_SWEEP_RUNS = 100_000
+"""Runs of one sweep (a grid of 11 loads × 13 model errors × 2 plants × 2 modes × 20 seeds
+is 11,440); its table holds about 500 bytes per run."""
+
+MAX_SWEEP_VALUES = 10_000
+"""Values one sweep setting lists (its grid's axis), or random samples it draws."""
+
 MAX_MASS_CONDITION = 1e12
 """Largest condition number of a model's mass matrix (`profile check` builds the models):
 beyond it float64 solves lose more than 12 of their 16 digits (the paper's robot: 1.4e6,

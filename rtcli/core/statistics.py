@@ -18,7 +18,8 @@ Array = NDArray[np.float64]
 PERCENTILE = 95.0
 """The percentile of |e| that `error_statistics` reports."""
 
-_SPAN_TOLERANCE = 1e-9  # s: span limits are stored rounded to the nanosecond
+SPAN_TOLERANCE = 1e-9
+"""s: span limits are stored rounded to the nanosecond."""
 
 
 def rms(e: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -35,23 +36,18 @@ def _columns(x: ArrayLike, what: str) -> Array:
     return array
 
 
-def span_mask(t: ArrayLike, spans: ArrayLike) -> NDArray[np.bool_]:
-    """(W, K) True where sample k lies in span w (closed interval, ±1 ns)."""
+def span_rms(t: ArrayLike, e: ArrayLike, spans: ArrayLike) -> Array:
+    """RMS of e over each span: t (K,) ascending, e (K, k), spans (W, 2) s → (W, k); NaN
+    if empty. Linear in K (each span a slice found by bisection)."""
+    e2 = _columns(e, "e")
     t = np.asarray(t, dtype=np.float64)
     s = np.asarray(spans, dtype=np.float64).reshape(-1, 2)
-    lo = s[:, :1] - _SPAN_TOLERANCE
-    hi = s[:, 1:] + _SPAN_TOLERANCE
-    return np.asarray((t[None, :] >= lo) & (t[None, :] <= hi))
-
-
-def span_rms(t: ArrayLike, e: ArrayLike, spans: ArrayLike) -> Array:
-    """RMS of e over each span: t (K,), e (K, k), spans (W, 2) s → (W, k); NaN if empty."""
-    e2 = _columns(e, "e")
-    mask = span_mask(t, spans)
-    out = np.full((mask.shape[0], e2.shape[1]), np.nan)
-    for w, row in enumerate(mask):
-        if row.any():
-            out[w] = rms(e2[row])
+    lo = np.searchsorted(t, s[:, 0] - SPAN_TOLERANCE, "left")
+    hi = np.searchsorted(t, s[:, 1] + SPAN_TOLERANCE, "right")
+    out = np.full((s.shape[0], e2.shape[1]), np.nan)
+    for w in range(s.shape[0]):
+        if hi[w] > lo[w]:
+            out[w] = rms(e2[lo[w] : hi[w]])
     return out
 
 

@@ -169,6 +169,11 @@ def _stamp(records: NDArray[Any], t: NDArray[np.int64]) -> None:
     records["nanosec"] = t % NS_PER_S
 
 
+def _header_of(t_ns: int) -> dict[str, Any]:
+    """A std_msgs/Header stamped `t_ns`, without a frame."""
+    return {"stamp": {"sec": t_ns // NS_PER_S, "nanosec": t_ns % NS_PER_S}, "frame_id": ""}
+
+
 def _merge_messages(
     channels: Sequence[_PendingChannel], chunk_size: int
 ) -> tuple[NDArray[np.uint8], dict[str, NDArray[Any]]]:
@@ -400,6 +405,20 @@ class McapOutput:
                 topic, "geometry_msgs/msg/WrenchStamped", t, layout.encode(t.shape[0], fill)
             )
         )
+
+    def write_messages(
+        self, topic: str, type_name: str, t_ns: ArrayLike, messages: Sequence[Mapping[str, Any]]
+    ) -> None:
+        """Messages of any known type, one layout each: `t_ns` (N,) int ns, `messages` (N)
+        without their header (stamped with their log time here)."""
+        t = _times(t_ns, topic)
+        if t.shape[0] != len(messages):
+            raise ValueError(f"{topic}: {t.shape[0]} times for {len(messages)} messages")
+        payloads = tuple(
+            encode(MSG_DEFS, type_name, {"header": _header_of(k), **m})
+            for k, m in zip(t.tolist(), messages, strict=True)
+        )
+        self._add(_PendingChannel(topic, type_name, t, None, payloads))
 
     def write_joint_trajectory(
         self,
@@ -917,6 +936,14 @@ class McapContents:
                 c, np.array([s["sec"] * NS_PER_S + s["nanosec"] for s in stamps], dtype=np.int64)
             )
         return messages
+
+    def messages(
+        self, topic: str, type_name: str
+    ) -> tuple[NDArray[np.int64], list[dict[str, Any]]]:
+        """Log times (N,) and every message on `topic`, of `type_name`, decoded one by one
+        (in a file of rtcli's, each stamped with its log time)."""
+        c = self._channel(topic, type_name)
+        return c.log_time.copy(), self._messages(c)
 
     def flat(self, topic: str, msg_type: FlatType | str | None = None) -> FlatSeries:
         """The messages of a flat type on `topic` (of `msg_type` if given)."""

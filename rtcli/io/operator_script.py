@@ -88,7 +88,7 @@ def parse_script(text: str, source: str, limits: PathLimits, sensor: ForceSensor
 def load_script(file: Path, limits: PathLimits, sensor: ForceSensor) -> LoadedScript:
     """Load and validate an operator script file (a shipped one by its bare name)."""
     file = resolve(file, "trajectories")
-    text = read_yaml_file(file, "operator script", not_found_hint("operator script"))
+    text = read_yaml_file(file, "operator script", lambda: not_found_hint("operator script"))
     return LoadedScript(parse_script(text, str(file), limits, sensor), str(file), text)
 
 

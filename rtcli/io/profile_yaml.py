@@ -43,5 +43,5 @@ def load_profile(path: Path | None = None) -> LoadedProfile:
     """Load and validate a profile file (the default profile when `path` is None; a shipped
     profile by its bare name)."""
     path = default_profile_path() if path is None else resolve(path, "profiles")
-    text = read_yaml_file(path, "profile", not_found_hint("profile"))
+    text = read_yaml_file(path, "profile", lambda: not_found_hint("profile"))
     return LoadedProfile(parse_profile(text, str(path)), str(path), text)

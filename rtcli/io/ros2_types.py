@@ -243,6 +243,39 @@ BRIDGE_VOLTAGES = flat_type(
 )
 
 
+def message_type(name: str, fields: Iterable[tuple[str, str, str]], comment: str) -> str:
+    """Declare and register an rtcli type of header and named fields that may be strings
+    (one message layout per value, unlike a flat type): `fields` as (name, type, comment);
+    returns its full name."""
+    if not re.fullmatch(r"rtcli_msgs/msg/[A-Z][A-Za-z0-9]*", name) or name in MSG_DEFS:
+        raise ValueError(f"message type name {name!r} is taken or not rtcli_msgs/msg/CamelCase")
+    lines = [f"# {line}".rstrip() for line in comment.splitlines()]
+    lines += ["", "std_msgs/Header header  # stamp: as the message's log time"]
+    for field, ftype, doc in fields:
+        if not _ROS2_FIELD_NAME.fullmatch(field) or ftype not in FLAT_SCALARS | {"string"}:
+            raise ValueError(f"{name}: bad field {field!r} of type {ftype!r}")
+        lines.append(f"{ftype} {field}" + (f"  # {doc}" if doc else ""))
+    text = "\n".join(lines) + "\n"
+    MSG_TEXTS[name] = text
+    MSG_DEFS[name] = parse_msg(name, text)
+    return name
+
+
+def _sweep_run_fields() -> list[tuple[str, str, str]]:
+    from rtcli.core.sweep import COLUMNS
+
+    return [(c.name, c.kind, f"{c.unit}: {c.doc}" if c.unit else c.doc) for c in COLUMNS]
+
+
+SWEEP_RUN = message_type(
+    "rtcli_msgs/msg/SweepRun",
+    _sweep_run_fields(),
+    "One run of an rtcli sweep: its settings and what its last replay measured. Errors\n"
+    "e = q_d - q of the turntable (rad), the arm (m) and the rotation motor (rad, motor\n"
+    "side); voltages in V. A sweep has no time axis: run k is logged at k ms.",
+)
+
+
 # --- schema texts -----------------------------------------------------------------------------
 
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")

@@ -20,6 +20,7 @@ _MARKERS = {
     "profile": ("rotation", "translation", "controller"),
     "trajectory spec": ("segments",),
     "operator script": ("points", "recorded_force", "hand"),
+    "sweep spec": ("grid", "random"),
 }
 """Top-level keys only a document of that kind has."""
 
@@ -27,6 +28,7 @@ TAKEN_BY = {
     "profile": "give it with --profile (check it with 'rtcli profile check')",
     "trajectory spec": "use 'rtcli trajectory skew-sine' or 'rtcli replay' with it",
     "operator script": "teach it with 'rtcli teach', then replay the teach file",
+    "sweep spec": "run it with 'rtcli sweep'",
 }
 
 
@@ -105,15 +107,20 @@ class ShippedDocument:
     path: Path
 
 
+SHIPPED_KINDS = ("trajectory spec", "operator script", "sweep spec")
+"""The kinds of shipped documents, in the order they are listed."""
+
+
 def shipped_documents() -> list[ShippedDocument]:
-    """Every shipped trajectory spec and operator script, specs first, by name."""
+    """Every shipped trajectory spec, operator script and sweep spec, by kind and name."""
     import yaml
 
     out = []
-    for name in shipped_names("trajectories"):
-        path = shipped_file("trajectories", name)
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        kind = document_kind(data) or "trajectory spec"
-        description = str(data.get("description", "")) if isinstance(data, dict) else ""
-        out.append(ShippedDocument(name, kind, description, path))
-    return sorted(out, key=lambda d: (d.kind != "trajectory spec", d.name))
+    for folder, default in (("trajectories", "trajectory spec"), ("sweeps", "sweep spec")):
+        for name in shipped_names(folder):
+            path = shipped_file(folder, name)
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            kind = document_kind(data) or default
+            description = str(data.get("description", "")) if isinstance(data, dict) else ""
+            out.append(ShippedDocument(name, kind, description, path))
+    return sorted(out, key=lambda d: (SHIPPED_KINDS.index(d.kind), d.name))

@@ -173,15 +173,16 @@ _StrictLoader.add_implicit_resolver(
 )
 
 
-def read_yaml_file(path: Path, what: str, hint: str | None = None) -> str:
+def read_yaml_file(path: Path, what: str, hint: Callable[[], str] | None = None) -> str:
     """The text of a YAML input file: at most `MAX_YAML_BYTES`, UTF-8; every failure an
-    InvalidInputError naming the file (`what`: "profile", "trajectory spec", ...; `hint`
-    for a file that does not exist)."""
+    InvalidInputError naming the file (`what`: "profile", "trajectory spec", ...; `hint()`
+    for a file that does not exist, computed only then)."""
     try:
         with path.open("rb") as handle:
             data = handle.read(MAX_YAML_BYTES + 1)
     except FileNotFoundError:
-        raise InvalidInputError(f"{path}: no such {what} file", hint=hint) from None
+        shown = None if hint is None else hint()
+        raise InvalidInputError(f"{path}: no such {what} file", hint=shown) from None
     except IsADirectoryError:
         raise InvalidInputError(f"{path}: is a folder, not a {what} file") from None
     except OSError as error:

@@ -53,7 +53,7 @@ def parse_spec(text: str, source: str) -> SkewSineSpec:
 def _read(file: Path) -> tuple[Path, str]:
     """The file a spec argument names (a shipped spec by its bare name) and its text."""
     file = resolve(file, "trajectories")
-    return file, read_yaml_file(file, "trajectory spec", not_found_hint("trajectory spec"))
+    return file, read_yaml_file(file, "trajectory spec", lambda: not_found_hint("trajectory spec"))
 
 
 def load_spec(file: Path) -> SkewSineSpec:

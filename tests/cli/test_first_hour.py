@@ -19,6 +19,7 @@ from rtcli.io.robot_files import read_trajectory
 from rtcli.io.shipped import shipped_file
 
 TRAJECTORIES = shipped_file("trajectories", "skew-sine.yaml").parent
+SWEEPS = shipped_file("sweeps", "load-model-error.yaml").parent
 PROFILE = shipped_file("profiles", "rt-robot.yaml")
 
 
@@ -72,21 +73,23 @@ def test_trajectory_list_describes_every_shipped_file() -> None:
     assert code == 0
     lines = out.splitlines()
     specs = lines.index(
-        "trajectory specs (use 'rtcli trajectory skew-sine' or 'rtcli replay' with it):"
+        "trajectory specs (use 'rtcli trajectory skew-sine' or 'rtcli replay' with it), "
+        f"in {TRAJECTORIES}:"
     )
     scripts = lines.index(
-        "operator scripts (teach it with 'rtcli teach', then replay the teach file):"
+        "operator scripts (teach it with 'rtcli teach', then replay the teach file), "
+        f"in {TRAJECTORIES}:"
     )
-    assert specs == 0 < scripts
-    shipped = sorted(TRAJECTORIES.glob("*.yaml"))
-    assert len(shipped) == 4
+    sweeps = lines.index(f"sweep specs (run it with 'rtcli sweep'), in {SWEEPS}:")
+    assert specs == 0 < scripts < sweeps
+    shipped = sorted(TRAJECTORIES.glob("*.yaml")) + sorted(SWEEPS.glob("*.yaml"))
+    assert len(shipped) == 6
     for path in shipped:
         description = yaml.safe_load(path.read_text())["description"]
         (line,) = [line for line in lines if line.split()[0] == path.name]
         assert line.endswith(f"  {description}")
-        is_script = path.name.startswith("operator-")
-        assert (lines.index(line) > scripts) == is_script
-    assert lines[-1] == f"in {TRAJECTORIES}"
+        section = sweeps if path.parent == SWEEPS else scripts if "operator" in path.name else specs
+        assert max(s for s in (specs, scripts, sweeps) if s < lines.index(line)) == section
 
 
 @pytest.mark.parametrize(
