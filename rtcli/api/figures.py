@@ -35,7 +35,7 @@ METADATA: dict[str, dict[str, Any]] = {
 }
 """savefig metadata per format: drop what varies from run to run (dates)."""
 LINESTYLES = ("-", "--", ":", "-.")
-WHATS = ("errors", "path", "voltages", "parameters")
+WHATS = ("errors", "path", "voltages", "parameters", "heatmap")
 """What can be plotted."""
 
 
@@ -172,8 +172,10 @@ def _require(files: Sequence[FileData], part: str, what: str, hint: str) -> None
     for d in files:
         if getattr(d, part) is None:
             raise InvalidInputError(
-                f"{d.path}: a {d.info.kind} file holds no {what}; cannot plot it", hint=hint
-            )
+                f"{d.path}: a {d.info.kind} file holds no {what}; cannot plot it",
+                hint="plot a sweep's heat map with --what heatmap" if d.info.kind == "sweep"
+                else hint,
+            )  # fmt: skip
 
 
 def errors_figure(files: Sequence[FileData]) -> Figure:
@@ -349,10 +351,11 @@ _SCALE = {"turntable": (1e3, "mrad"), "arm": (1e3, "mm"), "rotation_motor": (1.0
 
 
 def sweep_figure(table: SweepTable, axis: str | None = None, description: str = "") -> Figure:
-    """The worst RMS error of a sweep's runs over load (x) × model error (y), one panel per
-    axis (turntable and arm, or `axis`), log colour scale; a cell where a run diverged or
-    failed is marked ×, in red. Sweeps of random loads or model errors are drawn as the
-    runs themselves, coloured by their error."""
+    """The worst RMS error of a sweep's runs over load (x) × model error (y), one panel
+    per axis (turntable and arm, or `axis`) and, where the sweep has both, one row for
+    fixed gains and one for adaptive; log colour scale shared by each axis's panels. A
+    cell where a run diverged or failed is marked ×, in red. Sweeps of random loads or
+    model errors are drawn as the runs themselves, coloured by their error."""
     import numpy as np
     from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
@@ -365,57 +368,69 @@ def sweep_figure(table: SweepTable, axis: str | None = None, description: str = 
         raise InvalidInputError("the sweep has no runs; nothing to plot")
     shown = (axis,) if axis is not None else HEATMAP_AXES
     load, error = table.column("load"), table.column("model_error")
-    outcome = table.column("outcome")
+    outcome, adaptive = table.column("outcome"), table.column("adaptive")
+    modes = [m for m in (False, True) if (adaptive == m).any()]
     loads, errors = np.unique(load), np.unique(error)
     scatter = max(loads.size, errors.size) > MAX_CELLS
-    fig = Figure(figsize=(5.2 * len(shown), 4.6), layout="constrained")
-    panels = np.atleast_1d(fig.subplots(1, len(shown)))
-    for ax, name in zip(panels, shown, strict=True):
+    fig = Figure(figsize=(5.2 * len(shown), 0.6 + 4.0 * len(modes)), layout="constrained")
+    panels = np.asarray(fig.subplots(len(modes), len(shown), squeeze=False))
+    for column, name in enumerate(shown):
         scale, unit = _SCALE[name]
         rms = table.column(f"rms_{name}") * scale
-        ok = (outcome == "ok") & np.isfinite(rms) & (rms > 0.0)
-        finite = rms[ok]
-        norm = (
-            LogNorm(finite.min(), max(finite.max(), finite.min() * 1.001)) if finite.size else None
-        )
-        if scatter:
-            image = ax.scatter(
-                load[ok], error[ok] * 100.0, c=finite, norm=norm, cmap="viridis", s=14
-            )
-            bad = ~ok
-            ax.scatter(load[bad], error[bad] * 100.0, marker="x", color="red", s=24)
-        else:
-            grid = np.full((errors.size, loads.size), np.nan)
-            broken = np.zeros(grid.shape, dtype=bool)
-            i, j = np.searchsorted(errors, error), np.searchsorted(loads, load)
-            for k in range(len(table.rows)):
-                if ok[k]:
-                    grid[i[k], j[k]] = np.fmax(grid[i[k], j[k]], rms[k])
-                else:
-                    broken[i[k], j[k]] = True
-            image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm,
-                              interpolation="nearest")  # fmt: skip
-            ax.set_xticks(range(loads.size), [f"{v:g}" for v in loads])
-            ax.set_yticks(range(errors.size), [f"{v * 100:+g}" for v in errors])
-            for bi, bj in zip(*np.nonzero(broken), strict=True):
-                ax.text(bj, bi, "×", ha="center", va="center", color="red", fontsize=14)
-            if max(loads.size, errors.size) <= MAX_ANNOTATED:
-                for (gi, gj), value in np.ndenumerate(grid):
-                    if np.isfinite(value) and not broken[gi, gj]:
-                        ax.text(gj, gi, f"{value:.2g}", ha="center", va="center", fontsize=7,
-                                color="white")  # fmt: skip
+        good = (outcome == "ok") & np.isfinite(rms) & (rms > 0.0)
+        finite = rms[good]
+        norm = None
         if finite.size:
-            fig.colorbar(image, ax=ax, label=f"worst RMS {name.replace('_', ' ')} error ({unit})")
-        ax.set_xlabel("load (kg)")
-        ax.set_ylabel("model error (%)")
-        ax.set_title(name.replace("_", " "))
+            norm = LogNorm(finite.min(), max(finite.max(), finite.min() * 1.001))
+        image = None
+        for row, mode in enumerate(modes):
+            ax = panels[row, column]
+            mine = adaptive == mode
+            ok, bad = good & mine, ~good & mine
+            if scatter:
+                image = ax.scatter(load[ok], error[ok] * 100.0, c=rms[ok], norm=norm,
+                                   cmap="viridis", s=14)  # fmt: skip
+                ax.scatter(load[bad], error[bad] * 100.0, marker="x", color="red", s=24)
+            else:
+                image = _cells(ax, load, error, rms, ok, bad, loads, errors, norm)
+            ax.set_xlabel("load (kg)")
+            ax.set_ylabel("model error (%)")
+            ax.set_title(f"{name.replace('_', ' ')}, {'adaptive' if mode else 'fixed gains'}")
+        if image is not None and finite.size:
+            fig.colorbar(image, ax=list(panels[:, column]),
+                         label=f"worst RMS {name.replace('_', ' ')} error ({unit})")  # fmt: skip
     counts = table.counts()
     broken_runs = counts["diverged"] + counts["failed"]
     note = f"; {broken_runs} diverged or failed (×)" if broken_runs else ""
-    _title(
-        fig, f"Sweep: {len(table.rows)} runs{note}" + (f"\n{description}" if description else "")
-    )
+    title = f"Sweep: {len(table.rows)} runs, the worst of each cell{note}"
+    _title(fig, title + (f"\n{description}" if description else ""))
     return fig
+
+
+def _cells(ax: Any, load: Any, error: Any, rms: Any, ok: Any, bad: Any, loads: Any,
+           errors: Any, norm: Any) -> Any:  # fmt: skip
+    """One heat map panel: the worst RMS of each (load, model error) cell."""
+    import numpy as np
+
+    grid = np.full((errors.size, loads.size), np.nan)
+    broken = np.zeros(grid.shape, dtype=bool)
+    i, j = np.searchsorted(errors, error), np.searchsorted(loads, load)
+    for k in np.flatnonzero(ok):
+        grid[i[k], j[k]] = np.fmax(grid[i[k], j[k]], rms[k])
+    broken[i[bad], j[bad]] = True
+    image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm,
+                      interpolation="nearest")  # fmt: skip
+    ax.set_xticks(range(loads.size), [f"{v:g}" for v in loads])
+    ax.set_yticks(range(errors.size), [f"{v * 100:+g}" for v in errors])
+    for bi, bj in zip(*np.nonzero(broken), strict=True):
+        ax.text(bj, bi, "×", ha="center", va="center", color="red", fontsize=14)
+    if max(loads.size, errors.size) <= MAX_ANNOTATED:
+        size = 7.0 if loads.size <= 8 else 5.0
+        for (gi, gj), value in np.ndenumerate(grid):
+            if np.isfinite(value) and not broken[gi, gj]:
+                ax.text(gj, gi, f"{value:.2g}", ha="center", va="center", fontsize=size,
+                        color="white")  # fmt: skip
+    return image
 
 
 FIGURES = {
@@ -441,9 +456,36 @@ def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
     parameters. The figure is not shown or saved (`save_figure` writes it)."""
     if what not in WHATS:
         raise InvalidInputError(f"--what {what!r}: expected one of {', '.join(WHATS)}")
+    if what == "heatmap":
+        return _heatmap(items)
     from rtcli.api.reports import data_of
 
     return FIGURES[what]([data_of(item, k) for k, item in enumerate(items, 1)])
+
+
+def _heatmap(items: Sequence[Input]) -> Figure:
+    """The heat map of one sweep file (or sweep in memory)."""
+    from rtcli.io.mcap_file import read_mcap
+    from rtcli.io.robot_files import read_provenance
+    from rtcli.io.sweep_file import read_table
+
+    if len(items) != 1:
+        raise InvalidInputError(f"--what heatmap draws one sweep, got {len(items)} files")
+    (item,) = items
+    if not isinstance(item, str | Path):  # a Sweep in memory (or another result: refused)
+        table = getattr(item, "table", None)
+        if table is None:
+            raise InvalidInputError("--what heatmap draws a sweep, not a run or a path")
+        return sweep_figure(table, None, str(getattr(item, "description", "")))
+    contents = read_mcap(Path(item))
+    kind = read_provenance(contents).kind
+    if kind != "sweep":
+        raise InvalidInputError(
+            f"{item}: a {kind} file; --what heatmap draws a sweep file",
+            hint="make one with `rtcli sweep SWEEP.yaml -o SWEEP.mcap`",
+        )
+    description = contents.metadata.get("sweep", {}).get("description", "")
+    return sweep_figure(read_table(contents), None, description)
 
 
 def plot(*items: Input, what: str = "errors") -> Figure:

@@ -393,7 +393,9 @@ def compare(
         if data.run is None:
             raise InvalidInputError(
                 f"{data.path}: a {data.info.kind} file, not a run; compare runs takes run files",
-                hint="make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
+                hint="compare sweeps with `rtcli compare sweeps`"
+                if data.info.kind == "sweep"
+                else "make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
             )
     summaries = [summarize(d) for d in files]
     reference = files[0].trajectory

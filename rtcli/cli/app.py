@@ -21,6 +21,7 @@ from rtcli.cli import (
     profile_cmd,
     replay_cmd,
     report_cmd,
+    sweep_cmd,
     teach_cmd,
     trajectory_cmd,
 )
@@ -67,6 +68,7 @@ app.command("inspect", cls=RtcliCommand, short_help="Show what an MCAP file hold
 app.command("feedforward", cls=RtcliCommand)(feedforward_cmd.feedforward)
 app.command("teach", cls=RtcliCommand)(teach_cmd.teach)
 app.command("replay", cls=RtcliCommand)(replay_cmd.replay)
+app.command("sweep", cls=RtcliCommand, epilog=sweep_cmd.SPEC_FORMAT)(sweep_cmd.sweep)
 app.command("report", cls=RtcliCommand)(report_cmd.report)
 app.add_typer(compare_cmd.app, name="compare")
 app.command("plot", cls=RtcliCommand)(plot_cmd.plot)

@@ -43,8 +43,11 @@ AllowLongOption = typer.Option(
 )
 
 
-NOT_RECORDED = frozenset({"force", "quiet", "allow_long"})
-"""Options that change how a command behaves, not what it writes."""
+NOT_RECORDED = frozenset(
+    {"force", "quiet", "allow_long", "workers", "scheduler", "table", "keep_runs"}
+)
+"""Options that change how a command behaves or what else it writes, not what it writes
+(a sweep's file is the same bytes with any executor)."""
 
 
 def options_of(ctx: typer.Context) -> dict[str, str]:

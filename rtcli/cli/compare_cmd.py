@@ -18,7 +18,9 @@ from rtcli.cli.command_line import RtcliCommand, RtcliGroup, number
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
-app = typer.Typer(cls=RtcliGroup, help="Compare runs against a base run.", no_args_is_help=True)
+app = typer.Typer(
+    cls=RtcliGroup, help="Compare runs, or sweeps, against a base.", no_args_is_help=True
+)
 
 
 @app.command("runs", cls=RtcliCommand)
@@ -100,4 +102,84 @@ def runs(
             raise ThresholdError(
                 f"{failed} of {len(result.checks)} comparisons are more than "
                 f"{fail_if_worse:g} % worse than the base"
+            )
+
+
+@app.command("sweeps", cls=RtcliCommand)
+def sweeps(
+    base: Annotated[
+        Path,
+        typer.Argument(
+            metavar="BASE.mcap", help="The sweep to compare against.", show_default=False
+        ),
+    ],
+    others: Annotated[
+        list[Path],
+        typer.Argument(
+            metavar="OTHER.mcap...", help="The sweeps to compare with BASE.", show_default=False
+        ),
+    ],
+    json_output: Annotated[
+        bool,
+        typer.Option("--json", help="Print one JSON document (schema rtcli.compare-sweeps/1)."),
+    ] = False,
+    fail_if_worse: Annotated[
+        float | None,
+        typer.Option(
+            "--fail-if-worse",
+            metavar="PCT",
+            parser=number,
+            help="Exit 4 if any sweep's worst RMS error on an axis is more than PCT % above "
+            "BASE's, or any of its runs diverged or failed (PCT >= 0).",
+            show_default=False,
+        ),
+    ] = None,
+    axis: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--axis",
+            metavar="AXIS",
+            help="An axis that --fail-if-worse checks: turntable, arm or rotation_motor; "
+            "repeatable. Default: all three.",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Compare sweeps with a base sweep: worst cases and the runs both made.
+
+    Per axis, each sweep's worst, median and best RMS error as ratios to the base's, and
+    of the runs both sweeps made (the same settings) how many are better. A regression
+    gate for a controller change: the same sweep before and after.
+
+    \b
+    Examples:
+      rtcli compare sweeps before.mcap after.mcap
+      rtcli compare sweeps before.mcap after.mcap --fail-if-worse 5 --axis arm
+    """
+    with user_errors():
+        if fail_if_worse is not None and fail_if_worse < 0.0:
+            raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
+        from rtcli.api.results import AXES
+        from rtcli.api.sweep_reports import compare_sweeps
+
+        axes = list(dict.fromkeys(axis)) if axis else list(AXES)
+        unknown = [a for a in axes if a not in AXES]
+        if unknown:
+            raise UsageError(f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}")
+        result = compare_sweeps(base, *others, fail_if_worse=fail_if_worse, axes=axes)
+        if json_output:
+            import json
+
+            typer.echo(json.dumps(result.document, indent=2, allow_nan=False))
+        else:
+            from rtcli.cli.report_render import print_sweep_comparison, report_console
+
+            print_sweep_comparison(result, report_console())
+        for _, message in result.checks:
+            typer.echo(message, err=True)
+        failed = sum(f for f, _ in result.checks)
+        if failed:
+            raise ThresholdError(
+                f"{failed} of {len(result.checks)} comparisons fail --fail-if-worse "
+                f"{fail_if_worse:g} %"
             )

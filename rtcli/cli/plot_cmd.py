@@ -22,6 +22,7 @@ class What(StrEnum):
     path = "path"
     voltages = "voltages"
     parameters = "parameters"
+    heatmap = "heatmap"
 
 
 def plot(
@@ -48,22 +49,25 @@ def plot(
             metavar="WHAT",
             parser=choice(What),
             help="What to plot: errors (the tracking errors, the default), path (the desired "
-            "path), voltages (the motor voltages) or parameters (the adapted parameters).",
+            "path), voltages (the motor voltages), parameters (the adapted parameters) or "
+            "heatmap (a sweep's worst RMS over load x model error).",
         ),
     ] = What.errors,
     force: bool = ForceOption,
 ) -> None:
-    """Plot tracking errors, paths, voltages or parameters.
+    """Plot tracking errors, paths, voltages, parameters or a sweep.
 
     The tracking errors are the paper's Figs. 7-11, the desired path its Fig. 6; several
     files are overlaid, each labelled by its settings. Every other wave (or segment) of
-    the path is shaded; a run that diverged is marked where it stopped.
+    the path is shaded; a run that diverged is marked where it stopped. A sweep file's
+    heat map: the worst RMS error of each load x model error, turntable and arm.
 
     \b
     Examples:
       rtcli plot run.mcap -o errors.png
       rtcli plot fixed.mcap adaptive.mcap -o compare.svg
       rtcli plot run.mcap --what path -o path.pdf
+      rtcli plot sweep.mcap --what heatmap -o sweep.png
     """
     with user_errors():
         from rtcli.api.figures import figure_of, output_format, save_figure

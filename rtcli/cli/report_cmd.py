@@ -20,6 +20,7 @@ from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
 if TYPE_CHECKING:
     from rtcli.api.reports import Check, Threshold
+    from rtcli.api.sweep_reports import SweepReport
     from rtcli.io.run_summary import FileSummary
 
 
@@ -62,7 +63,9 @@ def report(
     file: Annotated[
         Path,
         typer.Argument(
-            metavar="FILE.mcap", help="A run file, or any rtcli file.", show_default=False
+            metavar="FILE.mcap",
+            help="A run file, a sweep file, or any rtcli file.",
+            show_default=False,
         ),
     ],
     json_output: Annotated[
@@ -92,7 +95,10 @@ def report(
 
     Per axis (turntable, arm, rotation_motor): RMS, max |e| and when, mean, 95th
     percentile, RMS per wave; the control effort, the adapted parameters and the
-    settings. A trajectory, voltages or teach file: the statistics of its path.
+    settings. A trajectory, voltages or teach file: the statistics of its path. A sweep
+    file: its outcomes, the worst and best run per axis, the settings that vary and the
+    table (--json: every row); a gate then holds on its worst run, and fails if any
+    diverged.
 
     Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
     2 for a malformed AXIS=VALUE or an unknown axis, 1 for a negative VALUE or a bad file.
@@ -104,18 +110,33 @@ def report(
     """
     with user_errors():
         thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
-        from rtcli.api.reports import report_with
+        from rtcli.api.sweep_reports import SweepReport, report_any
 
-        result = report_with(file, thresholds)
+        result = report_any(file, thresholds)
         if json_output:
             import json
 
             typer.echo(json.dumps(result.document, indent=2, allow_nan=False))
         else:
-            from rtcli.cli.report_render import print_report, report_console
+            from rtcli.cli.report_render import print_report, print_sweep_report, report_console
 
-            print_report(result.summary, report_console())
-        finish_checks(result.summary, list(result.checks))
+            if isinstance(result, SweepReport):
+                print_sweep_report(result, report_console())
+            else:
+                print_report(result.summary, report_console())
+        if isinstance(result, SweepReport):
+            finish_sweep_checks(result)
+        else:
+            finish_checks(result.summary, list(result.checks))
+
+
+def finish_sweep_checks(result: SweepReport) -> None:
+    """Print each gate's sentence to stderr; ThresholdError (exit 4) if any failed."""
+    for c in result.checks:
+        typer.echo(c.message, err=True)
+    failed = sum(not c.passed for c in result.checks)
+    if failed:
+        raise ThresholdError(f"{failed} of {len(result.checks)} thresholds failed on the sweep")
 
 
 def finish_checks(summary: FileSummary, checks: list[Check]) -> None:

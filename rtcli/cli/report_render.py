@@ -17,6 +17,7 @@ from rtcli.api.results import PARAMETER_NAMES, PARAMETER_UNITS
 from rtcli.cli.render import console
 
 if TYPE_CHECKING:
+    from rtcli.api.sweep_reports import SweepComparison, SweepReport
     from rtcli.io.run_summary import FileSummary, Setting
 
 MAX_WAVE_COLUMNS = 6
@@ -286,3 +287,109 @@ def print_comparison(
         out.print("All settings are the same.")
     for sentence in sentences:
         out.print(escape(sentence))
+
+
+MAX_SWEEP_ROWS = 20
+"""Rows of a sweep's table a terminal report shows (the worst first); --json has all."""
+
+
+def _run_settings(row: dict[str, Any], varied: Mapping[str, Any]) -> str:
+    """The settings of a run that vary in its sweep, as 'load 50 kg, adaptive'."""
+    parts = []
+    for name in varied:
+        value = row[name]
+        if name == "model_error":
+            parts.append(f"model error {float(value) * 100:+g} %")
+        elif name in ("load", "model_load"):
+            parts.append(f"{name.replace('_', ' ')} {float(value):g} kg")
+        elif name == "adaptive":
+            parts.append("adaptive" if value else "fixed gains")
+        elif name == "feedforward":
+            parts.append("feedforward" if value else "PD alone")
+        else:
+            parts.append(f"{name.replace('_', ' ')} {setting_text(value)}")
+    return ", ".join(parts) or "-"
+
+
+def print_sweep_report(report: SweepReport, out: Console) -> None:
+    """`rtcli report` of a sweep: outcomes, the settings that vary, the worst, median and
+    best RMS per axis with their runs, then the worst runs of the table."""
+    from rtcli.api.results import AXES
+
+    sweep = report.sweep
+    document = report.document
+    counts = document["outcomes"]
+    varied = document["varied"]
+    head = f"[bold]{escape(report.file)}[/bold] · sweep · {document['runs']} runs"
+    if sweep.description:
+        head += f" · {escape(sweep.description)}"
+    out.print(head)
+    outcome = ", ".join(f"{v} {k}" for k, v in counts.items())
+    out.print(f"outcomes: {outcome}")
+    if varied:
+        out.print("varied: " + "; ".join(
+            f"{k} {', '.join(setting_text(v) for v in values[:8])}"
+            + (f", … ({len(values)} values)" if len(values) > 8 else "")
+            for k, values in varied.items()))  # fmt: skip
+    table = Table(title="RMS tracking error over the runs that replayed", box=box.SIMPLE_HEAD)
+    for column in ("axis", "worst", "run", "median", "best", "run"):
+        table.add_column(column, justify="left" if column == "axis" else "right")
+    for axis in AXES:
+        entry = document["axes"][axis]
+        worst, best = entry["worst"], entry["best"]
+        unit = AXIS_UNITS[axis]
+        table.add_row(
+            axis,
+            "-" if worst is None else f"{fmt(worst[f'rms_{axis}'])} {unit}",
+            "-" if worst is None else str(worst["index"]),
+            f"{fmt(entry['median_rms'])} {unit}",
+            "-" if best is None else f"{fmt(best[f'rms_{axis}'])} {unit}",
+            "-" if best is None else str(best["index"]),
+        )
+    out.print(table)
+    for axis in ("turntable", "arm"):
+        worst = document["axes"][axis]["worst"]
+        if worst is not None:
+            out.print(
+                f"worst {axis}: run {worst['index']} ({escape(_run_settings(worst, varied))})"
+            )
+    rows = sorted(document["rows"], key=lambda r: (r["outcome"] == "ok",
+                  -(r["rms_turntable"] or 0.0)))  # fmt: skip
+    shown = Table(
+        title=f"Runs, the worst first ({min(len(rows), MAX_SWEEP_ROWS)} of {len(rows)}; "
+        "--json has every row)",
+        box=box.SIMPLE_HEAD,
+    )
+    for column in ("run", "settings", "outcome", "turntable RMS", "arm RMS", "payload"):
+        shown.add_column(column, justify="left" if column in ("settings", "outcome") else "right")
+    for row in rows[:MAX_SWEEP_ROWS]:
+        outcome = row["outcome"] + (f": {row['reason']}" if row["reason"] else "")
+        shown.add_row(
+            str(row["index"]), escape(_run_settings(row, varied)), escape(outcome),
+            f"{fmt(row['rms_turntable'])} rad", f"{fmt(row['rms_arm'])} m",
+            f"{fmt(row['payload'])} kg",
+        )  # fmt: skip
+    out.print(shown)
+
+
+def print_sweep_comparison(result: SweepComparison, out: Console) -> None:
+    """`rtcli compare sweeps` on a terminal: per axis the worst, median and best RMS of
+    each sweep, its worst as a ratio to the base's, then the sentences."""
+    from rtcli.api.results import AXES
+
+    table = Table(title=f"Sweeps against {escape(result.names[0])}", box=box.SIMPLE_HEAD)
+    for column in ("sweep", "axis", "worst RMS", "× base", "median", "best", "broken"):
+        table.add_column(column, justify="left" if column in ("sweep", "axis") else "right")
+    base = result.figures[0]
+    for name, figures in zip(result.names, result.figures, strict=True):
+        for axis in AXES:
+            f = figures[axis]
+            ratio = f.worst / base[axis].worst if base[axis].worst > 0 else math.nan
+            unit = AXIS_UNITS[axis]
+            table.add_row(
+                escape(name), axis, f"{fmt(f.worst)} {unit}", times(ratio),
+                f"{fmt(f.median)} {unit}", f"{fmt(f.best)} {unit}", str(f.broken),
+            )  # fmt: skip
+    out.print(table)
+    for line in result.sentences:
+        out.print(escape(line))

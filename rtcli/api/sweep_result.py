@@ -1,0 +1,158 @@
+"""A sweep's result: its table and what made it, written as MCAP or as a table for pandas
+and polars, read back from a sweep file."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.sweep import AXES, COLUMN_NAMES, SweepTable
+from rtcli.io.atomic import check_target, write_atomically
+from rtcli.io.mcap_file import McapContents, McapOutput, read_mcap
+from rtcli.io.profile_yaml import LoadedProfile
+from rtcli.io.robot_files import Provenance, read_provenance, write_provenance
+from rtcli.io.sweep_file import (
+    SWEEP_ATTACHMENT,
+    read_table,
+    table_bytes,
+    table_format,
+    write_table,
+)
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["Sweep", "read_sweep", "sweep_of", "table_format"]
+
+
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """A sweep's table (`table`: one row per run, `rtcli.core.sweep.COLUMNS`), what made
+    it (the spec's text and description, the profile, the digests of its paths) and the
+    command that did (`command`, `options`). `to_mcap`, `to_table` write it; `worst`,
+    `best` find runs; `plot` draws the heat map of RMS over load × model error."""
+
+    table: SweepTable
+    profile: LoadedProfile
+    spec_text: str
+    description: str
+    path_digests: Mapping[str, str]
+    command: str = "rtcli.sweep"
+    options: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def rows(self) -> tuple[dict[str, Any], ...]:
+        """Every run as {column: value}."""
+        return tuple(self.table.records())
+
+    def worst(self, axis: str = "turntable") -> dict[str, Any] | None:
+        """The run of largest RMS error on `axis` among those that replayed (None if
+        none did; `counts` tells how many diverged or failed)."""
+        row = self.table.extreme(_axis(axis), worst=True)
+        return None if row is None else dict(zip(COLUMN_NAMES, row, strict=True))
+
+    def best(self, axis: str = "turntable") -> dict[str, Any] | None:
+        """The run of smallest RMS error on `axis`."""
+        row = self.table.extreme(_axis(axis), worst=False)
+        return None if row is None else dict(zip(COLUMN_NAMES, row, strict=True))
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Runs per outcome: ok, diverged, failed."""
+        return self.table.counts()
+
+    def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
+                ) -> None:  # fmt: skip
+        """The sweep file's content into `out`."""
+        provenance = Provenance(
+            "sweep", command or self.command, self.options if options is None else options,
+            None, self.profile,
+        )  # fmt: skip
+        write_provenance(out, provenance)
+        out.add_attachment(SWEEP_ATTACHMENT, "application/yaml", self.spec_text.encode())
+        counts = self.counts
+        out.add_metadata(
+            "sweep",
+            {"description": self.description, "runs": str(len(self.table.rows)),
+             **{k: str(v) for k, v in counts.items()},
+             "paths": json.dumps(dict(self.path_digests), sort_keys=True)},
+        )  # fmt: skip
+        write_table(out, self.table)
+
+    def to_bytes(self) -> bytes:
+        """The sweep file's bytes, not written anywhere."""
+        out = McapOutput(Path("memory.mcap"))
+        self.compose(out, None, None)
+        return out.to_bytes()
+
+    def to_mcap(
+        self,
+        path: str | Path,
+        *,
+        force: bool = False,
+        command: str | None = None,
+        options: Mapping[str, str] | None = None,
+    ) -> Path:
+        """Write the sweep file `path` (refused if it exists, unless `force`)."""
+        target = Path(path)
+        with McapOutput(target, force=force) as out:
+            self.compose(out, command, options)
+        return target
+
+    def to_table(self, path: str | Path, *, force: bool = False) -> Path:
+        """Write the table as .csv or .parquet (by `path`'s suffix), for pandas or polars."""
+        target = Path(path)
+        fmt = table_format(target)
+        check_target(target, force)
+        write_atomically(target, table_bytes(self.table, fmt), force)
+        return target
+
+    def plot(self, axis: str | None = None) -> Figure:
+        """The heat map of RMS error over load × model error (the worst run of each cell),
+        of the turntable and the arm, or of `axis`."""
+        from rtcli.api.figures import sweep_figure
+
+        return sweep_figure(self.table, axis, self.description)
+
+
+def _axis(axis: str) -> str:
+    if axis not in AXES:
+        raise InvalidInputError(f"axis {axis!r}: expected one of {', '.join(AXES)}")
+    return axis
+
+
+def read_sweep(file: str | Path) -> Sweep:
+    """A sweep file, its table validated (see `rtcli.io.sweep_file.read_table`).
+
+    Example: ``rtcli.read_sweep("sweep.mcap").counts`` → {'ok': 154, 'diverged': 0, …}
+    """
+    return sweep_of(read_mcap(Path(file)))
+
+
+def sweep_of(contents: McapContents) -> Sweep:
+    """`read_sweep` of a file already read."""
+    info = read_provenance(contents)
+    if info.kind != "sweep":
+        raise InvalidInputError(
+            f"{contents.path}: a {info.kind} file, not a sweep", hint="make one with `rtcli sweep`"
+        )
+    table = read_table(contents)
+    record = contents.metadata.get("sweep", {})
+    try:
+        digests = json.loads(record.get("paths", "{}"))
+    except json.JSONDecodeError:
+        digests = {}
+    from rtcli.api.inputs import profile_for_file
+
+    profile = profile_for_file(contents, None, strict=False)
+    attachment = contents.attachments.get(SWEEP_ATTACHMENT)
+    spec_text = attachment.data.decode("utf-8", "replace") if attachment is not None else ""
+    return Sweep(
+        table, profile, spec_text, record.get("description", ""),
+        {str(k): str(v) for k, v in digests.items()} if isinstance(digests, dict) else {},
+        info.command, dict(info.options),
+    )  # fmt: skip
