@@ -145,7 +145,7 @@ def sweeps(
         ),
     ] = None,
 ) -> None:
-    """Compare sweeps with a base sweep: worst cases and the runs both made.
+    """Compare sweeps with a base sweep, worst cases first.
 
     Per axis, each sweep's worst, median and best RMS error as ratios to the base's, and
     of the runs both sweeps made (the same settings) how many are better. A regression

@@ -27,21 +27,21 @@ if TYPE_CHECKING:
 
 SPEC_FORMAT = """\
 \b
-Sweep spec format (YAML; every setting a list of values, left out: the default):
+Sweep spec format (YAML; each setting a list; one left out takes its default):
   description: TEXT
   grid:
     path: [four-waves.yaml]      trajectory specs or files with a path
-    load: [0, 25, 50]            real payload, kg
     model_error: [-0.3, 0, 0.3]  the control model's parameters x (1 + F)
     model_load: [0]              payload the control model assumes, kg
     plant: [simulation]          simulation (5 DOF) or extended (11 DOF)
+    load: [0, 25, 50]            real payload, kg
     feedforward: [true]          false: PD alone
     adaptive: [false, true]      MRAC on-line
-    structure: [payload]         default: the profile's (also adaptation_scale,
+    structure: [payload]         default: the profile's (so adaptation_scale,
                                  update_every)
     seed: [0]                    the tachogenerators' noise
     generations: [1]             successive replays; the row is the last one's
-  random:                        optional: seeded uniform draws, crossed with the grid
+  random:                        optional: seeded uniform draws, x the grid
     count: 40
     seed: 7
     load: [0, 50]                a range of load, model_error, model_load or

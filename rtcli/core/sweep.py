@@ -73,10 +73,10 @@ class SweepGrid:
     """
 
     path: tuple[str, ...] = ("four-waves.yaml",)
-    load: tuple[float, ...] = (0.0,)
     model_error: tuple[float, ...] = (0.0,)
     model_load: tuple[float, ...] = (0.0,)
     plant: tuple[str, ...] = ("simulation",)
+    load: tuple[float, ...] = (0.0,)
     feedforward: tuple[bool, ...] = (True,)
     adaptive: tuple[bool, ...] = (False,)
     structure: tuple[str, ...] | None = None
@@ -97,7 +97,8 @@ class SweepSpec:
 
 SETTINGS = tuple(f.name for f in fields(SweepGrid))
 """The settings of a run, in the order the grid expands them (the first varies slowest:
-runs of one path and control model are neighbours, and share their feedforward)."""
+runs of one path and control model are neighbours, and share their feedforward; then
+those of one plant and load, which share its step tables)."""
 RANDOM_SETTINGS = ("load", "model_error", "model_load", "adaptation_scale")
 
 
@@ -108,10 +109,10 @@ class SweepRun:
 
     index: int
     path: str
-    load: float
     model_error: float
     model_load: float
     plant: str
+    load: float
     feedforward: bool
     adaptive: bool
     structure: str
@@ -287,10 +288,10 @@ _SHARE = {"rotation_motor": "1", "arm_motor": "1"}
 COLUMNS: tuple[Column, ...] = (
     Column("index", "uint32", "", "the run's number, from 0, in the sweep's order"),
     Column("path", "string", "", "the path: a trajectory spec's name or a file"),
-    Column("load", "float64", "kg", "the real payload at the arm's tip"),
     Column("model_error", "float64", "1", "the control model's parameters x (1 + F)"),
     Column("model_load", "float64", "kg", "the payload the control model assumes"),
     Column("plant", "string", "", "simulation (5 DOF) or extended (11 DOF)"),
+    Column("load", "float64", "kg", "the real payload at the arm's tip"),
     Column("feedforward", "bool", "", "the stored voltages applied (false: PD alone)"),
     Column("adaptive", "bool", "", "the control parameters adapted on-line (MRAC)"),
     Column("structure", "string", "", "the adaptation structure: payload or paper"),

@@ -65,7 +65,7 @@ def voltages(tmp_path_factory: pytest.TempPathFactory) -> Path:
         (
             ["plot", "a.mcap", "-o", "a.png", "--what", "foo"],
             "Error: Invalid value for '--what': 'foo' is not one of errors, path, voltages, "
-            "parameters",
+            "parameters, heatmap",
             "rtcli plot",
         ),
         (

@@ -22,7 +22,7 @@ from rtcli.cli.app import app
 from rtcli.io.mcap_file import read_mcap
 
 TRAJECTORIES = Path(__file__).resolve().parents[2] / "trajectories"
-KINDS = ("trajectory", "voltages", "run", "adaptive", "teach")
+KINDS = ("trajectory", "voltages", "run", "adaptive", "teach", "sweep")
 
 SHORT_PATH = """\
 description: one short skew-sine wave
@@ -58,6 +58,9 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     _rtcli("replay", out["voltages"], "-o", out["run"], "-q")
     _rtcli("replay", out["voltages"], "-o", out["adaptive"], "--adaptive", "-q")
     _rtcli("teach", operator, "-o", out["teach"])
+    sweep = folder / "sweep.yaml"
+    sweep.write_text("grid:\n  path: [short.yaml]\n  adaptive: [false, true]\n")
+    _rtcli("sweep", sweep, "-o", out["sweep"], "-q", "--workers", "1")
     return out
 
 
