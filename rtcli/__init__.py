@@ -51,6 +51,16 @@ if TYPE_CHECKING:
     from rtcli.api.results import Run as Run
     from rtcli.api.results import TeachSession as TeachSession
     from rtcli.api.results import Voltages as Voltages
+    from rtcli.api.study import Study as Study
+    from rtcli.api.study import study_paper as study_paper
+    from rtcli.api.study import write_study as write_study
+    from rtcli.api.sweep_reports import SweepComparison as SweepComparison
+    from rtcli.api.sweep_reports import SweepReport as SweepReport
+    from rtcli.api.sweep_reports import compare_sweeps as compare_sweeps
+    from rtcli.api.sweep_reports import report_sweep as report_sweep
+    from rtcli.api.sweep_result import Sweep as Sweep
+    from rtcli.api.sweep_result import read_sweep as read_sweep
+    from rtcli.api.sweeps import sweep as sweep
     from rtcli.api.teaching import MissedPointsError as MissedPointsError
     from rtcli.api.teaching import teach as teach
     from rtcli.core.errors import DivergedError as DivergedError
@@ -109,6 +119,16 @@ _EXPORTS: dict[str, str] = {
     "PARAMETER_NAMES": "rtcli.core.seraji",
     "PARAMETER_UNITS": "rtcli.core.seraji",
     "LoadedProfile": "rtcli.io.profile_yaml",
+    "sweep": "rtcli.api.sweeps",
+    "Sweep": "rtcli.api.sweep_result",
+    "read_sweep": "rtcli.api.sweep_result",
+    "SweepComparison": "rtcli.api.sweep_reports",
+    "SweepReport": "rtcli.api.sweep_reports",
+    "compare_sweeps": "rtcli.api.sweep_reports",
+    "report_sweep": "rtcli.api.sweep_reports",
+    "Study": "rtcli.api.study",
+    "study_paper": "rtcli.api.study",
+    "write_study": "rtcli.api.study",
 }
 """Public name → the module that defines it."""
 
@@ -131,12 +151,17 @@ __all__ = [
     "Report",
     "RtcliError",
     "Run",
+    "Study",
+    "Sweep",
+    "SweepComparison",
+    "SweepReport",
     "TeachSession",
     "Threshold",
     "ThresholdError",
     "UsageError",
     "Voltages",
     "compare",
+    "compare_sweeps",
     "feedforward",
     "inspect",
     "load_profile",
@@ -146,13 +171,18 @@ __all__ = [
     "profile_figures",
     "read",
     "read_path",
+    "read_sweep",
     "replay",
     "replays",
     "report",
+    "report_sweep",
     "save_figure",
     "skew_sine",
+    "study_paper",
+    "sweep",
     "teach",
     "write",
+    "write_study",
 ]
 
 

@@ -21,6 +21,7 @@ from rtcli.cli import (
     profile_cmd,
     replay_cmd,
     report_cmd,
+    study_cmd,
     sweep_cmd,
     teach_cmd,
     trajectory_cmd,
@@ -71,6 +72,7 @@ app.command("replay", cls=RtcliCommand)(replay_cmd.replay)
 app.command("sweep", cls=RtcliCommand, epilog=sweep_cmd.SPEC_FORMAT)(sweep_cmd.sweep)
 app.command("report", cls=RtcliCommand)(report_cmd.report)
 app.add_typer(compare_cmd.app, name="compare")
+app.add_typer(study_cmd.app, name="study")
 app.command("plot", cls=RtcliCommand)(plot_cmd.plot)
 
 
