@@ -57,20 +57,26 @@ if __name__ == "__main__":
 """
 
 
-def measure(script: str, *args: str, repeats: int) -> tuple[float, int]:
-    """Median wall time (s) of the sweep in fresh processes, and its runs."""
-    times, runs = [], 0
+def measure(jobs: dict[str, tuple[str, ...]], repeats: int) -> dict[str, tuple[float, int]]:
+    """Per job (a script and its arguments): the median wall time (s) of its sweep in
+    fresh processes, and its runs. The jobs take turns, repeat after repeat, so that a
+    busy spell of the machine falls on all of them alike."""
+    times: dict[str, list[float]] = {name: [] for name in jobs}
+    runs: dict[str, int] = {}
     with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "bench.py"
-        path.write_text(script)
         for _ in range(repeats):
-            out = subprocess.run(
-                [sys.executable, str(path), *args], capture_output=True, text=True, check=True
-            )
-            seconds, count = out.stdout.split()
-            times.append(float(seconds))
-            runs = int(count)
-    return statistics.median(times), runs
+            for name, (script, *args) in jobs.items():
+                path = Path(folder) / f"bench_{name}.py"  # not dask.py: it would shadow dask
+                path.write_text(script)
+                out = subprocess.run(
+                    [sys.executable, str(path), *args], capture_output=True, text=True, check=False
+                )
+                if out.returncode != 0:
+                    continue  # Dask not installed: reported below
+                seconds, count = out.stdout.split()
+                times[name].append(float(seconds))
+                runs[name] = int(count)
+    return {n: (statistics.median(t), runs[n]) for n, t in times.items() if t}
 
 
 def end_to_end(spec: Path, repeats: int) -> float:
@@ -104,15 +110,18 @@ def main() -> None:
         warm.write_text("grid:\n  path: [four-waves.yaml]\n  adaptive: [false, true]\n")
         keep = Path(folder) / "runs"
         keep.mkdir()
-        r = args.repeats
-        one, runs = measure(LOCAL, str(spec), "1", repeats=r)
-        two, _ = measure(LOCAL, str(spec), "2", repeats=r)
-        kept, kept_runs = measure(LOCAL, str(small), "2", str(keep), repeats=r)
-        try:
-            dask: float | None = measure(DASK, str(spec), str(warm), repeats=r)[0]
-        except subprocess.CalledProcessError:
-            dask = None  # Dask is not installed: pip install '.[cluster]'
-        whole = end_to_end(spec, r)
+        figures = measure(
+            {
+                "one": (LOCAL, str(spec), "1"),
+                "two": (LOCAL, str(spec), "2"),
+                "dask": (DASK, str(spec), str(warm)),
+                "kept": (LOCAL, str(small), "2", str(keep)),
+            },
+            args.repeats,
+        )
+        whole = end_to_end(spec, args.repeats)
+    (one, runs), (two, _), (kept, kept_runs) = figures["one"], figures["two"], figures["kept"]
+    dask = figures["dask"][0] if "dask" in figures else None
     print(f"four-wave path, fixed and adaptive, 11 loads x {args.seeds} seeds: {runs} runs")
     print(f"{'executor':<38} {'median s':>9} {'runs/s':>8}")
     rows = [("local, 1 worker", one, runs), ("local, 2 workers", two, runs)]

@@ -8,6 +8,7 @@ from pathlib import Path
 from rtcli.api.inputs import ProfileLike, Source, compute_voltages, read_path, voltages_of
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
 from rtcli.core.errors import InvalidInputError
+from rtcli.core.limits import MAX_GENERATIONS
 from rtcli.core.replay import PLANTS, ReplaySettings, check_settings
 from rtcli.core.replay import replay as run_replay
 
@@ -170,9 +171,12 @@ def replays(
 
 
 def check_generations(generations: int) -> None:
-    """A series of replays has at least one."""
-    if generations < 1:
-        raise InvalidInputError(f"--generations {generations}: expected an integer >= 1")
+    """A series of replays has at least one, at most `MAX_GENERATIONS`."""
+    if not 1 <= generations <= MAX_GENERATIONS:
+        raise InvalidInputError(
+            f"--generations {generations}: expected an integer from 1 to MAX_GENERATIONS = "
+            f"{MAX_GENERATIONS:,} (rtcli/core/limits.py)"
+        )
 
 
 def _options(settings: ReplaySettings) -> Mapping[str, str]:

@@ -38,6 +38,11 @@ def test_the_limits_table_matches_the_limits() -> None:
         "uncompressed size of one MCAP chunk": f"{limits.MAX_CHUNK_BYTES >> 30} GiB",
         "schema and channel records of an MCAP file": f"{limits.MAX_MCAP_DEFINITIONS:,}",
         "first message `inspect` decodes as a sample": f"{limits.MAX_SAMPLE_BYTES >> 20} MiB",
+        "successive replays (`--generations`, a sweep's `generations`)": (
+            f"{limits.MAX_GENERATIONS:,}"
+        ),
+        "runs of one sweep": f"{limits.MAX_SWEEP_RUNS:,}",
+        "values of one sweep setting, random draws of one sweep": f"{limits.MAX_SWEEP_VALUES:,}",
     }
     assert rows == expected
     assert f"`--allow-long`: {limits.MAX_SAMPLES_LONG:,} (24 h)" in README
