@@ -7,7 +7,7 @@ Frozen and compared by identity: their arrays are the results, never changed in 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -46,6 +46,7 @@ __all__ = [
     "AXES",
     "PARAMETER_NAMES",
     "PARAMETER_UNITS",
+    "McapResult",
     "NominalPath",
     "Result",
     "Run",
@@ -57,8 +58,40 @@ Array = NDArray[np.float64]
 _COLUMN = {name: i for i, name in enumerate(CONTROL_DOF_NAMES)}
 
 
+class McapResult:
+    """A result that writes itself as the MCAP file the command line writes for it: its
+    `compose(out, command, options)` puts the content into an `McapOutput`."""
+
+    def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
+                ) -> None:  # fmt: skip
+        """The file's content into `out` (`command` and `options`: the provenance recorded,
+        None for the result's own)."""
+        raise NotImplementedError
+
+    def to_mcap(
+        self,
+        path: str | Path,
+        *,
+        force: bool = False,
+        command: str | None = None,
+        options: Mapping[str, str] | None = None,
+    ) -> Path:
+        """Write the file `path` (refused if it exists, unless `force`); `command` and
+        `options` replace the provenance recorded (the command line's own)."""
+        target = Path(path)
+        with McapOutput(target, force=force) as out:
+            self.compose(out, command, options)
+        return target
+
+    def to_bytes(self) -> bytes:
+        """The file's bytes, not written anywhere."""
+        out = McapOutput(Path("memory.mcap"))
+        self.compose(out, None, None)
+        return out.to_bytes()
+
+
 @dataclass(frozen=True, eq=False)
-class NominalPath:
+class NominalPath(McapResult):
     """A nominal path (a skew-sine spec's or a teach session's) on a profile.
 
     trajectory: the sampled path (`t` (N,) s, `q`, `dq`, `ddq` (N, 2) of [turntable rad,
@@ -102,22 +135,6 @@ class NominalPath:
             out.add_attachment(SPEC_ATTACHMENT, "application/yaml", self.spec_text.encode())
         write_trajectory(out, self.trajectory)
 
-    def to_mcap(
-        self,
-        path: str | Path,
-        *,
-        force: bool = False,
-        command: str | None = None,
-        options: Mapping[str, str] | None = None,
-    ) -> Path:
-        """Write the trajectory file `path` (refused if it exists, unless `force`); `command`
-        and `options` replace the provenance recorded (the command line's own)."""
-        return _write(path, force, lambda out: self.compose(out, command, options))
-
-    def to_bytes(self) -> bytes:
-        """The file's bytes, not written anywhere."""
-        return _bytes(lambda out: self.compose(out, None, None))
-
     def plot(self) -> Figure:
         """The desired path's position, velocity and acceleration (the paper's Fig. 6)."""
         from rtcli.api.figures import figure_of
@@ -126,7 +143,7 @@ class NominalPath:
 
 
 @dataclass(frozen=True, eq=False)
-class TeachSession:
+class TeachSession(McapResult):
     """A simulated teach session (`rtcli.teach`): the recording, the nominal path smoothed
     from it (`path`, which `rtcli.feedforward` takes), how close it passes each point
     (passage (P, 2) rad, m, against `tolerance` (2,)) and which points it misses (numbers
@@ -154,24 +171,9 @@ class TeachSession:
             self.passage, self.tolerance,
         )  # fmt: skip
 
-    def to_mcap(
-        self,
-        path: str | Path,
-        *,
-        force: bool = False,
-        command: str | None = None,
-        options: Mapping[str, str] | None = None,
-    ) -> Path:
-        """Write the teach file `path` (see `NominalPath.to_mcap`)."""
-        return _write(path, force, lambda out: self.compose(out, command, options))
-
-    def to_bytes(self) -> bytes:
-        """The file's bytes, not written anywhere."""
-        return _bytes(lambda out: self.compose(out, None, None))
-
 
 @dataclass(frozen=True, eq=False)
-class Voltages:
+class Voltages(McapResult):
     """The stored motor voltages of a path: what a replay starts from.
 
     path: the nominal path; stored: the desired control states (N, 3) of [φm, φ, x], the
@@ -229,24 +231,9 @@ class Voltages:
         limit = Motors.of(self.profile.profile).voltage_limit
         write_stored_control(out, self.stored, limit)
 
-    def to_mcap(
-        self,
-        path: str | Path,
-        *,
-        force: bool = False,
-        command: str | None = None,
-        options: Mapping[str, str] | None = None,
-    ) -> Path:
-        """Write the voltages file `path` (see `NominalPath.to_mcap`)."""
-        return _write(path, force, lambda out: self.compose(out, command, options))
-
-    def to_bytes(self) -> bytes:
-        """The file's bytes, not written anywhere."""
-        return _bytes(lambda out: self.compose(out, None, None))
-
 
 @dataclass(frozen=True, eq=False)
-class Run:
+class Run(McapResult):
     """A replay: the voltages it started from, what it ran with, and what happened.
 
     source: the voltages replayed; settings: load (kg), plant, adaptive, … (`ReplaySettings`);
@@ -390,21 +377,6 @@ class Run:
             ),
         )
 
-    def to_mcap(
-        self,
-        path: str | Path,
-        *,
-        force: bool = False,
-        command: str | None = None,
-        options: Mapping[str, str] | None = None,
-    ) -> Path:
-        """Write the run file `path` (see `NominalPath.to_mcap`)."""
-        return _write(path, force, lambda out: self.compose(out, command, options))
-
-    def to_bytes(self) -> bytes:
-        """The run file's bytes, not written anywhere."""
-        return _bytes(lambda out: self.compose(out, None, None))
-
     def report(self) -> Report:
         """`rtcli report` of this run (read back from its file's bytes, as the CLI would)."""
         from rtcli.api.reports import report
@@ -426,19 +398,6 @@ def _compose_path(out: McapOutput, path: NominalPath, kind: str, command: str,
     if path.spec_text is not None:
         out.add_attachment(SPEC_ATTACHMENT, "application/yaml", path.spec_text.encode())
     write_trajectory(out, path.trajectory)
-
-
-def _bytes(compose: Callable[[McapOutput], None]) -> bytes:
-    out = McapOutput(Path("memory.mcap"))
-    compose(out)
-    return out.to_bytes()
-
-
-def _write(path: str | Path, force: bool, compose: Callable[[McapOutput], None]) -> Path:
-    target = Path(path)
-    with McapOutput(target, force=force) as out:
-        compose(out)
-    return target
 
 
 Result = NominalPath | TeachSession | Voltages | Run

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from rtcli.api.results import McapResult
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.sweep import AXES, COLUMN_NAMES, SweepTable
 from rtcli.io.atomic import check_target, write_atomically
@@ -30,7 +31,7 @@ __all__ = ["Sweep", "read_sweep", "sweep_of", "table_format"]
 
 
 @dataclass(frozen=True, eq=False)
-class Sweep:
+class Sweep(McapResult):
     """A sweep's table (`table`: one row per run, `rtcli.core.sweep.COLUMNS`), what made
     it (the spec's text and description, the profile, the digests of its paths) and the
     command that did (`command`, `options`). `to_mcap`, `to_table` write it; `worst`,
@@ -82,26 +83,6 @@ class Sweep:
              "paths": json.dumps(dict(self.path_digests), sort_keys=True)},
         )  # fmt: skip
         write_table(out, self.table)
-
-    def to_bytes(self) -> bytes:
-        """The sweep file's bytes, not written anywhere."""
-        out = McapOutput(Path("memory.mcap"))
-        self.compose(out, None, None)
-        return out.to_bytes()
-
-    def to_mcap(
-        self,
-        path: str | Path,
-        *,
-        force: bool = False,
-        command: str | None = None,
-        options: Mapping[str, str] | None = None,
-    ) -> Path:
-        """Write the sweep file `path` (refused if it exists, unless `force`)."""
-        target = Path(path)
-        with McapOutput(target, force=force) as out:
-            self.compose(out, command, options)
-        return target
 
     def to_table(self, path: str | Path, *, force: bool = False) -> Path:
         """Write the table as .csv or .parquet (by `path`'s suffix), for pandas or polars."""

@@ -22,6 +22,28 @@ app = typer.Typer(
     cls=RtcliGroup, help="Compare runs, or sweeps, against a base.", no_args_is_help=True
 )
 
+AxisOption = typer.Option(
+    "--axis",
+    metavar="AXIS",
+    help="An axis that --fail-if-worse checks: turntable, arm or rotation_motor; "
+    "repeatable. Default: all three.",
+    show_default=False,
+)
+
+
+def gated_axes(axis: list[str] | None, fail_if_worse: float | None) -> list[str]:
+    """The axes --fail-if-worse checks (all three by default); UsageError (exit 2) for an
+    unknown one, InvalidInputError (exit 1) for a PCT below 0."""
+    from rtcli.api.results import AXES
+
+    if fail_if_worse is not None and fail_if_worse < 0.0:
+        raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
+    axes = list(dict.fromkeys(axis)) if axis else list(AXES)
+    unknown = [a for a in axes if a not in AXES]
+    if unknown:
+        raise UsageError(f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}")
+    return axes
+
 
 @app.command("runs", cls=RtcliCommand)
 def runs(
@@ -49,16 +71,7 @@ def runs(
             show_default=False,
         ),
     ] = None,
-    axis: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--axis",
-            metavar="AXIS",
-            help="An axis that --fail-if-worse checks: turntable, arm or rotation_motor; "
-            "repeatable. Default: all three.",
-            show_default=False,
-        ),
-    ] = None,
+    axis: Annotated[list[str] | None, AxisOption] = None,
 ) -> None:
     """Compare runs with a base run, side by side.
 
@@ -72,15 +85,9 @@ def runs(
       rtcli compare runs base.mcap new.mcap --fail-if-worse 5 --axis arm
     """
     with user_errors():
-        if fail_if_worse is not None and fail_if_worse < 0.0:
-            raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
         from rtcli.api.reports import compare
-        from rtcli.api.results import AXES
 
-        axes = list(dict.fromkeys(axis)) if axis else list(AXES)
-        unknown = [a for a in axes if a not in AXES]
-        if unknown:
-            raise UsageError(f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}")
+        axes = gated_axes(axis, fail_if_worse)
         result = compare(base, *others, fail_if_worse=fail_if_worse, axes=axes)
         for w in result.warnings:
             typer.echo(f"Warning: {w}", err=True)
@@ -134,16 +141,7 @@ def sweeps(
             show_default=False,
         ),
     ] = None,
-    axis: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--axis",
-            metavar="AXIS",
-            help="An axis that --fail-if-worse checks: turntable, arm or rotation_motor; "
-            "repeatable. Default: all three.",
-            show_default=False,
-        ),
-    ] = None,
+    axis: Annotated[list[str] | None, AxisOption] = None,
 ) -> None:
     """Compare sweeps with a base sweep, worst cases first.
 
@@ -157,15 +155,9 @@ def sweeps(
       rtcli compare sweeps before.mcap after.mcap --fail-if-worse 5 --axis arm
     """
     with user_errors():
-        if fail_if_worse is not None and fail_if_worse < 0.0:
-            raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
-        from rtcli.api.results import AXES
         from rtcli.api.sweep_reports import compare_sweeps
 
-        axes = list(dict.fromkeys(axis)) if axis else list(AXES)
-        unknown = [a for a in axes if a not in AXES]
-        if unknown:
-            raise UsageError(f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}")
+        axes = gated_axes(axis, fail_if_worse)
         result = compare_sweeps(base, *others, fail_if_worse=fail_if_worse, axes=axes)
         if json_output:
             import json

@@ -28,9 +28,9 @@ def _member(value: Any) -> str:
 
 def _entry(value: Any) -> dict[str, Any]:
     if inspect.isclass(value):
-        members = {
-            name: _member(member)
-            for name, member in sorted(vars(value).items())
+        members = {  # inherited ones too: a method moved to a base class is still there
+            name: _member(inspect.getattr_static(value, name))
+            for name in sorted(dir(value))
             if not name.startswith("_") and not issubclass(value, BaseException)
         }
         return {"kind": "class", "signature": str(inspect.signature(value)), "members": members}
