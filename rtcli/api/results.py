@@ -7,6 +7,7 @@ Frozen and compared by identity: their arrays are the results, never changed in 
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -58,15 +59,15 @@ Array = NDArray[np.float64]
 _COLUMN = {name: i for i, name in enumerate(CONTROL_DOF_NAMES)}
 
 
-class McapResult:
+class McapResult(ABC):
     """A result that writes itself as the MCAP file the command line writes for it: its
     `compose(out, command, options)` puts the content into an `McapOutput`."""
 
+    @abstractmethod
     def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
                 ) -> None:  # fmt: skip
         """The file's content into `out` (`command` and `options`: the provenance recorded,
         None for the result's own)."""
-        raise NotImplementedError
 
     def to_mcap(
         self,

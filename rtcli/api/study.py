@@ -150,12 +150,7 @@ def write_study(study: Study, folder: str | Path, *, force: bool = False) -> lis
     Example: ``rtcli.write_study(rtcli.study_paper(), "study")``
     """
     root = Path(folder)
-    if root.exists() and not root.is_dir():
-        raise InvalidInputError(f"-o {root}: exists and is not a folder")
-    targets = study_targets(root, study.runs)
-    for target in targets:
-        if target.parent.is_dir():
-            check_target(target, force)
+    check_study_targets(root, study.runs, force)
     (root / "runs").mkdir(parents=True, exist_ok=True)
     written = []
     for name, run in study.runs.items():
@@ -172,6 +167,18 @@ def write_study(study: Study, folder: str | Path, *, force: bool = False) -> lis
         write_atomically(target, data.encode("utf-8"), force)
         written.append(target)
     return written
+
+
+def check_study_targets(
+    root: Path, runs: dict[str, Run] | Sequence[str] = RUN_NAMES, force: bool = False
+) -> None:
+    """Refuse a study folder that is a file, or any file `write_study` would write that
+    exists (unless `force`): before any work, not after it."""
+    if root.exists() and not root.is_dir():
+        raise InvalidInputError(f"-o {root}: exists and is not a folder")
+    for target in study_targets(root, runs):
+        if target.parent.is_dir():
+            check_target(target, force)
 
 
 def study_targets(root: Path, runs: dict[str, Run] | Sequence[str]) -> list[Path]:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from rtcli.api.reports import FIGURES, UNITS, Check, Report, Threshold, check_thresholds, times
-from rtcli.api.sweep_result import Sweep, sweep_of
+from rtcli.api.sweep_result import Sweep, read_sweep, sweep_of
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.sweep import AXES, COLUMN_NAMES, SETTINGS, Row, SweepTable
 from rtcli.io.mcap_file import read_mcap
@@ -68,10 +68,7 @@ class SweepReport:
 
     def median(self, axis: str) -> float:
         """Median RMS error on `axis` of the runs that replayed (NaN if none did)."""
-        table = self.sweep.table
-        ok = table.column("outcome") == "ok"
-        values = table.column(f"rms_{axis}")[ok]
-        return float(statistics.median(values.tolist())) if values.size else math.nan
+        return _figures(self.sweep)[axis].median
 
     @property
     def document(self) -> dict[str, Any]:
@@ -79,6 +76,7 @@ class SweepReport:
         rtcli.sweep-report/1): outcomes, the settings that vary, per axis the worst, median
         and best RMS (with the worst and best runs), every row, the gates."""
         table = self.sweep.table
+        figures = _figures(self.sweep)
         return {
             "schema": "rtcli.sweep-report/1",
             "file": self.file,
@@ -91,7 +89,7 @@ class SweepReport:
                 axis: {
                     "unit": UNITS[axis],
                     "worst": _record(self.worst(axis)),
-                    "median_rms": number(self.median(axis)),
+                    "median_rms": number(figures[axis].median),
                     "best": _record(self.best(axis)),
                 }
                 for axis in AXES
@@ -104,7 +102,7 @@ class SweepReport:
 def _sweep(item: SweepInput) -> tuple[str, Sweep]:
     if isinstance(item, Sweep):
         return "<Sweep>", item
-    return str(item), sweep_of(read_mcap(Path(item)))
+    return str(item), read_sweep(item)
 
 
 def sweep_checks(name: str, sweep: Sweep, thresholds: Sequence[Threshold]) -> list[Check]:
@@ -284,6 +282,8 @@ def compare_sweeps(
         )
     if not others:
         raise InvalidInputError("compare sweeps needs a base and at least one other sweep")
+    if fail_if_worse is not None and not (math.isfinite(fail_if_worse) and fail_if_worse >= 0.0):
+        raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
     loaded = [_sweep(item) for item in (base, *others)]
     names = tuple(name for name, _ in loaded)
     figures = tuple(_figures(s) for _, s in loaded)
@@ -294,8 +294,6 @@ def compare_sweeps(
             sentences.append(_sentence(name, names[0], axis, f[axis], figures[0][axis], m[axis]))
     checks = []
     if fail_if_worse is not None:
-        if not (math.isfinite(fail_if_worse) and fail_if_worse >= 0.0):
-            raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
         for name, f in zip(names[1:], figures[1:], strict=True):
             for axis in chosen:
                 value, ref = f[axis].worst, figures[0][axis].worst

@@ -25,10 +25,8 @@ from rtcli.core.sweep import (
     Defaults,
     Row,
     SweepRun,
-    SweepSpec,
     SweepTable,
     expand,
-    run_count,
 )
 from rtcli.io.atomic import check_target
 from rtcli.io.profile_yaml import LoadedProfile
@@ -171,8 +169,3 @@ def _commit_kept(staging: Path, folder: Path, force: bool) -> None:
             os.replace(file, target)
         else:
             os.link(file, target)  # fails if the name was taken meanwhile
-
-
-def runs_of(spec: SweepSpec, profile: LoadedProfile) -> int:
-    """How many runs a sweep spec makes on a profile."""
-    return run_count(spec, defaults_of(profile))

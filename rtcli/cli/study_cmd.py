@@ -42,16 +42,9 @@ def paper(
       rtcli study paper -o study --check
     """
     with user_errors():
-        from rtcli.api.outputs import check_target
-        from rtcli.api.study import RUN_NAMES, study_paper, study_targets, write_study
+        from rtcli.api.study import check_study_targets, study_paper, write_study
 
-        if output.exists() and not output.is_dir():
-            from rtcli.core.errors import InvalidInputError
-
-            raise InvalidInputError(f"-o {output}: exists and is not a folder")
-        for target in study_targets(output, RUN_NAMES):
-            if target.parent.is_dir():
-                check_target(target, force)  # before the work, not after it
+        check_study_targets(output, force=force)  # before the work, not after it
 
         def say(what: str) -> None:
             if not quiet:
