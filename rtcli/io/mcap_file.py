@@ -25,8 +25,8 @@ import itertools
 import struct
 import zlib
 from array import array
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -74,6 +74,9 @@ _MAX_T_NS = (2**31 - 1) * NS_PER_S  # header stamps hold int32 seconds
 _RECORD_HEADER = struct.Struct("<BQ")
 _GATHER_BLOCK = 1 << 20
 """Index entries of one gather or scatter (8 MiB of int64): bounds their transient."""
+_WINDOW = 1 << 14
+"""Messages of the longest channel ordered at once when writing: bounds the writer's
+transient to a few MiB beyond one chunk, whatever the file's length."""
 _PADDING = 8
 """Bytes after the reader's buffer, so that `_gather` may read whole words past a record."""
 
@@ -132,19 +135,6 @@ def _compress(data: bytes, compression: str) -> bytes:
 # --- writing ----------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class _PendingChannel:
-    topic: str
-    type_name: str
-    log_time: NDArray[np.int64]
-    fixed: NDArray[np.uint8] | None  # (N, size) payloads of one layout
-    variable: tuple[bytes, ...] = ()
-
-    @property
-    def count(self) -> int:
-        return int(self.log_time.shape[0])
-
-
 def _times(t_ns: ArrayLike, what: str) -> NDArray[np.int64]:
     t = np.asarray(t_ns)
     if t.ndim != 1 or not (np.issubdtype(t.dtype, np.integer) or t.size == 0):
@@ -174,61 +164,139 @@ def _header_of(t_ns: int) -> dict[str, Any]:
     return {"stamp": {"sec": t_ns // NS_PER_S, "nanosec": t_ns % NS_PER_S}, "frame_id": ""}
 
 
-def _merge_messages(
-    channels: Sequence[_PendingChannel], chunk_size: int
-) -> tuple[NDArray[np.uint8], dict[str, NDArray[Any]]]:
-    """All message records in (log time, channel, sequence) order, as one byte stream.
+@dataclass(frozen=True, eq=False)
+class _PendingChannel:
+    """One channel's messages until the file is written: their log times (N,) ns and either
+    a fixed layout with `fill(records, rows)`, which sets the numbers of the messages
+    `rows` (a slice) in their structured `records` (encoded chunk by chunk, so that the
+    whole stream never exists at once), or the encoded payloads of every message."""
 
-    Returns the stream and, per record in stream order: its start offset, channel id,
-    log time and the chunk it belongs to.
-    """
-    ids = np.arange(1, len(channels) + 1)
-    counts = np.array([c.count for c in channels], dtype=np.int64)
-    sizes = [
-        np.full(c.count, c.fixed.shape[1], dtype=np.int64)
-        if c.fixed is not None
-        else np.array([len(p) for p in c.variable], dtype=np.int64)
-        for c in channels
-    ]
-    log_time = np.concatenate([c.log_time for c in channels])
-    channel = np.repeat(ids, counts)
-    sequence = np.concatenate([np.arange(c.count, dtype=np.int64) for c in channels])
-    length = np.concatenate(sizes) + _MESSAGE_PREFIX
-    order = np.lexsort((sequence, channel, log_time))
-    start_sorted = np.concatenate([[0], np.cumsum(length[order])[:-1]]).astype(np.int64)
-    start = np.empty_like(start_sorted)
-    start[order] = start_sorted
-    stream = np.empty(int(length.sum()), dtype=np.uint8)
+    topic: str
+    type_name: str
+    log_time: NDArray[np.int64]
+    layout: FixedLayout | None = None
+    fill: Callable[[NDArray[Any], slice], None] | None = None
+    variable: tuple[bytes, ...] = ()
 
-    first = 0
-    for cid, c in zip(ids, channels, strict=True):
-        part = slice(first, first + c.count)
-        first += c.count
-        header = np.empty(c.count, dtype=_MESSAGE_HEADER)
+    @property
+    def count(self) -> int:
+        return int(self.log_time.shape[0])
+
+    def lengths(self, rows: slice) -> NDArray[np.int64]:
+        """Message record sizes (prefix and payload) of the messages `rows`, bytes."""
+        if self.layout is not None:
+            count = len(range(*rows.indices(self.count)))
+            return np.full(count, _MESSAGE_PREFIX + self.layout.size, dtype=np.int64)
+        sizes = [len(p) for p in self.variable[rows]]
+        return np.array(sizes, dtype=np.int64).reshape(-1) + _MESSAGE_PREFIX
+
+    def encoded(self, rows: slice) -> NDArray[np.uint8]:
+        """(rows, size) payloads of a fixed layout's messages `rows`."""
+        assert self.layout is not None and self.fill is not None
+        fill = self.fill
+        count = len(range(*rows.indices(self.count)))
+        return self.layout.encode(count, lambda records: fill(records, rows))
+
+
+@dataclass(frozen=True)
+class _Records:
+    """Message records in file order: channel index (into the writer's channels),
+    sequence number, log time (ns), record size and start offset in the data section's
+    message stream (bytes), each (R,)."""
+
+    channel: NDArray[np.int64]
+    sequence: NDArray[np.int64]
+    log_time: NDArray[np.int64]
+    length: NDArray[np.int64]
+    start: NDArray[np.int64]
+
+    def split(self, edges: Sequence[int]) -> list[_Records]:
+        bounds = [0, *edges, self.channel.shape[0]]
+        return [
+            _Records(*(getattr(self, f.name)[lo:hi] for f in fields(self)))
+            for lo, hi in itertools.pairwise(bounds)
+        ]
+
+    @staticmethod
+    def joined(parts: Sequence[_Records]) -> _Records:
+        if len(parts) == 1:
+            return parts[0]
+        return _Records(
+            *(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(_Records))
+        )
+
+
+def _file_order(channels: Sequence[_PendingChannel]) -> Iterator[_Records]:
+    """Every message record in file order — by log time, then channel, then sequence —
+    window by window (about `_WINDOW` records of the longest channel each, cut between
+    log times, so that the order within a window is the file's)."""
+    longest = max(channels, key=lambda c: c.count)
+    cuts = np.unique(longest.log_time[_WINDOW::_WINDOW])
+    bounds = [np.concatenate([[0], np.searchsorted(c.log_time, cuts), [c.count]]) for c in channels]
+    offset = 0
+    for w in range(cuts.shape[0] + 1):
+        parts = []
+        for index, (c, b) in enumerate(zip(channels, bounds, strict=True)):
+            rows = slice(int(b[w]), int(b[w + 1]))
+            sequence = np.arange(rows.start, rows.stop, dtype=np.int64)
+            parts.append(
+                (np.full(sequence.shape[0], index), sequence, c.log_time[rows], c.lengths(rows))
+            )
+        channel, sequence, log_time, length = (
+            np.concatenate(column) for column in zip(*parts, strict=True)
+        )
+        if not channel.shape[0]:
+            continue
+        order = np.lexsort((sequence, channel, log_time))
+        length = length[order]
+        start = offset + np.concatenate([[0], np.cumsum(length)[:-1]]).astype(np.int64)
+        offset += int(length.sum())
+        yield _Records(channel[order], sequence[order], log_time[order], length, start)
+
+
+def _chunks_of(records: Iterator[_Records], chunk_size: int) -> Iterator[_Records]:
+    """The records of each chunk, in order: those whose start offsets fall in the same
+    `chunk_size` block of the message stream."""
+    pending: list[_Records] = []
+    pending_block = -1
+    for window in records:
+        block = window.start // chunk_size
+        edges = (np.flatnonzero(np.diff(block)) + 1).tolist()
+        for part, first in zip(window.split(edges), [0, *edges], strict=True):
+            if int(block[first]) != pending_block and pending:
+                yield _Records.joined(pending)
+                pending = []
+            pending.append(part)
+            pending_block = int(block[first])
+    if pending:
+        yield _Records.joined(pending)
+
+
+def _chunk_data(channels: Sequence[_PendingChannel], chunk: _Records) -> NDArray[np.uint8]:
+    """The message records of one chunk as bytes (its stream from `chunk.start[0]`)."""
+    lo = int(chunk.start[0])
+    data = np.empty(int(chunk.start[-1] + chunk.length[-1]) - lo, dtype=np.uint8)
+    for index in np.unique(chunk.channel).tolist():
+        mine = chunk.channel == index
+        sequence, start = chunk.sequence[mine], chunk.start[mine] - lo
+        header = np.empty(sequence.shape[0], dtype=_MESSAGE_HEADER)
         header["opcode"] = _MESSAGE
-        header["length"] = length[part] - 9
-        header["channel"] = cid
-        header["sequence"] = sequence[part]
-        header["log_time"] = c.log_time
-        header["publish_time"] = c.log_time
-        head = header.view(np.uint8).reshape(c.count, _MESSAGE_PREFIX)
-        if c.fixed is not None:
-            _scatter(stream, start[part], head)
-            _scatter(stream, start[part] + _MESSAGE_PREFIX, c.fixed)
+        header["length"] = chunk.length[mine] - 9
+        header["channel"] = index + 1
+        header["sequence"] = sequence
+        header["log_time"] = chunk.log_time[mine]
+        header["publish_time"] = chunk.log_time[mine]
+        _scatter(data, start, header.view(np.uint8).reshape(-1, _MESSAGE_PREFIX))
+        c = channels[index]
+        rows = slice(int(sequence[0]), int(sequence[-1]) + 1)  # consecutive within a chunk
+        if c.layout is not None:
+            _scatter(data, start + _MESSAGE_PREFIX, c.encoded(rows))
         else:
-            for row, offset, payload in zip(head, start[part], c.variable, strict=True):
-                stream[offset : offset + _MESSAGE_PREFIX] = row
-                stream[offset + _MESSAGE_PREFIX : offset + _MESSAGE_PREFIX + len(payload)] = (
+            for offset, payload in zip(start.tolist(), c.variable[rows], strict=True):
+                data[offset + _MESSAGE_PREFIX : offset + _MESSAGE_PREFIX + len(payload)] = (
                     np.frombuffer(payload, dtype=np.uint8)
                 )
-    _, chunk = np.unique(start_sorted // chunk_size, return_inverse=True)
-    per_record = {
-        "start": start_sorted,
-        "channel": channel[order],
-        "log_time": log_time[order],
-        "chunk": chunk.reshape(-1),
-    }
-    return stream, per_record
+    return data
 
 
 def _scatter(stream: NDArray[np.uint8], starts: NDArray[np.int64], rows: NDArray[np.uint8]) -> None:
@@ -340,21 +408,20 @@ class McapOutput:
                 )
             columns = list(matrix.T)
         layout = ros2_types.flat_layout(ftype)
+        for (name, ftype_name), column in zip(ftype.fields, columns, strict=True):
+            integer = ftype_name != "bool" and not ftype_name.startswith(("float", "double"))
+            if integer and not np.array_equal(column.astype(layout.dtype[name]), column):
+                raise ValueError(f"{topic}: field {name} does not fit {ftype_name}")
 
-        def fill(records: NDArray[Any]) -> None:
-            _stamp(records, t)
+        def fill(records: NDArray[Any], rows: slice) -> None:
+            _stamp(records, t[rows])
             for (name, ftype_name), column in zip(ftype.fields, columns, strict=True):
                 if ftype_name == "bool":
-                    records[name] = np.asarray(column) != 0
-                elif ftype_name.startswith(("float", "double")):
-                    records[name] = column
+                    records[name] = column[rows] != 0
                 else:
-                    cast = np.asarray(column).astype(records.dtype[name])
-                    if not np.array_equal(cast, column):
-                        raise ValueError(f"{topic}: field {name} does not fit {ftype_name}")
-                    records[name] = cast
+                    records[name] = column[rows]
 
-        self._add(_PendingChannel(topic, ftype.name, t, layout.encode(n, fill)))
+        self._add(_PendingChannel(topic, ftype.name, t, layout, fill))
 
     def write_joint_states(
         self,
@@ -375,16 +442,14 @@ class McapOutput:
         counts = (len(names), len(names), 0 if tau is None else len(names))
         layout = ros2_types.joint_state_layout(tuple(names), counts)
 
-        def fill(records: NDArray[Any]) -> None:
-            _stamp(records, t)
-            records["position"] = q
-            records["velocity"] = dq
+        def fill(records: NDArray[Any], rows: slice) -> None:
+            _stamp(records, t[rows])
+            records["position"] = q[rows]
+            records["velocity"] = dq[rows]
             if tau is not None:
-                records["effort"] = tau
+                records["effort"] = tau[rows]
 
-        self._add(
-            _PendingChannel(topic, "sensor_msgs/msg/JointState", t, layout.encode(t.shape[0], fill))
-        )
+        self._add(_PendingChannel(topic, "sensor_msgs/msg/JointState", t, layout, fill))
 
     def write_wrench(
         self, topic: str, t_ns: ArrayLike, frame_id: str, force: ArrayLike, torque: ArrayLike
@@ -395,16 +460,12 @@ class McapOutput:
         m = _matrix(torque, (t.shape[0], 3), f"{topic} torque")
         layout = ros2_types.wrench_layout(frame_id)
 
-        def fill(records: NDArray[Any]) -> None:
-            _stamp(records, t)
-            records["force"] = f
-            records["torque"] = m
+        def fill(records: NDArray[Any], rows: slice) -> None:
+            _stamp(records, t[rows])
+            records["force"] = f[rows]
+            records["torque"] = m[rows]
 
-        self._add(
-            _PendingChannel(
-                topic, "geometry_msgs/msg/WrenchStamped", t, layout.encode(t.shape[0], fill)
-            )
-        )
+        self._add(_PendingChannel(topic, "geometry_msgs/msg/WrenchStamped", t, layout, fill))
 
     def write_messages(
         self, topic: str, type_name: str, t_ns: ArrayLike, messages: Sequence[Mapping[str, Any]]
@@ -418,7 +479,7 @@ class McapOutput:
             encode(MSG_DEFS, type_name, {"header": _header_of(k), **m})
             for k, m in zip(t.tolist(), messages, strict=True)
         )
-        self._add(_PendingChannel(topic, type_name, t, None, payloads))
+        self._add(_PendingChannel(topic, type_name, t, variable=payloads))
 
     def write_joint_trajectory(
         self,
@@ -468,7 +529,7 @@ class McapOutput:
         }
         payload = encode(MSG_DEFS, "trajectory_msgs/msg/JointTrajectory", message)
         self._add(
-            _PendingChannel(topic, "trajectory_msgs/msg/JointTrajectory", t, None, (payload,))
+            _PendingChannel(topic, "trajectory_msgs/msg/JointTrajectory", t, variable=(payload,))
         )
 
     # -- serialisation -------------------------------------------------------------------------
@@ -564,16 +625,10 @@ class McapOutput:
         """Chunks of message records, each followed by its message indexes; their indexes."""
         if sum(c.count for c in self._channels) == 0:
             return []
-        stream, rec = _merge_messages(self._channels, self._chunk_size)
-        ends = np.concatenate([rec["start"][1:], [stream.shape[0]]])
         chunk_indexes = []
-        bounds = np.searchsorted(rec["chunk"], np.arange(int(rec["chunk"][-1]) + 2))
-        for first, last in itertools.pairwise(bounds.tolist()):
-            members = np.arange(first, last)
-            lo, hi = int(rec["start"][members[0]]), int(ends[members[-1]])
-            data = stream[lo:hi].tobytes()
-            t = rec["log_time"][members]
-            t0, t1 = int(t.min()), int(t.max())
+        for chunk in _chunks_of(_file_order(self._channels), self._chunk_size):
+            data = _chunk_data(self._channels, chunk).tobytes()
+            t0, t1 = int(chunk.log_time.min()), int(chunk.log_time.max())
             compressed = _compress(data, self._compression)
             body = struct.pack("<QQQI", t0, t1, len(data), zlib.crc32(data))
             body += _string(self._compression) + struct.pack("<Q", len(compressed)) + compressed
@@ -581,15 +636,14 @@ class McapOutput:
             chunk_start = sink.put(chunk_record)
             index_start = sink.offset
             index_offsets: dict[int, int] = {}
-            channel = rec["channel"][members]
-            for cid in np.unique(channel):
-                mine = members[channel == cid]
-                entries = np.empty(mine.shape[0], dtype=_INDEX_ENTRY)
-                entries["log_time"] = rec["log_time"][mine]
-                entries["offset"] = rec["start"][mine] - lo
+            for index in np.unique(chunk.channel).tolist():
+                mine = chunk.channel == index
+                entries = np.empty(int(mine.sum()), dtype=_INDEX_ENTRY)
+                entries["log_time"] = chunk.log_time[mine]
+                entries["offset"] = chunk.start[mine] - chunk.start[0]
                 raw = entries.tobytes()
-                index_offsets[int(cid)] = sink.put(
-                    _record(_MESSAGE_INDEX, struct.pack("<HI", cid, len(raw)) + raw)
+                index_offsets[index + 1] = sink.put(
+                    _record(_MESSAGE_INDEX, struct.pack("<HI", index + 1, len(raw)) + raw)
                 )
             index = struct.pack("<QQQQ", t0, t1, chunk_start, len(chunk_record))
             index += _id_map(index_offsets) + struct.pack("<Q", sink.offset - index_start)
