@@ -37,6 +37,7 @@ from rtcli.core.seraji import (
     PARAMETER_COUNT,
     PARAMETER_NAMES,
     PARAMETER_UNITS,
+    PAYLOAD,
     AdaptationLaw,
     PathRegressors,
     feedback_effort,
@@ -94,17 +95,20 @@ class Schedule:
             u_stored=self.u_stored[cut],
         )
 
-    def adapted(self, regressors: PathRegressors, theta: Vector) -> Schedule:
+    def adapted(self, regressors: PathRegressors | None, theta: Vector) -> Schedule:
         """The table the next replay starts from: the model part of θ (P,) folded into the
-        stored voltages and the desired motor path, θ its parameters."""
+        stored voltages and the desired motor path, θ its parameters (`regressors` may be
+        None if the model part is θ_stored's)."""
         delta = (theta - self.parameters)[MODEL_PARAMETERS]
         if not delta.any():
             return replace(self, parameters=theta)
+        if regressors is None:
+            raise ValueError("the model parameters changed: their regressors are needed")
         q_d, dq_d, ddq_d = self.q_d.copy(), self.dq_d.copy(), self.ddq_d.copy()
-        q_d[:, 0] += regressors.motor_path @ delta
-        dq_d[:, 0] += regressors.motor_rate @ delta
-        ddq_d[:, 0] += regressors.motor_acceleration @ delta
-        u = self.u_stored + np.einsum("kpa,p->ka", regressors.held, delta)
+        q_d[:, 0] += regressors.windup * delta[PAYLOAD]
+        dq_d[:, 0] += regressors.windup_rate * delta[PAYLOAD]
+        ddq_d[:, 0] += regressors.windup_acceleration * delta[PAYLOAD]
+        u = self.u_stored + np.einsum("kpa,p->ka", regressors.held(), delta)
         return replace(self, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d, u_stored=u, parameters=theta)
 
 
@@ -136,7 +140,8 @@ class RunResult:
     update_times (U,) s and parameter_history (U, P): the parameter sets and when each
     took effect (the initial set at 0 first; an update computed at sample k acts from
     k + 1; the run's last block ends a sample early, so that every set acts within the
-    run); final_parameters (P,) the last set; schedule and regressors: what was replayed;
+    run); final_parameters (P,) the last set; schedule and regressors: what was replayed
+    (no regressors for a run that adapts nothing);
     next_schedule: the table the next replay starts from (the stored voltages and the
     desired motor path with the model part of the final parameters folded in,
     `Schedule.adapted`).
@@ -157,7 +162,7 @@ class RunResult:
     parameter_history: Array
     final_parameters: Array
     schedule: Schedule
-    regressors: PathRegressors
+    regressors: PathRegressors | None
     divergence: Divergence | None
 
     @cached_property
@@ -197,7 +202,7 @@ def run(
     plant: Plant,
     step: Step,
     schedule: Schedule,
-    regressors: PathRegressors,
+    regressors: PathRegressors | None,
     initial_state: Vector,
     sensors: Sensors,
     bounds: Bounds,
@@ -209,7 +214,8 @@ def run(
     """Replay `schedule` on `plant` from `initial_state`; adaptive when `law` is given.
 
     `step` integrates the plant across one sample of the schedule (`etd2_step` with its
-    tables, or `reference_step`); `regressors` are the model parameters' along the path.
+    tables, or `reference_step`); `regressors` are the model parameters' along the path
+    (None without `law`: then no model parameter moves).
     """
     n = plant.n
     N = schedule.t.shape[0]
@@ -237,8 +243,10 @@ def run(
         q_now = z[measured]
         y = sensors.quantize(q_now)
         q_d = schedule.q_d[k].copy()
-        q_d[0] += float(regressors.motor_path[k] @ delta)
-        motor_rate = schedule.dq_d[k, 0] + float(regressors.motor_rate[k] @ delta)
+        motor_rate = schedule.dq_d[k, 0]
+        if regressors is not None:
+            q_d[0] += float(regressors.windup[k] * delta[PAYLOAD])
+            motor_rate += float(regressors.windup_rate[k] * delta[PAYLOAD])
         e = q_d - y
         # Error rates: the rotation motor's from its tacho. The turntable has no tacho, and
         # the arm motor's tacho sees the motor, not the carriage (the ball screw's
@@ -256,7 +264,9 @@ def run(
             k_done = k
             break
 
-        u_ff = schedule.u_stored[k] + regressors.held[k].T @ delta if feedforward else np.zeros(2)
+        u_ff = schedule.u_stored[k].copy() if feedforward else np.zeros(2)
+        if feedforward and regressors is not None:
+            u_ff += regressors.held_at(k).T @ delta
         u_fb = feedback_effort(theta[FEEDBACK_GAINS], e, de)
         u_cmd = u_ff + u_fb
         why = _voltage_problem(u_ff, u_cmd, limit)
@@ -272,8 +282,9 @@ def run(
         volts["ff"][k], volts["fb"][k], volts["cmd"][k], volts["applied"][k] = u_ff, u_fb, u_cmd, u
 
         if law is not None and k < N - 1:  # the last sample's lesson would act on no sample
+            assert regressors is not None
             r_u = law.error_signal(e, de)
-            w = law.integrand(r_u, regressors.voltage[k], regressors.motor_path[k], e, de)
+            w = law.integrand(r_u, regressors.voltage[k], float(regressors.windup[k]), e, de)
             integral = law.project(integral + ts * (w - sigma * (integral - theta_stored)))
             if is_update(k, N, law.update_every):
                 theta = law.project(integral + law.proportional_ratio * w)

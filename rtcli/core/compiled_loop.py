@@ -31,7 +31,7 @@ from rtcli.core.closed_loop import (
     runaway_voltage,
 )
 from rtcli.core.plant import GRID_SPACING, Plant, StepTables
-from rtcli.core.seraji import GAIN_ACTUATOR, MODEL_COUNT, AdaptationLaw, PathRegressors
+from rtcli.core.seraji import GAIN_ACTUATOR, MODEL_COUNT, PAYLOAD, AdaptationLaw, PathRegressors
 
 CHUNK = 256
 """Samples per compiled call; the progress callback runs between calls."""
@@ -146,9 +146,9 @@ def _chunk(
     dq_d: Any,
     u_stored: Any,
     voltage: Any,
-    held: Any,
-    motor_path: Any,
-    motor_rate: Any,
+    windup: Any,
+    windup_rate: Any,
+    windup_moves: bool,
     ts: float,
     t: Any,
     feedforward: bool,
@@ -224,10 +224,9 @@ def _chunk(
     for k in range(k0, k1):
         path_offset = 0.0
         rate_offset = 0.0
-        for i in range(moving.shape[0]):
-            p = moving[i]
-            path_offset += motor_path[k, p] * delta[p]
-            rate_offset += motor_rate[k, p] * delta[p]
+        if windup_moves:
+            path_offset = windup[k] * delta[PAYLOAD]
+            rate_offset = windup_rate[k] * delta[PAYLOAD]
         for i in range(3):
             q_now[i] = z[measured[i]]
             y[i] = (
@@ -272,7 +271,13 @@ def _chunk(
             for a in range(2):
                 acc = u_stored[k, a]
                 for i in range(moving.shape[0]):
-                    acc += held[k, moving[i], a] * delta[moving[i]]
+                    p = moving[i]
+                    held = (
+                        voltage[k, p, a]
+                        if k == samples - 1
+                        else 0.5 * (voltage[k, p, a] + voltage[k + 1, p, a])
+                    )  # the zero-order hold's average, as `PathRegressors.held`
+                    acc += held * delta[p]
                 u_ff[a] = acc
         for g in range(6):
             u_fb[gain_actuator[g]] += theta[models + g] * sig[g]
@@ -317,7 +322,9 @@ def _chunk(
             norm = 1.0
             for i in range(moving.shape[0]):
                 p = moving[i]
-                learning = voltage[k, p, 0] + windup_weight * motor_path[k, p]
+                learning = voltage[k, p, 0]
+                if p == PAYLOAD:
+                    learning += windup_weight * windup[k]
                 w[p] = learning * r_u[0] + voltage[k, p, 1] * r_u[1]
                 if normalized:
                     size = learning**2 + voltage[k, p, 1] ** 2
@@ -400,7 +407,7 @@ def run_compiled(
     plant: Plant,
     tables: StepTables,
     schedule: Schedule,
-    regressors: PathRegressors,
+    regressors: PathRegressors | None,
     initial_state: np.ndarray,
     sensors: Sensors,
     bounds: Bounds,
@@ -410,7 +417,7 @@ def run_compiled(
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled."""
-    kernel: Callable[..., None] = _chunk  # 78 array and scalar arguments
+    kernel: Callable[..., None] = _chunk  # 73 array and scalar arguments
     model = plant.model
     n = plant.n
     N = schedule.t.shape[0]
@@ -418,7 +425,7 @@ def run_compiled(
     theta_stored = schedule.parameters.astype(np.float64).copy()
     count = theta_stored.shape[0]
     update_every = law.update_every if law is not None else 1
-    max_updates = 2 + N // update_every
+    max_updates = 2 + N // update_every if law is not None else 1
     history = np.zeros((max_updates, count))
     history[0] = theta_stored
     update_times = np.zeros(max_updates)
@@ -456,10 +463,12 @@ def run_compiled(
         np.ascontiguousarray(schedule.q_d, dtype=np.float64),
         np.ascontiguousarray(schedule.dq_d, dtype=np.float64),
         np.ascontiguousarray(schedule.u_stored, dtype=np.float64),
-        np.ascontiguousarray(regressors.voltage),
-        np.ascontiguousarray(regressors.held),
-        np.ascontiguousarray(regressors.motor_path),
-        np.ascontiguousarray(regressors.motor_rate),
+        np.zeros((0, MODEL_COUNT, 2))
+        if regressors is None
+        else np.ascontiguousarray(regressors.voltage),
+        np.zeros(0) if regressors is None else np.ascontiguousarray(regressors.windup),
+        np.zeros(0) if regressors is None else np.ascontiguousarray(regressors.windup_rate),
+        law is not None and bool(law.adapted[PAYLOAD]),
         ts,
         np.ascontiguousarray(schedule.t, dtype=np.float64),
         feedforward,
@@ -519,7 +528,7 @@ def run_compiled(
         u_applied=applied,
         saturated=applied != cmd,
         update_times=update_times[:used].copy(),
-        parameter_history=history[:used].copy(),
+        parameter_history=history[:used],  # a view: no second copy of a long history
         final_parameters=final,
         schedule=schedule,
         regressors=regressors,

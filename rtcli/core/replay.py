@@ -235,10 +235,10 @@ def replay(
     z0[: plant.n] = rigid_positions(
         profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
     )
-    regressors = regressors_of(profile, schedule)
     sensors = sensors_of(profile, settings.ideal_sensors)
-    law = None
+    regressors, law = None, None
     if settings.adaptive:
+        regressors = regressors_of(profile, schedule)
         law = law_of(
             profile,
             schedule,

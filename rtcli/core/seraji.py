@@ -157,17 +157,27 @@ class PathRegressors:
     """The model parameters' regressors along a desired path of N samples.
 
     voltage (N, M, 2), M = `MODEL_COUNT`: V per unit parameter on [rotation motor, arm motor]
-    at t_k, the signals the adaptation law multiplies R with; held (N, M, 2): the same
-    averaged over [t_k, t_k+1) like the stored voltages, the part the zero-order hold
-    applies; motor_path, motor_rate, motor_acceleration (N, M): how each parameter
-    moves the desired motor angle φm_d (rad per unit) and its rates (the windup).
+    at t_k, the signals the adaptation law multiplies R with (`held` the part the
+    zero-order hold applies); windup, windup_rate, windup_acceleration (N,): how the
+    payload moves the desired motor angle φm_d (rad per kg) and its rates, the gear
+    train's windup (no other parameter moves it).
     """
 
     voltage: Array
-    held: Array
-    motor_path: Array
-    motor_rate: Array
-    motor_acceleration: Array
+    windup: Array
+    windup_rate: Array
+    windup_acceleration: Array
+
+    def held(self) -> Array:
+        """(N, M, 2) the voltage regressors averaged over [t_k, t_k+1) like the stored
+        voltages (computed when asked: a long path's would be as large as `voltage`)."""
+        return zero_order_hold_average(self.voltage)
+
+    def held_at(self, k: int) -> Array:
+        """(M, 2) row k of `held()`, the same numbers."""
+        v = self.voltage
+        row = v[k] if k == v.shape[0] - 1 else 0.5 * (v[k] + v[k + 1])
+        return np.asarray(row, dtype=np.float64)
 
 
 def direction_of_motion(dq_d: Array, friction_speed: Vector | None) -> Array:
@@ -215,9 +225,6 @@ def path_regressors(
     table_torque = radius**2 * ddq_d[:, 1] + 2.0 * radius * dq_d[:, 2] * dq_d[:, 1]
     windup = constants.motor_windup * table_torque
     windup_rate, windup_acceleration = _derivatives(windup, t)
-    motor_path, rate, acceleration = (np.zeros((q_d.shape[0], MODEL_COUNT)) for _ in range(3))
-    motor_path[:, PAYLOAD], rate[:, PAYLOAD] = windup, windup_rate
-    acceleration[:, PAYLOAD] = windup_acceleration
     k_r, k_t = constants.volts_per_torque
     a_r, b1_r = theta[PARAMETER_NAMES.index("a_r")], theta[PARAMETER_NAMES.index("b1_r")]
     phi[:, PAYLOAD, 0] = (
@@ -225,7 +232,7 @@ def path_regressors(
     )
     carriage_force = ddq_d[:, 2] - radius * dq_d[:, 1] ** 2
     phi[:, PAYLOAD, 1] = k_t * carriage_force / constants.spindle_ratio
-    return PathRegressors(phi, zero_order_hold_average(phi), motor_path, rate, acceleration)
+    return PathRegressors(phi, windup, windup_rate, windup_acceleration)
 
 
 def _derivatives(y: Array, t: Array) -> tuple[Array, Array]:
@@ -338,14 +345,14 @@ class AdaptationLaw:
         return np.asarray(self.actuator_map @ (self.p2 @ e_dz + self.p3 @ de), dtype=np.float64)
 
     def integrand(
-        self, r_u: Vector, voltage: Array, motor_path: Vector, e: Vector, de: Vector
+        self, r_u: Vector, voltage: Array, windup: float, e: Vector, de: Vector
     ) -> Vector:
-        """Γ w / n (P,) at one sample: voltage (M, 2) and motor_path (M,) the regressors at
+        """Γ w / n (P,) at one sample: voltage (M, 2) and windup (rad/kg) the regressors at
         t_k. The model parameters share one normaliser, n = 1 + Σ_p (‖g_p‖ / ḡ_p)²; each
         feedback gain has its own, n_g = 1 + (ε_g / ε̄_g)² (a large error makes no gain
         faster than its design rate, and does not slow the model's learning)."""
         learning = voltage.copy()
-        learning[:, 0] += self.windup_weight * motor_path
+        learning[PAYLOAD, 0] += self.windup_weight * windup
         w = np.empty(PARAMETER_COUNT)
         w[MODEL_PARAMETERS] = learning @ r_u
         signals = np.concatenate([e, de])
@@ -408,7 +415,7 @@ def learning_regressors(regressors: PathRegressors, windup_weight: float) -> Arr
     error is s ⊙ g, the paper's gradient law points the right way for every parameter,
     and the matrix gain is the inverse of ⟨g hᵀ⟩ = ⟨g (s ⊙ g)ᵀ⟩."""
     g = regressors.voltage.copy()
-    g[:, :, 0] += windup_weight * regressors.motor_path
+    g[:, PAYLOAD, 0] += windup_weight * regressors.windup
     return g
 
 

@@ -25,7 +25,7 @@ import itertools
 import struct
 import zlib
 from array import array
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import TracebackType
@@ -357,7 +357,7 @@ class McapOutput:
         reading a result back in memory)."""
         return b"".join(self._parts())
 
-    def _commit(self, parts: list[bytes]) -> None:
+    def _commit(self, parts: Iterable[bytes]) -> None:
         write_atomically(self.path, parts, self.force)
 
     # -- content ------------------------------------------------------------------------------
@@ -534,9 +534,10 @@ class McapOutput:
 
     # -- serialisation -------------------------------------------------------------------------
 
-    def _parts(self) -> list[bytes]:
+    def _parts(self) -> Iterator[bytes]:
         """The whole MCAP file (what `__exit__` writes) as the consecutive pieces it is
-        made of, not copied into one."""
+        made of, each made as it is asked for: the file is written a chunk at a time,
+        never held whole."""
         sink = _Sink()
         sink.put(MAGIC)
         sink.put(_record(_HEADER, _string(PROFILE) + _string(LIBRARY)))
@@ -561,7 +562,7 @@ class McapOutput:
         ]
         for rec in schema_records + channel_records:
             sink.put(rec)
-        chunk_indexes = self._put_chunks(sink)
+        chunk_indexes = yield from self._put_chunks(sink)
         metadata_indexes = []
         for name, pairs in self._metadata:
             rec = _record(_METADATA, _string(name) + _string_map(pairs))
@@ -603,7 +604,7 @@ class McapOutput:
             sink.put(rec)
         sink.put(struct.pack("<BQQQ", _FOOTER, 20, summary_start, summary_offset_start))
         sink.put(struct.pack("<I", sink.crc) + MAGIC)
-        return sink.parts
+        yield from sink.drain()
 
     def _statistics(self, chunk_count: int) -> bytes:
         counts = {cid: c.count for cid, c in enumerate(self._channels, start=1)}
@@ -621,8 +622,9 @@ class McapOutput:
         )
         return body + struct.pack("<QQ", first, last) + _id_map(counts)
 
-    def _put_chunks(self, sink: _Sink) -> list[bytes]:
-        """Chunks of message records, each followed by its message indexes; their indexes."""
+    def _put_chunks(self, sink: _Sink) -> Generator[bytes, None, list[bytes]]:
+        """Chunks of message records, each followed by its message indexes (yielded chunk
+        by chunk, with what was put before them); returns their chunk indexes."""
         if sum(c.count for c in self._channels) == 0:
             return []
         chunk_indexes = []
@@ -649,11 +651,13 @@ class McapOutput:
             index += _id_map(index_offsets) + struct.pack("<Q", sink.offset - index_start)
             index += _string(self._compression) + struct.pack("<QQ", len(compressed), len(data))
             chunk_indexes.append(_record(_CHUNK_INDEX, index))
+            yield from sink.drain()
         return chunk_indexes
 
 
 class _Sink:
-    """Bytes being written: the parts, the running offset and a running CRC-32."""
+    """Bytes being written: the parts not yet drained, the running offset and a running
+    CRC-32."""
 
     def __init__(self) -> None:
         self.parts: list[bytes] = []
@@ -667,6 +671,11 @@ class _Sink:
         self.offset += len(data)
         self.crc = zlib.crc32(data, self.crc)
         return start
+
+    def drain(self) -> Iterator[bytes]:
+        """The parts put since the last drain, in order, forgotten as they go."""
+        parts, self.parts = self.parts, []
+        yield from parts
 
 
 # --- reading ----------------------------------------------------------------------------------

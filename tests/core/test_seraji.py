@@ -114,10 +114,10 @@ def test_the_payload_regressor_is_the_control_models_voltage_and_windup_per_kg()
     empty, loaded = schedule_for(path), schedule_for(path, model_load=50.0)
     regressors = regressors_of(profile, empty)
     voltage = loaded.u_stored - empty.u_stored
-    predicted = 50.0 * regressors.held[:, PAYLOAD, :]
+    predicted = 50.0 * regressors.held()[:, PAYLOAD, :]
     assert np.all(rms(voltage - predicted) < 2e-3 * rms(voltage))
     windup = loaded.q_d[:, 0] - empty.q_d[:, 0]
-    assert rms(windup - 50.0 * regressors.motor_path[:, PAYLOAD]) < 3e-3 * rms(windup)
+    assert rms(windup - 50.0 * regressors.windup) < 3e-3 * rms(windup)
     # the payload is all the model's difference: the inertias and the rest stay
     assert_allclose(loaded.parameters[PAYLOAD], 50.0)
 
@@ -179,7 +179,7 @@ def test_parameters_change_only_every_n_samples() -> None:
         delta = (result.parameter_history[block] - schedule.parameters)[MODEL_PARAMETERS]
         assert block == 0 or np.any(delta != 0.0)
         rows = slice(20 * block, 20 * block + 20)
-        added = np.einsum("kpa,p->ka", regressors.held[rows], delta)
+        added = np.einsum("kpa,p->ka", regressors.held()[rows], delta)
         assert_allclose(result.u_feedforward[rows], schedule.u_stored[rows] + added, atol=1e-12)
 
 
@@ -262,7 +262,7 @@ def test_normalisation_bounds_how_fast_a_large_error_moves_a_gain() -> None:
 
     def gain_step(scale: float) -> np.ndarray:
         e = scale * reference
-        return law.integrand(law.error_signal(e, np.zeros(3)), voltage, np.zeros(12), e,
+        return law.integrand(law.error_signal(e, np.zeros(3)), voltage, 0.0, e,
                              np.zeros(3))[FEEDBACK_GAINS][:3]  # fmt: skip
 
     at_reference, far = gain_step(1.0), gain_step(100.0)
@@ -270,7 +270,7 @@ def test_normalisation_bounds_how_fast_a_large_error_moves_a_gain() -> None:
     unnormalised = dataclasses.replace(law, normalized=False)
     e = 100.0 * reference
     raw = unnormalised.integrand(
-        unnormalised.error_signal(e, np.zeros(3)), voltage, np.zeros(12), e, np.zeros(3)
+        unnormalised.error_signal(e, np.zeros(3)), voltage, 0.0, e, np.zeros(3)
     )[FEEDBACK_GAINS][:3]
     assert np.all(raw > 1000.0 * at_reference)
 
