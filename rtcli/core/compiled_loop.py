@@ -1,18 +1,33 @@
-"""The closed loop of `rtcli.core.closed_loop.run`, compiled with numba.
+"""The closed loop of `rtcli.core.closed_loop.run`, compiled: `_loop.c`.
 
-Same controller, same adaptation law, same ETD2 step as the Python code, written with
-explicit loops over arrays so that numba compiles it to machine code: a replay of the
-four-wave path then costs milliseconds instead of a quarter of a second. The Python
-`closed_loop.run` stays the readable reference; `tests/core/test_compiled_loop.py` holds
-the two to the same numbers. Used by `rtcli.core.replay` when numba is installed and the
-plant is stepped by the exponential integrator.
+Same controller, same adaptation law, same ETD2 step as the Python code, in C with
+explicit loops over arrays: a replay of the four-wave path then costs milliseconds
+instead of half a second. The Python `closed_loop.run` stays the readable reference;
+`tests/core/test_compiled_loop.py` holds the two to the same numbers. Used by
+`rtcli.core.replay` when the plant is stepped by the exponential integrator.
+
+The C file is compiled once per machine, on first use, with the system's C compiler
+(``$CC``, else ``cc``; about 0.3 s) into rtcli's cache folder (``$RTCLI_CACHE_DIR``, else
+``$XDG_CACHE_HOME/rtcli`` or ``~/.cache/rtcli``), named by the digest of the source, the
+flags and the compiler, and loaded with ctypes: a process pays a few milliseconds to load
+it, where numba, which compiled this loop before, paid half a second. Without a
+compiler the Python loop runs instead (about 150× slower; `unavailable_reason` says why).
 """
 
 from __future__ import annotations
 
-import math
+import ctypes
+import functools
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
 from collections.abc import Callable
-from typing import Any, TypeVar, cast
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,371 +51,133 @@ from rtcli.core.seraji import GAIN_ACTUATOR, MODEL_COUNT, PAYLOAD, AdaptationLaw
 CHUNK = 256
 """Samples per compiled call; the progress callback runs between calls."""
 
-F = TypeVar("F", bound=Callable[..., Any])
+SOURCE = Path(__file__).with_name("_loop.c")
+FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")
+"""No fused multiply-adds, no reassociation: the Python loop's operations, in its order."""
 
-try:
-    import numba
+_INT, _REAL, _POINTER = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
+_FIELDS = (
+    # the plant and its tables
+    ("n", _INT), ("s", _INT), ("xi", _INT), ("grid", _INT), ("frictions", _INT),
+    ("measured", _POINTER), ("motor_column", _POINTER), ("inductance", _POINTER),
+    ("voltage_limit", _POINTER), ("x_grid0", _REAL), ("spacing", _REAL),
+    ("phi", _POINTER), ("phi1", _POINTER), ("phi2", _POINTER), ("inverse_mass", _POINTER),
+    ("drift", _POINTER), ("stiffness_dx", _POINTER), ("mass_dx", _POINTER),
+    ("directions", _POINTER), ("levels", _POINTER), ("speeds", _POINTER),
+    # sensors, schedule, regressors, settings
+    ("resolution", _POINTER), ("tacho_noise", _POINTER),
+    ("samples", _INT), ("models", _INT), ("count", _INT),
+    ("t", _POINTER), ("q_d", _POINTER), ("dq_d", _POINTER), ("u_stored", _POINTER),
+    ("voltage", _POINTER), ("windup", _POINTER), ("windup_rate", _POINTER),
+    ("windup_moves", _INT), ("payload", _INT), ("ts", _REAL), ("feedforward", _INT),
+    ("x_min", _REAL), ("x_max", _REAL), ("max_error", _POINTER), ("runaway", _REAL),
+    # the adaptation
+    ("adaptive", _INT), ("n_adapted", _INT), ("n_moving", _INT), ("windup_weight", _REAL),
+    ("gain", _POINTER), ("adapted", _POINTER), ("moving", _POINTER), ("reference", _POINTER),
+    ("normalized", _INT), ("projected", _INT), ("lower", _POINTER), ("upper", _POINTER),
+    ("dead_zone", _POINTER), ("p2", _POINTER), ("p3", _POINTER), ("actuator_map", _POINTER),
+    ("sigma", _POINTER), ("proportional_ratio", _REAL), ("update_every", _INT),
+    ("gain_actuator", _POINTER), ("theta_stored", _POINTER),
+    # state carried between calls
+    ("z", _POINTER), ("previous_e", _POINTER), ("theta", _POINTER), ("integral", _POINTER),
+    ("delta", _POINTER), ("history", _POINTER), ("update_times", _POINTER),
+    ("updates", _POINTER), ("scratch", _POINTER),
+    # outputs
+    ("out_q_true", _POINTER), ("out_q_meas", _POINTER), ("out_dq_meas", _POINTER),
+    ("out_e", _POINTER), ("out_de", _POINTER), ("out_ff", _POINTER), ("out_fb", _POINTER),
+    ("out_cmd", _POINTER), ("out_applied", _POINTER), ("status", _POINTER),
+)  # fmt: skip
+"""The members of `_loop.c`'s `Loop`, in its order."""
 
-    _njit: Any = numba.njit(cache=True, error_model="numpy")
-except ImportError:  # the Python loop of closed_loop.run is used instead
-    _njit = None
+
+class _Loop(ctypes.Structure):
+    _fields_ = _FIELDS
 
 
-def _jit(function: F) -> F:
-    """numba.njit(cache=True) where numba is installed; the function itself elsewhere."""
-    return cast(F, _njit(function)) if _njit is not None else function
+def cache_folder() -> Path:
+    """Where rtcli keeps what it compiles: ``$RTCLI_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/rtcli``, else ``~/.cache/rtcli``."""
+    if os.environ.get("RTCLI_CACHE_DIR"):
+        return Path(os.environ["RTCLI_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "rtcli"
+
+
+def _compiler() -> list[str]:
+    return (os.environ.get("CC") or "cc").split()
+
+
+def _build(library: Path) -> None:
+    """Compile `SOURCE` into `library`, atomically (concurrent builds of a sweep's workers
+    each write their own file and the last rename wins: the same bytes)."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=library.parent, prefix=f".{library.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        command = [*_compiler(), *FLAGS, "-o", name, str(SOURCE), "-lm"]
+        done = subprocess.run(command, check=False, capture_output=True, text=True, timeout=120)
+        if done.returncode != 0:
+            raise OSError(f"{' '.join(command)} failed: {done.stderr.strip()[:300]}")
+        os.replace(name, library)
+    finally:
+        Path(name).unlink(missing_ok=True)
+
+
+@functools.cache
+def _library() -> tuple[ctypes.CDLL | None, str]:
+    """The compiled loop (built on first use), or None and why not."""
+    compiler = _compiler()
+    if shutil.which(compiler[0]) is None:
+        return None, f"no C compiler: {compiler[0]!r} is not on PATH (set CC to one)"
+    digest = hashlib.sha256(SOURCE.read_bytes())
+    for part in (*FLAGS, *compiler, platform.machine(), sys.platform):
+        digest.update(part.encode() + b"\0")
+    library = cache_folder() / f"loop-{digest.hexdigest()[:16]}.so"
+    try:
+        if not library.exists():
+            _build(library)
+        loaded = ctypes.CDLL(str(library))
+    except (OSError, subprocess.SubprocessError) as error:
+        return None, f"the compiled loop could not be built or loaded: {error}"
+    loaded.rtcli_loop.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
+    loaded.rtcli_loop.restype = None
+    loaded.rtcli_loop_size.restype = ctypes.c_int64
+    if loaded.rtcli_loop_size() != ctypes.sizeof(_Loop):
+        return None, f"{library} does not match this rtcli (its Loop differs)"
+    return loaded, ""
 
 
 def available() -> bool:
-    """True when numba is installed (the compiled loop is then used)."""
-    return _njit is not None
+    """True when the compiled loop can run here (it is then used)."""
+    return _library()[0] is not None
 
 
-@_jit
-def _remainder(
-    j: int,
-    z: Any,
-    n: int,
-    xi: int,
-    x_grid0: float,
-    spacing: float,
-    inverse_mass: Any,
-    drift: Any,
-    stiffness_dx: Any,
-    mass_dx: Any,
-    directions: Any,
-    levels: Any,
-    speeds: Any,
-    g: Any,
-    work: Any,
-) -> None:
-    """`rtcli.core.plant.remainder` into g (s,), using work (4 n,) as scratch."""
-    dx = z[xi] - (x_grid0 + spacing * j)
-    spring = work[0:n]
-    inertia = work[n : 2 * n]
-    nonlinear = work[2 * n : 3 * n]
-    for r in range(n):
-        a = 0.0
-        b = 0.0
-        for c in range(n):
-            a += stiffness_dx[j, r, c] * z[c]
-            b += mass_dx[j, r, c] * z[n + c]
-        spring[r] = a
-        inertia[r] = b
-    qkq = 0.0
-    vmv = 0.0
-    for r in range(n):
-        qkq += z[r] * spring[r]
-        vmv += z[n + r] * inertia[r]
-    dxdot = z[n + xi]
-    for r in range(n):
-        nonlinear[r] = -dx * spring[r] - dxdot * inertia[r]
-    nonlinear[xi] += 0.5 * (vmv - qkq)
-    for f in range(levels.shape[0]):
-        v = 0.0
-        for c in range(n):
-            v += directions[f, c] * z[n + c]
-        force = levels[f] * (math.tanh(v / speeds[f]) if speeds[f] > 0.0 else np.sign(v))
-        for c in range(n):
-            nonlinear[c] -= directions[f, c] * force
-    for r in range(g.shape[0]):
-        g[r] = 0.0
-    s = z.shape[0]
-    for r in range(n):
-        acc = 0.0
-        for c in range(n):
-            acc += inverse_mass[j, r, c] * nonlinear[c]
-        d = 0.0
-        for c in range(s):
-            d += drift[j, r, c] * z[c]
-        g[n + r] = acc - dx * d
+def unavailable_reason() -> str:
+    """Why the compiled loop cannot run here ("" when it can)."""
+    return _library()[1]
 
 
-@_jit
-def _chunk(
-    k0: int,
-    k1: int,
-    # plant and its tables
-    n: int,
-    xi: int,
-    measured: Any,
-    motor_column: Any,
-    inductance: Any,
-    voltage_limit: Any,
-    x_grid0: float,
-    spacing: float,
-    phi: Any,
-    phi1: Any,
-    phi2: Any,
-    inverse_mass: Any,
-    drift: Any,
-    stiffness_dx: Any,
-    mass_dx: Any,
-    directions: Any,
-    levels: Any,
-    speeds: Any,
-    # sensors, schedule, regressors, settings
-    resolution: Any,
-    tacho_noise: Any,
-    q_d: Any,
-    dq_d: Any,
-    u_stored: Any,
-    voltage: Any,
-    windup: Any,
-    windup_rate: Any,
-    windup_moves: bool,
-    ts: float,
-    t: Any,
-    feedforward: bool,
-    x_min: float,
-    x_max: float,
-    max_error: Any,
-    runaway: float,
-    # adaptation
-    adaptive: bool,
-    windup_weight: float,
-    gain: Any,  # Γ of the adapted parameters only (A, A)
-    adapted: Any,
-    moving: Any,
-    reference: Any,
-    normalized: bool,
-    lower: Any,
-    upper: Any,
-    projected: bool,
-    dead_zone: Any,
-    p2: Any,
-    p3: Any,
-    actuator_map: Any,
-    sigma: Any,
-    proportional_ratio: float,
-    update_every: int,
-    gain_actuator: Any,
-    theta_stored: Any,
-    # state carried between chunks
-    z: Any,
-    previous_e: Any,
-    theta: Any,
-    delta: Any,
-    integral: Any,
-    history: Any,
-    update_times: Any,
-    updates: Any,
-    # outputs
-    out_q_true: Any,
-    out_q_meas: Any,
-    out_dq_meas: Any,
-    out_e: Any,
-    out_de: Any,
-    out_ff: Any,
-    out_fb: Any,
-    out_cmd: Any,
-    out_applied: Any,
-    status: Any,
-) -> None:
-    """Samples k0..k1-1 of the loop; status = [k_done, code, index, value] on a stop."""
-    s = z.shape[0]
-    samples = t.shape[0]
-    models = voltage.shape[1]
-    g0 = np.empty(s)
-    g1 = np.empty(s)
-    forced = np.empty(s)
-    predicted = np.empty(s)
-    work = np.empty(4 * n)
-    q_now = np.empty(3)
-    y = np.empty(3)
-    e = np.empty(3)
-    de = np.empty(3)
-    e_dz = np.empty(3)
-    sig = np.empty(6)
-    u_ff = np.empty(2)
-    u_fb = np.empty(2)
-    u = np.empty(2)
-    count = theta.shape[0]
-    w = np.empty(count)
-    step_w = np.zeros(count)
-    w_adapted = np.empty(adapted.shape[0])
-    r = np.empty(3)
-    r_u = np.empty(2)
-    for k in range(k0, k1):
-        path_offset = 0.0
-        rate_offset = 0.0
-        if windup_moves:
-            path_offset = windup[k] * delta[PAYLOAD]
-            rate_offset = windup_rate[k] * delta[PAYLOAD]
-        for i in range(3):
-            q_now[i] = z[measured[i]]
-            y[i] = (
-                q_now[i]
-                if resolution[i] <= 0.0
-                else np.round(q_now[i] / resolution[i]) * resolution[i]
-            )
-            e[i] = q_d[k, i] - y[i]
-        e[0] += path_offset
-        motor_speed = tacho_noise[k]
-        for c in range(n):
-            motor_speed += motor_column[c] * z[n + c]
-        for i in range(3):
-            de[i] = (e[i] - previous_e[i]) / ts if k > 0 else 0.0
-        de[0] = dq_d[k, 0] + rate_offset - motor_speed
-        for i in range(3):
-            previous_e[i] = e[i]
+class _Arrays:
+    """The numpy arrays behind a `_Loop`'s pointers, kept alive as long as it is used."""
 
-        # stops: 1 non-finite state, 2 arm out of the stroke, 3 error bound, 4 non-finite
-        # voltage, 5 runaway model voltage, 6 a parameter beyond its bounds
-        total = 0.0
-        for c in range(s):
-            total += z[c]
-        if not math.isfinite(total):
-            status[0], status[1], status[2] = k, 1, 0
-            return
-        if not (x_min <= q_now[2] <= x_max):
-            status[0], status[1], status[2], status[3] = k, 2, 2, q_now[2]
-            return
-        for i in (1, 2, 0):
-            if abs(e[i]) > max_error[i]:
-                status[0], status[1], status[2], status[3] = k, 3, i, e[i]
-                return
+    def __init__(self) -> None:
+        self.kept: list[np.ndarray] = []
 
-        for i in range(3):
-            sig[i] = e[i]
-            sig[3 + i] = de[i]
-        for a in range(2):
-            u_ff[a] = 0.0
-            u_fb[a] = 0.0
-        if feedforward:
-            for a in range(2):
-                acc = u_stored[k, a]
-                for i in range(moving.shape[0]):
-                    p = moving[i]
-                    held = (
-                        voltage[k, p, a]
-                        if k == samples - 1
-                        else 0.5 * (voltage[k, p, a] + voltage[k + 1, p, a])
-                    )  # the zero-order hold's average, as `PathRegressors.held`
-                    acc += held * delta[p]
-                u_ff[a] = acc
-        for g in range(6):
-            u_fb[gain_actuator[g]] += theta[models + g] * sig[g]
-        for a in range(2):
-            command = u_ff[a] + u_fb[a]
-            if not math.isfinite(command):
-                status[0], status[1], status[2] = k, 4, a
-                return
-            if abs(u_ff[a]) > runaway * voltage_limit[a]:
-                status[0], status[1], status[2], status[3] = k, 5, a, u_ff[a]
-                return
-            u[a] = min(max(command, -voltage_limit[a]), voltage_limit[a])
-            out_ff[k, a], out_fb[k, a], out_cmd[k, a], out_applied[k, a] = (
-                u_ff[a],
-                u_fb[a],
-                command,
-                u[a],
-            )
-        for i in range(3):
-            out_q_true[k, i] = q_now[i]
-            out_q_meas[k, i] = y[i]
-            out_e[k, i] = e[i]
-            out_de[k, i] = de[i]
-        out_dq_meas[k, 0] = dq_d[k, 0] + rate_offset - de[0]
-        out_dq_meas[k, 1] = dq_d[k, 1] - de[1]
-        out_dq_meas[k, 2] = dq_d[k, 2] - de[2]
+    def real(self, values: Any) -> int:
+        array = np.ascontiguousarray(values, dtype=np.float64)
+        self.kept.append(array)
+        return int(array.ctypes.data)
 
-        if adaptive and k < samples - 1:
-            for i in range(3):
-                beyond = abs(e[i]) - dead_zone[i]
-                e_dz[i] = (1.0 if e[i] > 0.0 else -1.0) * beyond if beyond > 0.0 else 0.0
-            for i in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += p2[i, c] * e_dz[c] + p3[i, c] * de[c]
-                r[i] = acc
-            for a in range(2):
-                acc = 0.0
-                for c in range(3):
-                    acc += actuator_map[a, c] * r[c]
-                r_u[a] = acc
-            norm = 1.0
-            for i in range(moving.shape[0]):
-                p = moving[i]
-                learning = voltage[k, p, 0]
-                if p == PAYLOAD:
-                    learning += windup_weight * windup[k]
-                w[p] = learning * r_u[0] + voltage[k, p, 1] * r_u[1]
-                if normalized:
-                    size = learning**2 + voltage[k, p, 1] ** 2
-                    norm += size / reference[p] ** 2
-            for i in range(moving.shape[0]):
-                w[moving[i]] /= norm
-            for g in range(6):
-                w[models + g] = r_u[gain_actuator[g]] * sig[g]
-                if normalized:
-                    w[models + g] /= 1.0 + (sig[g] / reference[models + g]) ** 2
-            for j in range(adapted.shape[0]):
-                w_adapted[j] = w[adapted[j]]
-            for i in range(adapted.shape[0]):
-                acc = 0.0
-                for j in range(adapted.shape[0]):
-                    acc += gain[i, j] * w_adapted[j]
-                step_w[adapted[i]] = acc
-            for i in range(adapted.shape[0]):
-                p = adapted[i]
-                w[p] = step_w[p]
-                value = integral[p] + ts * (w[p] - sigma[p] * (integral[p] - theta_stored[p]))
-                if projected:
-                    value = min(max(value, lower[p]), upper[p])
-                elif p >= models and value < 0.0:
-                    value = 0.0
-                integral[p] = value
-            last = k == samples - 2
-            if (k + 1) % update_every == 0 or last:
-                for i in range(adapted.shape[0]):
-                    p = adapted[i]
-                    value = integral[p] + proportional_ratio * w[p]
-                    if projected:
-                        value = min(max(value, lower[p]), upper[p])
-                    elif p >= models and value < 0.0:
-                        value = 0.0
-                    if not (lower[p] <= value <= upper[p]):
-                        status[0], status[1], status[2], status[3] = k + 1, 6, p, value
-                        return
-                    theta[p] = value
-                for p in range(count):
-                    history[updates[0], p] = theta[p]
-                for i in range(moving.shape[0]):
-                    delta[moving[i]] = theta[moving[i]] - theta_stored[moving[i]]
-                update_times[updates[0]] = t[k + 1]
-                updates[0] += 1
+    def index(self, values: Any) -> int:
+        array = np.ascontiguousarray(values, dtype=np.int64)
+        self.kept.append(array)
+        return int(array.ctypes.data)
 
-        # the plant across the sample: ETD2RK, as rtcli.core.plant.etd2_step
-        jj = int(np.round((z[xi] - x_grid0) / spacing))
-        jj = min(max(jj, 0), phi.shape[0] - 1)
-        _remainder(
-            jj, z, n, xi, x_grid0, spacing, inverse_mass, drift, stiffness_dx, mass_dx,
-            directions, levels, speeds, g0, work,
-        )  # fmt: skip
-        # the remainder g acts on the accelerations only, the voltages on the currents:
-        # `forced` is zero on the positions, g1 − g0 outside the accelerations
-        for c in range(s):
-            forced[c] = g0[c]
-        forced[2 * n] = u[0] / inductance[0]
-        forced[2 * n + 1] = u[1] / inductance[1]
-        for row in range(s):
-            acc = 0.0
-            for c in range(s):
-                acc += phi[jj, row, c] * z[c]
-            for c in range(n, s):
-                acc += phi1[jj, row, c] * forced[c]
-            predicted[row] = acc
-        _remainder(
-            jj, predicted, n, xi, x_grid0, spacing, inverse_mass, drift, stiffness_dx,
-            mass_dx, directions, levels, speeds, g1, work,
-        )  # fmt: skip
-        for row in range(s):
-            acc = predicted[row]
-            for c in range(n, 2 * n):
-                acc += phi2[jj, row, c] * (g1[c] - g0[c])
-            z[row] = acc
-    status[0] = k1
+    def out(self, array: np.ndarray) -> int:
+        """A pointer to `array` itself, which the loop writes (contiguous, float64/int64)."""
+        assert array.flags.c_contiguous and array.dtype in (np.float64, np.int64)
+        self.kept.append(array)
+        return int(array.ctypes.data)
 
 
 def run_compiled(
@@ -416,12 +193,14 @@ def run_compiled(
     feedforward: bool = True,
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
-    """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled."""
-    kernel: Callable[..., None] = _chunk  # 73 array and scalar arguments
+    """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled (see
+    `available`)."""
+    library = _library()[0]
+    if library is None:
+        raise RuntimeError(unavailable_reason())
     model = plant.model
     n = plant.n
     N = schedule.t.shape[0]
-    ts = float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0
     theta_stored = schedule.parameters.astype(np.float64).copy()
     count = theta_stored.shape[0]
     update_every = law.update_every if law is not None else 1
@@ -431,80 +210,72 @@ def run_compiled(
     update_times = np.zeros(max_updates)
     updates = np.ones(1, dtype=np.int64)
     z = initial_state.astype(np.float64).copy()
+    s = z.shape[0]
     theta = theta_stored.copy()
     integral = theta_stored.copy()
     delta = np.zeros(MODEL_COUNT)
-    tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
+    previous_e = np.zeros(3)
+    adapted = np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted)
+    moving = adapted[adapted < MODEL_COUNT]
+    scratch = np.zeros(4 * s + 4 * n + 2 * count + adapted.shape[0])
     outputs = [np.zeros((N, 3)) for _ in range(5)] + [np.zeros((N, 2)) for _ in range(4)]
     status = np.zeros(4)
-    zero_row = np.zeros((0, n))
-    directions = model.friction_directions if model.friction_levels.size else zero_row
-    fixed = (
-        n,
-        model.x_index,
-        np.array(plant.measured, dtype=np.int64),
-        np.ascontiguousarray(model.input_matrix[:, 0]),
-        plant.motors.inductance.astype(np.float64),
-        plant.motors.voltage_limit.astype(np.float64),
-        float(tables.x_grid[0]),
-        GRID_SPACING,
-        tables.phi,
-        tables.phi1,
-        tables.phi2,
-        tables.inverse_mass,
-        tables.drift,
-        tables.stiffness_dx,
-        tables.mass_dx,
-        np.ascontiguousarray(directions, dtype=np.float64),
-        model.friction_levels.astype(np.float64),
-        model.friction_velocities.astype(np.float64),
-        sensors.resolution.astype(np.float64),
-        tacho_noise,
-        np.ascontiguousarray(schedule.q_d, dtype=np.float64),
-        np.ascontiguousarray(schedule.dq_d, dtype=np.float64),
-        np.ascontiguousarray(schedule.u_stored, dtype=np.float64),
-        np.zeros((0, MODEL_COUNT, 2))
-        if regressors is None
-        else np.ascontiguousarray(regressors.voltage),
-        np.zeros(0) if regressors is None else np.ascontiguousarray(regressors.windup),
-        np.zeros(0) if regressors is None else np.ascontiguousarray(regressors.windup_rate),
-        law is not None and bool(law.adapted[PAYLOAD]),
-        ts,
-        np.ascontiguousarray(schedule.t, dtype=np.float64),
-        feedforward,
-        bounds.x_min,
-        bounds.x_max,
-        bounds.max_error.astype(np.float64),
-        RUNAWAY_FACTOR,
-        law is not None,
-        0.0 if law is None else law.windup_weight,
-        np.zeros((0, 0)) if law is None else _adapted_gain(law),
-        np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted),
-        np.zeros(0, dtype=np.int64) if law is None else np.flatnonzero(law.adapted[:MODEL_COUNT]),
-        np.ones(count) if law is None else law.reference.astype(np.float64),
-        False if law is None else law.normalized,
-        np.full(count, -np.inf) if law is None else law.lower.astype(np.float64),
-        np.full(count, np.inf) if law is None else law.upper.astype(np.float64),
-        False if law is None else law.projected,
-        np.zeros(3) if law is None else law.dead_zone.astype(np.float64),
-        np.zeros((3, 3)) if law is None else law.p2,
-        np.zeros((3, 3)) if law is None else law.p3,
-        np.zeros((2, 3)) if law is None else law.actuator_map,
-        np.zeros(count) if law is None else leakage_rates(law),
-        0.0 if law is None else law.proportional_ratio,
-        update_every,
-        GAIN_ACTUATOR.astype(np.int64),
-        theta_stored,
-    )
+    tacho_noise = sensors.tacho_noise[0] * rng.standard_normal(N)
+    frictions = model.friction_levels.shape[0]
+    keep = _Arrays()
+    real, index, out = keep.real, keep.index, keep.out
+    loop = _Loop(
+        n=n, s=s, xi=model.x_index, grid=tables.phi.shape[0], frictions=frictions,
+        measured=index(plant.measured), motor_column=real(model.input_matrix[:, 0]),
+        inductance=real(plant.motors.inductance),
+        voltage_limit=real(plant.motors.voltage_limit),
+        x_grid0=float(tables.x_grid[0]), spacing=GRID_SPACING,
+        phi=real(tables.phi), phi1=real(tables.phi1), phi2=real(tables.phi2),
+        inverse_mass=real(tables.inverse_mass), drift=real(tables.drift),
+        stiffness_dx=real(tables.stiffness_dx), mass_dx=real(tables.mass_dx),
+        directions=real(model.friction_directions if frictions else np.zeros((0, n))),
+        levels=real(model.friction_levels), speeds=real(model.friction_velocities),
+        resolution=real(sensors.resolution), tacho_noise=real(tacho_noise),
+        samples=N, models=MODEL_COUNT, count=count,
+        t=real(schedule.t), q_d=real(schedule.q_d), dq_d=real(schedule.dq_d),
+        u_stored=real(schedule.u_stored),
+        voltage=real(np.zeros(0) if regressors is None else regressors.voltage),
+        windup=real(np.zeros(0) if regressors is None else regressors.windup),
+        windup_rate=real(np.zeros(0) if regressors is None else regressors.windup_rate),
+        windup_moves=int(bool(np.any(moving == PAYLOAD))), payload=PAYLOAD,
+        ts=float(schedule.t[1] - schedule.t[0]) if N > 1 else 1.0,
+        feedforward=int(feedforward), x_min=bounds.x_min, x_max=bounds.x_max,
+        max_error=real(bounds.max_error), runaway=RUNAWAY_FACTOR,
+        adaptive=int(law is not None), n_adapted=adapted.shape[0], n_moving=moving.shape[0],
+        windup_weight=0.0 if law is None else law.windup_weight,
+        gain=real(np.zeros(0) if law is None else law.gain[np.ix_(adapted, adapted)]),
+        adapted=index(adapted), moving=index(moving),
+        reference=real(np.ones(count) if law is None else law.reference),
+        normalized=int(law is not None and law.normalized),
+        projected=int(law is not None and law.projected),
+        lower=real(np.full(count, -np.inf) if law is None else law.lower),
+        upper=real(np.full(count, np.inf) if law is None else law.upper),
+        dead_zone=real(np.zeros(3) if law is None else law.dead_zone),
+        p2=real(np.zeros((3, 3)) if law is None else law.p2),
+        p3=real(np.zeros((3, 3)) if law is None else law.p3),
+        actuator_map=real(np.zeros((2, 3)) if law is None else law.actuator_map),
+        sigma=real(np.zeros(count) if law is None else leakage_rates(law)),
+        proportional_ratio=0.0 if law is None else law.proportional_ratio,
+        update_every=update_every, gain_actuator=index(GAIN_ACTUATOR),
+        theta_stored=real(theta_stored),
+        z=out(z), previous_e=out(previous_e), theta=out(theta), integral=out(integral),
+        delta=out(delta), history=out(history), update_times=out(update_times),
+        updates=out(updates), scratch=out(scratch),
+        out_q_true=out(outputs[0]), out_q_meas=out(outputs[1]), out_dq_meas=out(outputs[2]),
+        out_e=out(outputs[3]), out_de=out(outputs[4]), out_ff=out(outputs[5]),
+        out_fb=out(outputs[6]), out_cmd=out(outputs[7]), out_applied=out(outputs[8]),
+        status=out(status),
+    )  # fmt: skip
     k_done = N
     divergence: Divergence | None = None
-    previous_e = np.zeros(3)
     for k0 in range(0, N, CHUNK):
         k1 = min(k0 + CHUNK, N)
-        kernel(
-            k0, k1, *fixed, z, previous_e, theta, delta, integral, history, update_times,
-            updates, *outputs, status,
-        )  # fmt: skip
+        library.rtcli_loop(ctypes.byref(loop), k0, k1)
         if int(status[0]) < k1:
             k_done = int(status[0])
             divergence = _divergence(status, schedule, theta, law, bounds, plant)
@@ -534,12 +305,6 @@ def run_compiled(
         regressors=regressors,
         divergence=divergence,
     )
-
-
-def _adapted_gain(law: AdaptationLaw) -> np.ndarray:
-    """Γ restricted to the adapted parameters (A, A), contiguous: the kernel's product."""
-    adapted = np.flatnonzero(law.adapted)
-    return np.ascontiguousarray(law.gain[np.ix_(adapted, adapted)])
 
 
 def _divergence(

@@ -280,11 +280,13 @@ def lyapunov_p(reference: ReferenceModel, q: Matrix) -> Matrix:
 
 @functools.lru_cache(maxsize=16)
 def _lyapunov_p(reference: ReferenceModel, q: tuple[tuple[float, ...], ...]) -> Matrix:
-    import scipy.linalg
-
     D = reference_matrix(reference)
-    # solve_continuous_lyapunov(a, b) solves a X + X aᴴ = b; with a = Dᵀ: Dᵀ P + P D = −Q.
-    P = scipy.linalg.solve_continuous_lyapunov(D.T, -np.array(q))
+    # Dᵀ P + P D = −Q as one linear system in the 36 entries of P (row-major: vec(Dᵀ P) =
+    # (Dᵀ ⊗ I) vec(P), vec(P D) = (I ⊗ Dᵀ) vec(P)); six states, so no Bartels-Stewart
+    # (and no scipy import) is needed.
+    eye = np.eye(D.shape[0])
+    kronecker = np.kron(D.T, eye) + np.kron(eye, D.T)
+    P = np.linalg.solve(kronecker, -np.array(q).reshape(-1)).reshape(D.shape)
     return np.asarray(0.5 * (P + P.T), dtype=np.float64)
 
 
