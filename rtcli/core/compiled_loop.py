@@ -107,6 +107,10 @@ def _compiler() -> list[str]:
     return (os.environ.get("CC") or "cc").split()
 
 
+class _BuildError(Exception):
+    """The compiler refused `SOURCE`."""
+
+
 def _build(library: Path) -> None:
     """Compile `SOURCE` into `library`, atomically (concurrent builds of a sweep's workers
     each write their own file and the last rename wins: the same bytes)."""
@@ -117,7 +121,7 @@ def _build(library: Path) -> None:
         command = [*_compiler(), *FLAGS, "-o", name, str(SOURCE), "-lm"]
         done = subprocess.run(command, check=False, capture_output=True, text=True, timeout=120)
         if done.returncode != 0:
-            raise OSError(f"{' '.join(command)} failed: {done.stderr.strip()[:300]}")
+            raise _BuildError(f"{' '.join(command)} failed: {done.stderr.strip()[:300]}")
         os.replace(name, library)
     finally:
         Path(name).unlink(missing_ok=True)
@@ -132,19 +136,28 @@ def _library() -> tuple[ctypes.CDLL | None, str]:
     digest = hashlib.sha256(SOURCE.read_bytes())
     for part in (*FLAGS, *compiler, platform.machine(), sys.platform):
         digest.update(part.encode() + b"\0")
-    library = cache_folder() / f"loop-{digest.hexdigest()[:16]}.so"
+    name = f"loop-{digest.hexdigest()[:16]}.so"
     try:
-        if not library.exists():
-            _build(library)
-        loaded = ctypes.CDLL(str(library))
-    except (OSError, subprocess.SubprocessError) as error:
+        try:
+            loaded = _load(cache_folder() / name)
+        except OSError:  # no cache to write to: build it for this process alone
+            with tempfile.TemporaryDirectory(prefix="rtcli-") as private:
+                loaded = _load(Path(private) / name)
+    except (OSError, subprocess.SubprocessError, _BuildError) as error:
         return None, f"the compiled loop could not be built or loaded: {error}"
     loaded.rtcli_loop.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
     loaded.rtcli_loop.restype = None
     loaded.rtcli_loop_size.restype = ctypes.c_int64
     if loaded.rtcli_loop_size() != ctypes.sizeof(_Loop):
-        return None, f"{library} does not match this rtcli (its Loop differs)"
+        return None, f"the compiled loop in {cache_folder()} does not match this rtcli"
     return loaded, ""
+
+
+def _load(library: Path) -> ctypes.CDLL:
+    """`library`, built first if it is not there yet."""
+    if not library.exists():
+        _build(library)
+    return ctypes.CDLL(str(library))
 
 
 def available() -> bool:

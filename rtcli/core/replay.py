@@ -55,7 +55,7 @@ class ReplaySettings:
     whether the sensors are ideal (no quantization, no tacho noise), and the solve_ivp
     setting that integrates the plant instead of the exponential integrator (slow; None:
     the exponential integrator);
-    `compiled` runs the loop compiled by numba when it is installed (the same numbers as
+    `compiled` runs the compiled loop where a C compiler built it (the same numbers as
     the Python loop, `rtcli.core.closed_loop.run`). `structure`, `update_every` and
     `adaptation_scale` override the profile's adaptation settings (None: the profile's)."""
 

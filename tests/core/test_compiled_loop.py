@@ -1,6 +1,11 @@
-"""The compiled loop gives the Python loop's numbers."""
+"""The compiled loop gives the Python loop's numbers; it is built once, where rtcli's
+cache says, and a machine without a C compiler runs the Python loop instead."""
 
 from __future__ import annotations
+
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +21,83 @@ from tests.physics import (
     with_feedback_gains,
 )
 
-pytestmark = pytest.mark.skipif(not compiled_loop.available(), reason="numba is not installed")
+
+def test_the_compiled_loop_is_built_here() -> None:
+    """CI's machine has a C compiler: the compiled loop must run there, not fall back."""
+    assert compiled_loop.available(), compiled_loop.unavailable_reason()
+
+
+@pytest.fixture
+def rebuilt() -> Iterator[None]:
+    """The library looked for again after the test changes the environment, and again
+    after it."""
+    compiled_loop._library.cache_clear()
+    yield
+    compiled_loop._library.cache_clear()
+
+
+def test_the_loop_is_built_once_into_the_cache_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
+) -> None:
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path / "cache"))
+    assert compiled_loop.available()
+    (library,) = (tmp_path / "cache").iterdir()
+    assert library.name.startswith("loop-") and library.suffix == ".so"
+    built = library.stat().st_mtime_ns
+    compiled_loop._library.cache_clear()
+    assert compiled_loop.available()
+    assert [p.name for p in (tmp_path / "cache").iterdir()] == [library.name]
+    assert library.stat().st_mtime_ns == built  # loaded, not compiled again
+
+
+def test_without_a_cache_folder_the_loop_is_built_for_the_process_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
+) -> None:
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(blocked / "cache"))  # cannot be made
+    assert compiled_loop.available(), compiled_loop.unavailable_reason()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+
+
+def test_without_a_compiler_the_python_loop_runs_with_the_same_numbers(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
+) -> None:
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler")
+    assert not compiled_loop.available()
+    assert compiled_loop.unavailable_reason() == (
+        "no C compiler: 'no-such-compiler' is not on PATH (set CC to one)"
+    )
+    profile = default_profile()
+    schedule = schedule_for(shipped_path("skew-sine.yaml"))
+    slow = replay(profile, schedule, ReplaySettings(load=50.0, adaptive=True))
+    monkeypatch.delenv("CC")
+    compiled_loop._library.cache_clear()
+    fast = replay(profile, schedule, ReplaySettings(load=50.0, adaptive=True))
+    assert fast.samples == slow.samples
+    assert np.all(np.abs(fast.e - slow.e).max(axis=0) <= 1e-9 * rms(slow.e))
+
+
+def test_a_compiler_that_fails_is_reported(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
+) -> None:
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "false")
+    assert not compiled_loop.available()
+    assert compiled_loop.unavailable_reason().startswith(
+        "the compiled loop could not be built or loaded: false -std=c99"
+    )
+    assert list(tmp_path.iterdir()) == []  # no half-written library left
+
+
+def test_the_c_source_compiles_without_warnings(tmp_path: Path) -> None:
+    flags = ["-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror", "-fsyntax-only"]
+    done = subprocess.run(
+        ["cc", *compiled_loop.FLAGS[:2], *flags, str(compiled_loop.SOURCE)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
 
 
 @pytest.mark.parametrize(
