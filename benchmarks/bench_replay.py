@@ -136,7 +136,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "run.mcap"
         command = [sys.executable, "-m", "rtcli", "replay", "-o", str(out), "--force", "-q"]
-        subprocess.run(command, check=True, capture_output=True)  # numba's cache, warm
+        # as after `pip install`: the bytecode compiled (PYTHONDONTWRITEBYTECODE would
+        # otherwise leave every import compiling its source), the C loop built
+        package = Path(rtcli.__file__).parent
+        subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=True)
+        subprocess.run(command, check=True, capture_output=True)
         walls = []
         for _ in range(max(3, args.repeats // 3)):
             start = time.perf_counter()

@@ -52,7 +52,7 @@ CHUNK = 256
 """Samples per compiled call; the progress callback runs between calls."""
 
 SOURCE = Path(__file__).with_name("_loop.c")
-FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")
+FLAGS = ("-std=c99", "-O3", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")
 """No fused multiply-adds, no reassociation: the Python loop's operations, in its order."""
 
 _INT, _REAL, _POINTER = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
