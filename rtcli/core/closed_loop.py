@@ -42,6 +42,7 @@ from rtcli.core.seraji import (
     PathRegressors,
     feedback_effort,
 )
+from rtcli.core.trajectory import zero_order_hold_average
 
 Array = NDArray[np.float64]
 AXES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")
@@ -108,7 +109,9 @@ class Schedule:
         q_d[:, 0] += regressors.windup * delta[PAYLOAD]
         dq_d[:, 0] += regressors.windup_rate * delta[PAYLOAD]
         ddq_d[:, 0] += regressors.windup_acceleration * delta[PAYLOAD]
-        u = self.u_stored + np.einsum("kpa,p->ka", regressors.held(), delta)
+        moved = np.flatnonzero(delta)  # the held regressors of these only: (N, moved, 2)
+        held = zero_order_hold_average(regressors.voltage[:, moved])
+        u = self.u_stored + np.einsum("kpa,p->ka", held, delta[moved])
         return replace(self, q_d=q_d, dq_d=dq_d, ddq_d=ddq_d, u_stored=u, parameters=theta)
 
 

@@ -421,6 +421,25 @@ def learning_regressors(regressors: PathRegressors, windup_weight: float) -> Arr
     return g
 
 
+def excitation_of(
+    regressors: PathRegressors, windup_weight: float, sensitivity: Vector
+) -> tuple[Vector, Matrix]:
+    """The RMS size ḡ_p = ⟨‖g_p‖²⟩^½ (M,) of each parameter's learning regressor along the
+    path and the excitation ⟨g hᵀ⟩ (M, M), h = s ⊙ g (`learning_regressors`; s (2,) the
+    static sensitivity per volt), one actuator's (N, M) columns at a time: a long path's
+    (N, M, 2) products at once would be four more copies of the regressors."""
+    samples = regressors.voltage.shape[0]
+    power = np.zeros(MODEL_COUNT)
+    product = np.zeros((MODEL_COUNT, MODEL_COUNT))
+    for actuator in range(2):
+        g = np.array(regressors.voltage[:, :, actuator])
+        if actuator == 0:
+            g[:, PAYLOAD] += windup_weight * regressors.windup
+        power += np.einsum("kp,kp->p", g, g)
+        product += sensitivity[actuator] * (g.T @ g)
+    return np.sqrt(power / samples), product / samples
+
+
 RIDGE = 1.0
 """Relative regularisation of the excitation matrix ⟨φ hᵀ⟩ before it is inverted: a
 direction of the parameters that the path excites less than this share of its own
@@ -473,10 +492,7 @@ def adaptation_law(
     actuator_map = np.array([[1.0 - w, w * gear_ratio, 0.0], [0.0, 0.0, 1.0]])
     sensitivity = static_sensitivity(p2, actuator_map, reference_gains, gear_ratio)
     windup_weight = sensitivity.motor_path / float(sensitivity.voltage[0])
-    learning = learning_regressors(regressors, windup_weight)
-
-    sizes = np.linalg.norm(learning, axis=2)  # (N, M)
-    rms = np.sqrt(np.mean(sizes**2, axis=0))
+    rms, excitation = excitation_of(regressors, windup_weight, sensitivity.voltage)
     adapted[MODEL_PARAMETERS] &= rms > 0.0
     model = np.flatnonzero(adapted[MODEL_PARAMETERS])
     axes = (adaptation.reference.rotation_motor, adaptation.reference.turntable,
@@ -489,9 +505,6 @@ def adaptation_law(
 
     gain = np.zeros((PARAMETER_COUNT, PARAMETER_COUNT))
     if model.size:
-        h = learning * sensitivity.voltage
-        flat = learning.transpose(1, 0, 2).reshape(MODEL_COUNT, -1)  # (M, N · 2)
-        excitation = flat @ h.transpose(1, 0, 2).reshape(MODEL_COUNT, -1).T / h.shape[0]
         sub = excitation[np.ix_(model, model)]
         sub = sub + RIDGE * np.diag(np.abs(np.diag(sub)))
         gain[np.ix_(model, model)] = mean_norm / adaptation.time_constant * np.linalg.inv(sub)
