@@ -87,8 +87,8 @@ def chunks(runs: Sequence[SweepRun], workers: int) -> list[list[SweepRun]]:
 
 
 def _one_blas_thread() -> Any:
-    """A context in which numpy's BLAS runs one thread (the same rounding everywhere)."""
-    import scipy.linalg  # noqa: F401  (its own OpenBLAS: loaded before the limit)
+    """A context in which numpy's BLAS runs one thread (the same rounding everywhere; a
+    run uses no scipy, whose own OpenBLAS this would not reach)."""
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1, user_api="blas")
