@@ -11,7 +11,8 @@ The C file is compiled once per machine, on first use, with the system's C compi
 ``$XDG_CACHE_HOME/rtcli`` or ``~/.cache/rtcli``), named by the digest of the source, the
 flags and the compiler, and loaded with ctypes: a process pays a few milliseconds to load
 it, where numba, which compiled this loop before, paid half a second. Without a
-compiler the Python loop runs instead (about 150× slower; `unavailable_reason` says why).
+compiler the Python loop runs instead (half a second for the four-wave path instead of 2
+ms; `unavailable_reason` says why).
 """
 
 from __future__ import annotations

@@ -7,8 +7,9 @@ zstd chunks with message indexes, followed by metadata, attachments and a summar
 channels, statistics, chunk/attachment/metadata indexes, summary offsets), with every CRC
 (data section, chunks, attachments, summary) filled in. No wall clock: same inputs, same bytes.
 
-Fixed-layout messages (flat types, JointState with fixed names, WrenchStamped) are encoded and
-decoded for all samples at once with numpy, and so are the points of a JointTrajectory; the
+Fixed-layout messages (flat types, JointState with fixed names, WrenchStamped) are encoded a
+chunk at a time and decoded for all samples at once with numpy, and so are the points of a
+JointTrajectory; the writer streams the file to disk chunk by chunk, never holding it; the
 container is written and parsed here too, so that one pass validates every CRC and every
 record bound and no exception of a library reaches the user: every read failure is an
 `McapFileError` naming the file.
@@ -312,10 +313,11 @@ def _scatter(stream: NDArray[np.uint8], starts: NDArray[np.int64], rows: NDArray
 class McapOutput:
     """Write one MCAP file atomically: ``with McapOutput(path, force=False) as out: ...``.
 
-    Messages are collected in memory; when the ``with`` block ends without an exception the
-    file is written to a temporary file in the target folder and renamed into place. On any
-    exception (Ctrl-C included) nothing is written and an existing target is left untouched.
-    An existing target is refused unless `force`.
+    The arrays given to the ``write_*`` methods are kept, not copied, and encoded when the
+    ``with`` block ends without an exception (do not change them before): then the file
+    is written, a chunk at a time, to a temporary file in the target folder and renamed
+    into place. On any exception (Ctrl-C included) nothing is written and an existing
+    target is left untouched. An existing target is refused unless `force`.
     """
 
     def __init__(
