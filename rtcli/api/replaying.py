@@ -170,6 +170,21 @@ def replays(
     return tuple(runs)
 
 
+def slow_loop_warning() -> str | None:
+    """Why replays here run the Python loop (no C compiler built the compiled one), or None.
+
+    Example: ``rtcli.api.replaying.slow_loop_warning()`` → None where ``cc`` works
+    """
+    from rtcli.core import compiled_loop
+
+    if compiled_loop.available():
+        return None
+    return (
+        f"{compiled_loop.unavailable_reason()}; replays run the Python loop, about 250× "
+        "slower than the compiled one"
+    )
+
+
 def check_generations(generations: int) -> None:
     """A series of replays has at least one, at most `MAX_GENERATIONS`."""
     if not 1 <= generations <= MAX_GENERATIONS:

@@ -155,7 +155,12 @@ def replay(
     with user_errors():
         from rtcli.api.inputs import voltages_of
         from rtcli.api.outputs import check_target, forget_commits
-        from rtcli.api.replaying import check_generations, replay_voltages, settings_of
+        from rtcli.api.replaying import (
+            check_generations,
+            replay_voltages,
+            settings_of,
+            slow_loop_warning,
+        )
 
         settings = settings_of(
             load=load, plant=plant.value, no_feedforward=no_feedforward, adaptive=adaptive,
@@ -170,8 +175,9 @@ def replay(
             source, profile=profile, model_error=model_error, model_load=model_load,
             allow_long=allow_long,
         )  # fmt: skip
-        for warning in voltages.path.warnings:
-            typer.echo(f"Warning: {warning}", err=True)
+        for warning in (*voltages.path.warnings, slow_loop_warning()):
+            if warning is not None:
+                typer.echo(f"Warning: {warning}", err=True)
         for k, out in enumerate(outputs):
             label = "replay" if generations == 1 else f"replay {k + 1}/{generations}"
             try:

@@ -111,6 +111,7 @@ def sweep(
     """
     with user_errors():
         from rtcli.api.outputs import check_target, forget_commits
+        from rtcli.api.replaying import slow_loop_warning
         from rtcli.api.sweep_result import table_format
         from rtcli.api.sweeps import sweep as run_sweep
 
@@ -118,6 +119,9 @@ def sweep(
         if table is not None:
             table_format(table)
             check_target(table, force)
+        warning = slow_loop_warning() if scheduler in (None, "local") else None
+        if warning is not None:
+            typer.echo(f"Warning: {warning}", err=True)
         start = time.perf_counter()
         with progress_bar("sweep", quiet) as progress:
             result = run_sweep(

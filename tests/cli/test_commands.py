@@ -360,3 +360,23 @@ def test_a_diverged_run_is_not_replayed_and_no_base_for_a_gate(tmp_path: Path) -
     assert rtcli("replay", SKEW, "-o", healthy, "-q")[0] == 0
     code, _, err = rtcli("compare", "runs", diverged, healthy, "--fail-if-worse", "0")
     assert code == 4 and "the base run diverged" in err
+
+
+def test_a_replay_without_a_c_compiler_warns_that_it_runs_the_python_loop(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rtcli.core import compiled_loop
+
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "no-such-compiler")
+    compiled_loop._library.cache_clear()
+    try:
+        code, _, stderr = rtcli("replay", "skew-sine.yaml", "-o", tmp_path / "run.mcap", "-q")
+    finally:
+        compiled_loop._library.cache_clear()
+    assert code == 0, stderr
+    assert stderr == (
+        "Warning: no C compiler: 'no-such-compiler' is not on PATH (set CC to one); replays "
+        "run the Python loop, about 250× slower than the compiled one\n"
+    )
+    assert read_run(read_mcap(tmp_path / "run.mcap")).t.shape[0] == 1001
