@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Matrix
+from rtcli.core.chain import Matrix, Vector
 from rtcli.core.errors import LimitViolation
 from rtcli.core.guyan import reduce_model
 from rtcli.core.plant import Motors
@@ -55,7 +55,7 @@ WINDUP_ITERATIONS = 4
 def scaled_model(model: MechanicalModel, factor: float) -> MechanicalModel:
     """The same model with every inertia, damper, spring and friction × factor."""
 
-    def matrices(x: float) -> ModelMatrices:
+    def matrices(x: float | Vector) -> ModelMatrices:
         m = model.matrices(x)
         return ModelMatrices(*(factor * getattr(m, f.name) for f in fields(m)))
 

@@ -20,20 +20,21 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rtcli.core.chain import Matrix
+from rtcli.core.chain import Matrix, Vector
 from rtcli.core.robot_model import MechanicalModel, ModelMatrices
 
 
 def condensation_matrix(stiffness: Matrix, masters: Sequence[int]) -> Matrix:
-    """T (n, m) with q = T q_m for the static response of the slaves to the masters."""
-    n = stiffness.shape[0]
+    """T (n, m) with q = T q_m for the static response of the slaves to the masters (of a
+    stack of stiffness matrices (..., n, n): a stack (..., n, m))."""
+    n = stiffness.shape[-1]
     slaves = [i for i in range(n) if i not in masters]
-    T = np.zeros((n, len(masters)))
-    T[list(masters), np.arange(len(masters))] = 1.0
+    T = np.zeros((*stiffness.shape[:-2], n, len(masters)))
+    T[..., list(masters), np.arange(len(masters))] = 1.0
     if slaves:
-        k_ss = stiffness[np.ix_(slaves, slaves)]
-        k_sm = stiffness[np.ix_(slaves, list(masters))]
-        T[slaves, :] = -np.linalg.solve(k_ss, k_sm)
+        k_ss = stiffness[..., slaves, :][..., :, slaves]
+        k_sm = stiffness[..., slaves, :][..., :, list(masters)]
+        T[..., slaves, :] = -np.linalg.solve(k_ss, k_sm)
     return T
 
 
@@ -42,23 +43,27 @@ def reduce_model(model: MechanicalModel, masters: Sequence[str], name: str) -> M
     idx = [model.index(c) for c in masters]
     slaves = [i for i in range(model.dof) if i not in idx]
 
-    def matrices(x: float) -> ModelMatrices:
+    def matrices(x: float | Vector) -> ModelMatrices:
         full = model.matrices(x)
         T = condensation_matrix(full.stiffness, idx)
+        Tt = np.swapaxes(T, -1, -2)
         dT = np.zeros_like(T)
         if slaves:
-            k_ss = full.stiffness[np.ix_(slaves, slaves)]
-            dT[slaves, :] = -np.linalg.solve(k_ss, (full.stiffness_dx @ T)[slaves, :])
+            k_ss = full.stiffness[..., slaves, :][..., :, slaves]
+            dT[..., slaves, :] = -np.linalg.solve(k_ss, (full.stiffness_dx @ T)[..., slaves, :])
         mass_t = full.mass @ T
-        stiffness = T.T @ full.stiffness @ T
+        stiffness = Tt @ full.stiffness @ T
         # Round-off of a rigid master (the control model's arm) to an exact zero.
-        stiffness[np.abs(stiffness) < 1e-12 * np.abs(stiffness).max()] = 0.0
+        largest = np.abs(stiffness).max(axis=(-2, -1), keepdims=True)
+        stiffness[np.abs(stiffness) < 1e-12 * largest] = 0.0
         return ModelMatrices(
-            mass=T.T @ mass_t,
-            mass_dx=T.T @ full.mass_dx @ T + dT.T @ mass_t + mass_t.T @ dT,
-            damping=T.T @ full.damping @ T,
+            mass=Tt @ mass_t,
+            mass_dx=Tt @ full.mass_dx @ T
+            + np.swapaxes(dT, -1, -2) @ mass_t
+            + np.swapaxes(mass_t, -1, -2) @ dT,
+            damping=Tt @ full.damping @ T,
             stiffness=stiffness,
-            stiffness_dx=T.T @ full.stiffness_dx @ T,
+            stiffness_dx=Tt @ full.stiffness_dx @ T,
         )
 
     # The motors and the bodies that rub are masters or rigidly tied to one (the control

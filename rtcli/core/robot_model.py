@@ -24,6 +24,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -86,7 +87,9 @@ class MechanicalModel:
     friction_directions: Matrix
     friction_levels: Vector
     friction_velocities: Vector
-    matrices: Callable[[float], ModelMatrices]
+    matrices: Callable[[Any], ModelMatrices]
+    """M, D, K and their x-derivatives at the arm position x (m): (n, n) arrays; at
+    positions (G,), stacks (G, n, n) of the same numbers."""
 
     def __post_init__(self) -> None:
         for array in (self.input_matrix, self.friction_directions, self.friction_levels,
@@ -112,7 +115,11 @@ class MechanicalModel:
         return np.array([c in ROTATION_COORDINATES for c in self.coordinates], dtype=bool)
 
 
-def turntable_inertia(profile: Profile, x: float, load: float) -> float:
+X = TypeVar("X", float, NDArray[np.float64])
+"""A position x (m), or positions (G,): the functions of x below work on either."""
+
+
+def turntable_inertia(profile: Profile, x: X, load: float) -> X:
     """J2(x): inertia about the turntable axis of the table, the arm and the payload, kg m²."""
     arm = profile.arm
     fixed = profile.rotation.stages[-1].output_inertia + arm.moving_inertia
@@ -123,7 +130,7 @@ def turntable_inertia(profile: Profile, x: float, load: float) -> float:
     )
 
 
-def turntable_inertia_dx(profile: Profile, x: float, load: float) -> float:
+def turntable_inertia_dx(profile: Profile, x: X, load: float) -> X:
     """∂J2/∂x, kg m."""
     arm = profile.arm
     return 2.0 * arm.moving_mass * (x + arm.moving_com_offset) + 2.0 * load * (x + arm.tip_offset)
@@ -137,7 +144,7 @@ def spindle_compliance_per_length(profile: Profile) -> float:
     return 1.0 / (s.young_modulus * area) + 1.0 / (s.shear_modulus * polar * s.ratio**2)
 
 
-def spindle_stiffness(profile: Profile, x: float) -> float:
+def spindle_stiffness(profile: Profile, x: X) -> X:
     """k_s(x): bearing, loaded spindle length and nut in series, N/m."""
     s = profile.translation.spindle
     length = s.locating_bearing_x - x
@@ -149,7 +156,7 @@ def spindle_stiffness(profile: Profile, x: float) -> float:
     return 1.0 / compliance
 
 
-def spindle_stiffness_dx(profile: Profile, x: float) -> float:
+def spindle_stiffness_dx(profile: Profile, x: X) -> X:
     """∂k_s/∂x = k_s² · compliance per length, N/m²."""
     return spindle_stiffness(profile, x) ** 2 * spindle_compliance_per_length(profile)
 
@@ -247,17 +254,20 @@ def extended_model(profile: Profile, load: float = 0.0) -> MechanicalModel:
     j2_0 = turntable_inertia(profile, 0.0, load)
     k_s0 = spindle_stiffness(profile, 0.0)
 
-    def matrices(x: float) -> ModelMatrices:
-        mass = mass0.copy()
-        mass[gamma, gamma] += turntable_inertia(profile, x, load) - j2_0
-        mass_dx = np.zeros((n, n))
-        mass_dx[gamma, gamma] = turntable_inertia_dx(profile, x, load)
+    def matrices(x: float | Vector) -> ModelMatrices:
+        xs = np.asarray(x, dtype=np.float64)
+        shape = (*xs.shape, n, n)
+        mass = np.array(np.broadcast_to(mass0, shape))
+        mass[..., gamma, gamma] += turntable_inertia(profile, xs, load) - j2_0
+        mass_dx = np.zeros(shape)
+        mass_dx[..., gamma, gamma] = turntable_inertia_dx(profile, xs, load)
+        spring = (spindle_stiffness(profile, xs) - k_s0)[..., None, None]
         return ModelMatrices(
             mass=mass,
             mass_dx=mass_dx,
-            damping=damping.copy(),
-            stiffness=stiffness0 + (spindle_stiffness(profile, x) - k_s0) * spindle_pattern,
-            stiffness_dx=spindle_stiffness_dx(profile, x) * spindle_pattern,
+            damping=np.array(np.broadcast_to(damping, shape)),
+            stiffness=stiffness0 + spring * spindle_pattern,
+            stiffness_dx=spindle_stiffness_dx(profile, xs)[..., None, None] * spindle_pattern,
         )
 
     bodies = rot0.bodies + tr0.bodies
@@ -316,10 +326,8 @@ def tabulate(
     x_max = max(x_max, x_min + spacing)  # an arm at rest still needs a table of two points
     count = math.ceil((x_max - x_min) / spacing) + 1
     grid = np.linspace(x_min, x_max, count)
-    rows = [model.matrices(float(x)) for x in grid]
-    return MatrixTable(
-        grid, *(np.array([getattr(m, f.name) for m in rows]) for f in fields(ModelMatrices))
-    )
+    m = model.matrices(grid)
+    return MatrixTable(grid, *(np.asarray(getattr(m, f.name)) for f in fields(ModelMatrices)))
 
 
 def interpolated(
