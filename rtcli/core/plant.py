@@ -227,21 +227,22 @@ def _step_tables(plant: Plant, lo: int, count: int, h: float) -> StepTables:
     from threadpoolctl import threadpool_limits
 
     x_grid = np.asarray(GRID_SPACING * (lo + np.arange(count)), dtype=np.float64)
-    mats = tuple(plant.model.matrices(float(x)) for x in x_grid)
-    mass = np.array([m.mass for m in mats])
-    mass_dx = np.array([m.mass_dx for m in mats])
-    stiffness = np.array([m.stiffness for m in mats])
-    damping = np.array([m.damping for m in mats])
+    stacked = plant.model.matrices(x_grid)  # (count, n, n) each
+    mass, mass_dx = stacked.mass, stacked.mass_dx
+    stiffness, damping, stiffness_dx = stacked.stiffness, stacked.damping, stacked.stiffness_dx
+    mats = tuple(
+        ModelMatrices(mass[j], mass_dx[j], damping[j], stiffness[j], stiffness_dx[j])
+        for j in range(count)
+    )
     # Small dense matrices: BLAS threads only add overhead (and, measured, sometimes 100×).
     with threadpool_limits(limits=1, user_api="blas"):
         A = np.array([linear_part(plant, m)[0] for m in mats])
         phi, phi1, phi2 = exponential_functions(A, h)
-        inverse_mass = np.linalg.inv(mass)
+        inverse_mass = np.asarray(np.linalg.inv(mass), dtype=np.float64)
         g = np.broadcast_to(plant.model.input_matrix * plant.motors.torque_constant,
                             (count, plant.n, 2))  # fmt: skip
         forces = np.concatenate([-stiffness, -damping, g], axis=2)
         drift = inverse_mass @ mass_dx @ inverse_mass @ forces
-    stiffness_dx = np.array([m.stiffness_dx for m in mats])
     return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, mats, stiffness_dx, mass_dx, h)
 
 

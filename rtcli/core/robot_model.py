@@ -61,7 +61,8 @@ speeds; it also keeps the explicit part of the ETD2 step stable (F_c/v_s · h / 
 
 @dataclass(frozen=True)
 class ModelMatrices:
-    """M, D, K of a model at one arm position, with the x-derivatives M' and K' (n, n)."""
+    """M, D, K of a model at one arm position, with the x-derivatives M' and K' (n, n);
+    at positions (G,), stacks (G, n, n)."""
 
     mass: Matrix
     mass_dx: Matrix
