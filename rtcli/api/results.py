@@ -109,6 +109,10 @@ class NominalPath(McapResult):
     command: str = "rtcli.skew_sine"
     options: Mapping[str, str] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        t = self.trajectory
+        return f"<NominalPath {t.samples} samples, {t.duration:.2f} s, {self.kind}>"
+
     @property
     def t(self) -> Array:
         """Sample times (N,), s."""
@@ -158,6 +162,12 @@ class TeachSession(McapResult):
     missed: tuple[int, ...]
     seed: int
 
+    def __repr__(self) -> str:
+        return (
+            f"<TeachSession {self.path.trajectory.samples} samples, "
+            f"{self.passage.shape[0]} points, {len(self.missed)} missed>"
+        )
+
     def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
                 ) -> None:  # fmt: skip
         """The teach file's content into `out`."""
@@ -191,6 +201,12 @@ class Voltages(McapResult):
     generation: int = 0
     command: str = "rtcli.feedforward"
     options: Mapping[str, str] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (
+            f"<Voltages generation {self.generation}, {self.stored.t.shape[0]} samples, "
+            f"model error {self.model_error:g}, model load {self.model_load:g} kg>"
+        )
 
     @property
     def profile(self) -> LoadedProfile:
@@ -252,6 +268,19 @@ class Run(McapResult):
     result: RunResult
     command: str = "rtcli.replay"
     options: Mapping[str, str] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        mode = "adaptive" if self.settings.adaptive else "fixed gains"
+        rms = self.rms
+        outcome = (
+            f"diverged at {self.divergence.time:.3f} s"
+            if self.divergence is not None
+            else f"RMS turntable {rms['turntable']:.3g} rad, arm {rms['arm']:.3g} m"
+        )
+        return (
+            f"<Run generation {self.generation}, {self.samples} samples, "
+            f"{self.settings.load:g} kg, {mode}, {outcome}>"
+        )
 
     @property
     def t(self) -> Array:

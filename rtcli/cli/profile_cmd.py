@@ -34,7 +34,7 @@ def check(
 
     \b
     Example:
-      rtcli profile check profiles/rt-robot.yaml
+      rtcli profile check rt-robot.yaml
     """
     from rtcli.api.inputs import load_profile
     from rtcli.core.errors import RtcliError

@@ -64,7 +64,10 @@ def replay(
         help="The run file to write. Default: run.mcap.",
     ),
     adaptive: bool = typer.Option(
-        False, "--adaptive", help="Adapt the 17 control parameters on-line (MRAC)."
+        False,
+        "--adaptive",
+        help="Adapt the control parameters (the model's and the PD gains, as --structure "
+        "says) on-line (MRAC).",
     ),
     load: float = typer.Option(
         0.0,
@@ -148,7 +151,7 @@ def replay(
     \b
     Examples:
       rtcli replay -o run.mcap
-      rtcli replay voltages.mcap -o run.mcap --adaptive --load 50
+      rtcli replay voltages.mcap -o adaptive.mcap --adaptive --load 50
       rtcli replay run.mcap -o run-2.mcap --adaptive --load 50
       rtcli replay skew-sine.yaml -o gen.mcap --adaptive --load 50 --generations 5
     """
