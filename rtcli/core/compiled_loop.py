@@ -9,7 +9,8 @@ instead of half a second. The Python `closed_loop.run` stays the readable refere
 The C file is compiled once per machine, on first use, with the system's C compiler
 (``$CC``, else ``cc``; about 0.3 s) into rtcli's cache folder (``$RTCLI_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/rtcli`` or ``~/.cache/rtcli``), named by the digest of the source, the
-flags and the compiler, and loaded with ctypes: a process pays a few milliseconds to load
+flags and the compiler (a folder or file that another user may write is not used: then it
+is built for the process alone), and loaded with ctypes: a process pays a few milliseconds to load
 it, where numba, which compiled this loop before, paid half a second. Without a
 compiler the Python loop runs instead (half a second for the four-wave path instead of 2
 ms; `unavailable_reason` says why).
@@ -134,14 +135,11 @@ def _library() -> tuple[ctypes.CDLL | None, str]:
     compiler = _compiler()
     if shutil.which(compiler[0]) is None:
         return None, f"no C compiler: {compiler[0]!r} is not on PATH (set CC to one)"
-    digest = hashlib.sha256(SOURCE.read_bytes())
-    for part in (*FLAGS, *compiler, platform.machine(), sys.platform):
-        digest.update(part.encode() + b"\0")
-    name = f"loop-{digest.hexdigest()[:16]}.so"
+    name = _library_name()
     try:
         try:
             loaded = _load(cache_folder() / name)
-        except OSError:  # no cache to write to: build it for this process alone
+        except OSError:  # no cache this user alone may write to: a build for this process
             with tempfile.TemporaryDirectory(prefix="rtcli-") as private:
                 loaded = _load(Path(private) / name)
     except (OSError, subprocess.SubprocessError, _BuildError) as error:
@@ -154,11 +152,33 @@ def _library() -> tuple[ctypes.CDLL | None, str]:
     return loaded, ""
 
 
+def _library_name() -> str:
+    """The compiled loop's file name: the digest of its source, flags, compiler and
+    platform (another rtcli, compiler or machine builds its own)."""
+    digest = hashlib.sha256(SOURCE.read_bytes())
+    for part in (*FLAGS, *_compiler(), platform.machine(), sys.platform):
+        digest.update(part.encode() + b"\0")
+    return f"loop-{digest.hexdigest()[:16]}.so"
+
+
 def _load(library: Path) -> ctypes.CDLL:
-    """`library`, built first if it is not there yet."""
+    """`library`, built first if it is not there yet. Machine code from a file that
+    another user could have written is not run: such a file (or folder) is an OSError
+    here, and the loop is built for this process alone instead."""
+    if library.parent.exists():
+        _check_private(library.parent)
     if not library.exists():
         _build(library)
+    _check_private(library.parent)
+    _check_private(library)
     return ctypes.CDLL(str(library))
+
+
+def _check_private(path: Path) -> None:
+    """Raise PermissionError unless `path` is this user's and no one else may write it."""
+    info = path.stat()
+    if info.st_uid != os.getuid() or info.st_mode & 0o022:
+        raise PermissionError(f"{path} may be written by another user")
 
 
 def available() -> bool:

@@ -60,6 +60,19 @@ def test_without_a_cache_folder_the_loop_is_built_for_the_process_alone(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
 
 
+def test_a_cache_others_may_write_to_is_not_loaded_from(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
+) -> None:
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(shared))
+    planted = shared / compiled_loop._library_name()
+    planted.write_bytes(b"not a library")
+    assert compiled_loop.available(), compiled_loop.unavailable_reason()
+    assert [p.name for p in shared.iterdir()] == [planted.name]  # built privately instead
+
+
 def test_without_a_compiler_the_python_loop_runs_with_the_same_numbers(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
 ) -> None:
