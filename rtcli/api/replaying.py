@@ -180,7 +180,7 @@ def slow_loop_warning() -> str | None:
     if compiled_loop.available():
         return None
     return (
-        f"{compiled_loop.unavailable_reason()}; replays run the Python loop, about 250× "
+        f"{compiled_loop.unavailable_reason()}; replays run the Python loop, about 100× "
         "slower than the compiled one"
     )
 

@@ -1,19 +1,18 @@
 """The closed loop of `rtcli.core.closed_loop.run`, compiled: `_loop.c`.
 
 Same controller, same adaptation law, same ETD2 step as the Python code, in C with
-explicit loops over arrays: a replay of the four-wave path then costs milliseconds
-instead of half a second. The Python `closed_loop.run` stays the readable reference;
+explicit loops over arrays: a replay of the four-wave path then costs 2-3 ms instead of
+0.25 s (fixed gains) to 0.4 s (adaptive). The Python `closed_loop.run` stays the readable reference;
 `tests/core/test_compiled_loop.py` holds the two to the same numbers. Used by
 `rtcli.core.replay` when the plant is stepped by the exponential integrator.
 
 The C file is compiled once per machine, on first use, with the system's C compiler
 (``$CC``, else ``cc``; about 0.3 s) into rtcli's cache folder (``$RTCLI_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/rtcli`` or ``~/.cache/rtcli``), named by the digest of the source, the
-flags and the compiler (a folder or file that another user may write is not used: then it
-is built for the process alone), and loaded with ctypes: a process pays a few milliseconds to load
-it, where numba, which compiled this loop before, paid half a second. Without a
-compiler the Python loop runs instead (half a second for the four-wave path instead of 2
-ms; `unavailable_reason` says why).
+flags and the compiler (a folder or file that another user may write is not used: then
+it is built for the process alone), and loaded with ctypes: a process pays a few
+milliseconds to load it, where numba, which compiled this loop before, paid half a
+second. Without a compiler the Python loop runs instead (`unavailable_reason` says why).
 """
 
 from __future__ import annotations

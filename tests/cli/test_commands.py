@@ -377,6 +377,6 @@ def test_a_replay_without_a_c_compiler_warns_that_it_runs_the_python_loop(
     assert code == 0, stderr
     assert stderr == (
         "Warning: no C compiler: 'no-such-compiler' is not on PATH (set CC to one); replays "
-        "run the Python loop, about 250× slower than the compiled one\n"
+        "run the Python loop, about 100× slower than the compiled one\n"
     )
     assert read_run(read_mcap(tmp_path / "run.mcap")).t.shape[0] == 1001
