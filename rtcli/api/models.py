@@ -80,16 +80,9 @@ def modes(
     if model not in MODEL_NAMES:
         raise InvalidInputError(f"--model {model!r}: expected one of {', '.join(MODEL_NAMES)}")
     p = load_profile(profile).profile
-    if not 0.0 <= load <= p.arm.max_load:
-        raise InvalidInputError(
-            f"--load {load:g} kg: expected 0 to {p.arm.max_load:g} kg (the arm's maximum load)"
-        )
     positions = tuple(x) or stroke_points(p)
     for xi in positions:
-        if not p.arm.stroke_min <= xi <= p.arm.stroke_max:
-            raise InvalidInputError(
-                f"--x {xi:g} m: outside the stroke [{p.arm.stroke_min:g}, {p.arm.stroke_max:g}] m"
-            )
+        check_operating_point(p, xi, load)
     m = model_of(p, model, load)
     rows = []
     for xi in positions:
