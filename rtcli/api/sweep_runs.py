@@ -81,12 +81,12 @@ def run_one(context: SweepContext, run: SweepRun) -> Row:
             update_every=run.update_every, adaptation_scale=run.adaptation_scale, seed=run.seed,
         )  # fmt: skip
         last: Run | None = None
-        for _ in range(run.generations):
+        for generation in range(1, run.generations + 1):
             last = replay_voltages(voltages, settings)
             if context.keep_runs is not None:
                 _keep(context, run, last)
-            if last.diverged:
-                break
+            if last.diverged or generation == run.generations:
+                break  # the table the last one leaves is not needed (0.4 ms a run)
             voltages = last.next
         assert last is not None  # generations >= 1
         return row_of(run, _outcome(last))
