@@ -35,6 +35,10 @@ CHUNKS_PER_WORKER = 6
 """Chunks per worker a sweep is cut into at least (the last ones balance the load)."""
 MAX_CHUNK = 32
 """Runs per chunk at most (a chunk is what a worker's death puts back in the queue)."""
+MAX_DASK_CHUNK = 128
+"""Runs per Dask task at most: each task's round trip through the scheduler costs about
+10 ms of a worker's time, 3 % of 128 runs' work (measured on 2,200 runs, 2 workers: 0.84-0.90
+of the local executor's speed, 0.79-0.87 with tasks of 32)."""
 ATTEMPTS = 2
 """Times a run is tried on a worker that dies under it before it is reported failed."""
 
@@ -77,9 +81,12 @@ def executor_for(workers: int | None, scheduler: str | None) -> Executor:
     )
 
 
-def chunks(runs: Sequence[SweepRun], workers: int) -> list[list[SweepRun]]:
-    """The runs cut into chunks of neighbours that share a control model, in order."""
-    size = max(1, min(MAX_CHUNK, math.ceil(len(runs) / (workers * CHUNKS_PER_WORKER))))
+def chunks(
+    runs: Sequence[SweepRun], workers: int, largest: int = MAX_CHUNK
+) -> list[list[SweepRun]]:
+    """The runs cut into chunks of neighbours that share a control model, in order, of at
+    most `largest` runs."""
+    size = max(1, min(largest, math.ceil(len(runs) / (workers * CHUNKS_PER_WORKER))))
     groups: dict[tuple[str, float, float], list[SweepRun]] = {}
     for run in runs:
         groups.setdefault(run.control_model, []).append(run)
@@ -274,7 +281,8 @@ class DaskCluster:
         distributed = _distributed()
         with self._client(distributed) as client:
             shared = client.scatter(context, broadcast=True, hash=False)
-            work = chunks(runs, self.workers or max(1, len(client.scheduler_info()["workers"])))
+            workers = self.workers or max(1, len(client.scheduler_info()["workers"]))
+            work = chunks(runs, workers, MAX_DASK_CHUNK)
             submitted = {client.submit(run_chunk, shared, chunk, pure=False): (chunk, 1)
                          for chunk in work}  # fmt: skip
             queue = distributed.as_completed(list(submitted))
