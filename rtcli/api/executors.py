@@ -37,8 +37,8 @@ MAX_CHUNK = 32
 """Runs per chunk at most (a chunk is what a worker's death puts back in the queue)."""
 MAX_DASK_CHUNK = 128
 """Runs per Dask task at most: each task's round trip through the scheduler costs about
-10 ms of a worker's time, 3 % of 128 runs' work (measured on 2,200 runs, 2 workers: 0.84-0.90
-of the local executor's speed, 0.79-0.87 with tasks of 32)."""
+10 ms of a worker's time, 3 % of 128 runs' work (benchmarks/bench_sweep.py, 2 workers:
+0.82 of the local executor's speed, 0.75-0.78 with tasks of 32)."""
 ATTEMPTS = 2
 """Times a run is tried on a worker that dies under it before it is reported failed."""
 
