@@ -22,6 +22,7 @@ import functools
 import hashlib
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -105,7 +106,7 @@ def cache_folder() -> Path:
 
 
 def _compiler() -> list[str]:
-    return (os.environ.get("CC") or "cc").split()
+    return shlex.split(os.environ.get("CC") or "cc")
 
 
 class _BuildError(Exception):
@@ -170,13 +171,19 @@ def _load(library: Path) -> ctypes.CDLL:
         _build(library)
     _check_private(library.parent)
     _check_private(library)
-    return ctypes.CDLL(str(library))
+    try:
+        return ctypes.CDLL(str(library))
+    except OSError:  # damaged (a full disk, a killed build of an older rtcli): built anew
+        library.unlink()
+        _build(library)
+        return ctypes.CDLL(str(library))
 
 
 def _check_private(path: Path) -> None:
     """Raise PermissionError unless `path` is this user's and no one else may write it."""
     info = path.stat()
-    if info.st_uid != os.getuid() or info.st_mode & 0o022:
+    user = os.getuid() if hasattr(os, "getuid") else info.st_uid
+    if info.st_uid != user or info.st_mode & 0o022:
         raise PermissionError(f"{path} may be written by another user")
 
 

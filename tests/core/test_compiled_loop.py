@@ -50,6 +50,17 @@ def test_the_loop_is_built_once_into_the_cache_folder(
     assert library.stat().st_mtime_ns == built  # loaded, not compiled again
 
 
+def test_a_damaged_library_in_the_cache_is_built_anew(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
+) -> None:
+    monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path))
+    damaged = tmp_path / compiled_loop._library_name()
+    damaged.write_bytes(b"\x7fELF truncated")
+    damaged.chmod(0o600)
+    assert compiled_loop.available(), compiled_loop.unavailable_reason()
+    assert damaged.stat().st_size > 1000  # a library again
+
+
 def test_without_a_cache_folder_the_loop_is_built_for_the_process_alone(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
 ) -> None:
