@@ -368,6 +368,12 @@ class Comparison:
         )  # fmt: skip
 
 
+def check_fail_if_worse(pct: float | None) -> None:
+    """A `fail_if_worse` (--fail-if-worse PCT) is None or a finite percentage >= 0."""
+    if pct is not None and not (math.isfinite(pct) and pct >= 0.0):
+        raise InvalidInputError(f"--fail-if-worse {pct:g}: expected a percentage >= 0")
+
+
 def compare(
     base: Input,
     *others: Input,
@@ -386,8 +392,7 @@ def compare(
         raise InvalidInputError(
             f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}"
         )
-    if fail_if_worse is not None and not (math.isfinite(fail_if_worse) and fail_if_worse >= 0):
-        raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a number >= 0")
+    check_fail_if_worse(fail_if_worse)
     files = [data_of(item, k) for k, item in enumerate((base, *others), 1)]
     for data in files:
         if data.run is None:

@@ -16,7 +16,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rtcli.api.reports import FIGURES, UNITS, Check, Report, Threshold, check_thresholds, times
+from rtcli.api.reports import (
+    FIGURES,
+    UNITS,
+    Check,
+    Report,
+    Threshold,
+    check_fail_if_worse,
+    check_thresholds,
+    times,
+)
 from rtcli.api.sweep_result import Sweep, read_sweep, sweep_of
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.sweep import AXES, COLUMN_NAMES, SETTINGS, Row, SweepTable
@@ -282,8 +291,7 @@ def compare_sweeps(
         )
     if not others:
         raise InvalidInputError("compare sweeps needs a base and at least one other sweep")
-    if fail_if_worse is not None and not (math.isfinite(fail_if_worse) and fail_if_worse >= 0.0):
-        raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
+    check_fail_if_worse(fail_if_worse)
     loaded = [_sweep(item) for item in (base, *others)]
     names = tuple(name for name, _ in loaded)
     figures = tuple(_figures(s) for _, s in loaded)

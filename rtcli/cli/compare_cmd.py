@@ -16,7 +16,7 @@ import typer
 
 from rtcli.cli.command_line import RtcliCommand, RtcliGroup, number
 from rtcli.cli.errors import user_errors
-from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
+from rtcli.core.errors import ThresholdError, UsageError
 
 app = typer.Typer(
     cls=RtcliGroup, help="Compare runs, or sweeps, against a base.", no_args_is_help=True
@@ -34,10 +34,10 @@ AxisOption = typer.Option(
 def gated_axes(axis: list[str] | None, fail_if_worse: float | None) -> list[str]:
     """The axes --fail-if-worse checks (all three by default); UsageError (exit 2) for an
     unknown one, InvalidInputError (exit 1) for a PCT below 0."""
+    from rtcli.api.reports import check_fail_if_worse
     from rtcli.api.results import AXES
 
-    if fail_if_worse is not None and fail_if_worse < 0.0:
-        raise InvalidInputError(f"--fail-if-worse {fail_if_worse:g}: expected a PCT >= 0")
+    check_fail_if_worse(fail_if_worse)
     axes = list(dict.fromkeys(axis)) if axis else list(AXES)
     unknown = [a for a in axes if a not in AXES]
     if unknown:

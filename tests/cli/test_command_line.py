@@ -154,7 +154,7 @@ def test_out_of_range_and_unusable_values_of_other_commands_exit_1(
         "expected one of .png, .svg, .pdf\n"
     )
     code, _, err = run("compare", "runs", voltages, voltages, "--fail-if-worse", "-1")
-    assert (code, err) == (1, "Error: --fail-if-worse -1: expected a PCT >= 0\n")
+    assert (code, err) == (1, "Error: --fail-if-worse -1: expected a percentage >= 0\n")
     code, _, err = run("inspect", tmp_path / "none.mcap")
     assert code == 1 and err.startswith(f"Error: {tmp_path / 'none.mcap'}")
 
