@@ -416,8 +416,15 @@ def learning_regressors(regressors: PathRegressors, windup_weight: float) -> Arr
     lacks does (at 50 kg and w = 0.5, more); with it, R's static answer to any parameter
     error is s ⊙ g, the paper's gradient law points the right way for every parameter,
     and the matrix gain is the inverse of ⟨g hᵀ⟩ = ⟨g (s ⊙ g)ᵀ⟩."""
-    g = regressors.voltage.copy()
-    g[:, PAYLOAD, 0] += windup_weight * regressors.windup
+    columns = [learning_column(regressors, windup_weight, a) for a in range(2)]
+    return np.stack(columns, axis=2)
+
+
+def learning_column(regressors: PathRegressors, windup_weight: float, actuator: int) -> Array:
+    """g[:, :, actuator] (N, M) of `learning_regressors`, on its own (a copy)."""
+    g = np.array(regressors.voltage[:, :, actuator])
+    if actuator == 0:
+        g[:, PAYLOAD] += windup_weight * regressors.windup
     return g
 
 
@@ -432,9 +439,7 @@ def excitation_of(
     power = np.zeros(MODEL_COUNT)
     product = np.zeros((MODEL_COUNT, MODEL_COUNT))
     for actuator in range(2):
-        g = np.array(regressors.voltage[:, :, actuator])
-        if actuator == 0:
-            g[:, PAYLOAD] += windup_weight * regressors.windup
+        g = learning_column(regressors, windup_weight, actuator)
         power += np.einsum("kp,kp->p", g, g)
         product += sensitivity[actuator] * (g.T @ g)
     return np.sqrt(power / samples), product / samples
