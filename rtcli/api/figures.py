@@ -112,6 +112,13 @@ def _legend(fig: Figure, ax: Any) -> None:
         )
 
 
+def _time_axes(axes: Sequence[Any], files: Sequence[FileData]) -> None:
+    """Axes over time: the files' waves shaded, where a run diverged marked, t labelled."""
+    _shade_waves(axes, files)
+    _mark_divergence(axes, files)
+    axes[-1].set_xlabel("time t (s)")
+
+
 def _shade_waves(axes: Sequence[Any], files: Sequence[FileData]) -> None:
     """Shade every other wave (or motion segment) of the first file's path, and name them
     above the top plot, so that the shading explains itself."""
@@ -199,9 +206,7 @@ def errors_figure(files: Sequence[FileData]) -> Figure:
         ax.set_ylabel(ylabel)
         ax.axhline(0.0, color="0.5", linewidth=0.5)
         ax.grid(True, linewidth=0.3)
-    _shade_waves(axes, files)
-    _mark_divergence(axes, files)
-    axes[-1].set_xlabel("time t (s)")
+    _time_axes(axes, files)
     _legend(fig, axes[0])
     _title(fig, f"Tracking error e = q_d − q: {_subject(files, labels)}")
     return fig
@@ -267,9 +272,7 @@ def voltages_figure(files: Sequence[FileData]) -> Figure:
                 ax.axhline(sign * limit, color="tab:red", linestyle="--", linewidth=0.8)
         ax.set_ylabel(f"{motor} voltage u (V)")
         ax.grid(True, linewidth=0.3)
-    _shade_waves(axes, files)
-    _mark_divergence(axes, files)
-    axes[-1].set_xlabel("time t (s)")
+    _time_axes(axes, files)
     _legend(fig, axes[0])
     _title(fig, f"Motor voltages (amplifier limits dashed red): {_subject(files, labels)}")
     return fig
@@ -329,9 +332,7 @@ def parameters_figure(files: Sequence[FileData]) -> Figure:
             ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="x-small")
         ax.set_ylabel(ylabel)
         ax.grid(True, linewidth=0.3)
-    _shade_waves(axes, files)
-    _mark_divergence(axes, files)
-    axes[-1].set_xlabel("time t (s)")
+    _time_axes(axes, files)
     fixed = [d.path.name for d, a in zip(files, adapted, strict=True) if not a]
     note = f"\nnot adapted, so not drawn: {', '.join(fixed)}" if fixed else ""
     _title(
