@@ -14,6 +14,7 @@ from rtcli.core.plant import Motors, Plant
 from rtcli.core.profile import AxisReference, ReferenceModel
 from rtcli.core.replay import (
     ReplaySettings,
+    law_of,
     regressors_of,
     replay,
     sensors_of,
@@ -24,7 +25,6 @@ from rtcli.core.seraji import (
     PARAMETER_NAMES,
     PAYLOAD,
     STRUCTURES,
-    adaptation_law,
     adapted_mask,
     feedback_effort,
     learning_regressors,
@@ -44,17 +44,10 @@ from tests.physics import (
 )
 
 
-def _law(profile, schedule, **overrides):  # type: ignore[no-untyped-def]
-    return adaptation_law(
-        profile.controller.adaptation,
-        regressors_of(profile, schedule),
-        profile.controller.pd.as_array(),
-        schedule.parameters[FEEDBACK_GAINS],
-        profile.rotation.gear_ratio,
-        profile.arm.max_load,
-        sensors_of(profile).resolution,
-        **overrides,
-    )
+def _law(profile, schedule):  # type: ignore[no-untyped-def]
+    """The law a replay of `schedule` adapts with (the profile's settings), computed anew
+    (not `law_of`'s cached one: a test may change the module's constants)."""
+    return law_of.__wrapped__(profile, schedule, None, None, None, True)
 
 
 def _adaptive(profile, schedule, **settings):  # type: ignore[no-untyped-def]
