@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 import rtcli
-from rtcli.core.closed_loop import RunResult, Schedule
-from rtcli.core.plant import SolveIvp
-from rtcli.core.replay import ReplaySettings, replay
-from rtcli.core.statistics import rms
+from rtcli.core.control.closed_loop import RunResult, Schedule
+from rtcli.core.control.replay import ReplaySettings, replay
+from rtcli.core.mechanics.plant import SolveIvp
+from rtcli.core.study.statistics import rms
 
 CANDIDATES = (
     SolveIvp("RK23", 1e-2),

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rtcli.core.hand_guiding import teach
-from rtcli.core.skew_sine import path_limits
-from rtcli.core.teach_path import nominal_path
+from rtcli.core.paths.skew_sine import path_limits
+from rtcli.core.paths.teach_path import nominal_path
+from rtcli.core.teach.hand_guiding import teach
 from rtcli.io.operator_script import load_script
 from rtcli.io.profile_yaml import load_profile
 

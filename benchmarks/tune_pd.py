@@ -4,7 +4,7 @@ Criterion (`rtcli model margins` shows the figures):
 
 * robust: at every operating point — both stroke ends, empty and at the maximum load —
   every one of the six feedback gains has a gain margin of at least 2.5 (the sampled
-  loop, 7 ms, ZOH, no computation delay: `rtcli.core.margins`);
+  loop, 7 ms, ZOH, no computation delay: `rtcli.core.control.margins`);
 * both ways: none of them destabilises the loop when divided by 2.5 either (a loop that
   feeds back the turntable's angle across the gears is only conditionally stable: too
   little motor-angle gain under a large turntable gain lets the 18 Hz mode go);
@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from rtcli.core.margins import (
+from rtcli.core.control.margins import (
     GAIN_NAMES,
     MAX_FACTOR,
     MIN_FACTOR,

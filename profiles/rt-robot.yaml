@@ -6,7 +6,7 @@
 #   [DS]       a data sheet of that class of part (1 kW disc-armature DC motors,
 #              16x20 ball screws, preloaded spur gears), not the paper's own figure
 #   [FIT]      derived so that the extended model's modes match the paper's
-#              eigenfrequencies (see tests/core/test_modal.py and `rtcli model modes`)
+#              eigenfrequencies (see tests/core/mechanics/test_models.py and `rtcli model modes`)
 #   [CTL]      a controller setting chosen for this simulation
 name: rt-robot
 

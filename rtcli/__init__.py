@@ -63,17 +63,17 @@ if TYPE_CHECKING:
     from rtcli.api.sweeps import sweep as sweep
     from rtcli.api.teaching import MissedPointsError as MissedPointsError
     from rtcli.api.teaching import teach as teach
+    from rtcli.core.control.replay import (
+        ReplaySettings as ReplaySettings,
+    )
+    from rtcli.core.control.seraji import PARAMETER_NAMES as PARAMETER_NAMES
+    from rtcli.core.control.seraji import PARAMETER_UNITS as PARAMETER_UNITS
     from rtcli.core.errors import DivergedError as DivergedError
     from rtcli.core.errors import InvalidInputError as InvalidInputError
     from rtcli.core.errors import LimitViolation as LimitViolation
     from rtcli.core.errors import RtcliError as RtcliError
     from rtcli.core.errors import ThresholdError as ThresholdError
     from rtcli.core.errors import UsageError as UsageError
-    from rtcli.core.replay import (
-        ReplaySettings as ReplaySettings,
-    )
-    from rtcli.core.seraji import PARAMETER_NAMES as PARAMETER_NAMES
-    from rtcli.core.seraji import PARAMETER_UNITS as PARAMETER_UNITS
     from rtcli.io.profile_yaml import (
         LoadedProfile as LoadedProfile,
     )
@@ -115,9 +115,9 @@ _EXPORTS: dict[str, str] = {
     "RtcliError": "rtcli.core.errors",
     "ThresholdError": "rtcli.core.errors",
     "UsageError": "rtcli.core.errors",
-    "ReplaySettings": "rtcli.core.replay",
-    "PARAMETER_NAMES": "rtcli.core.seraji",
-    "PARAMETER_UNITS": "rtcli.core.seraji",
+    "ReplaySettings": "rtcli.core.control.replay",
+    "PARAMETER_NAMES": "rtcli.core.control.seraji",
+    "PARAMETER_UNITS": "rtcli.core.control.seraji",
     "LoadedProfile": "rtcli.io.profile_yaml",
     "sweep": "rtcli.api.sweeps",
     "Sweep": "rtcli.api.sweep_result",

@@ -5,10 +5,10 @@ from __future__ import annotations
 import dataclasses
 from functools import cache
 
-from rtcli.core.closed_loop import Schedule
+from rtcli.core.control.closed_loop import Schedule
+from rtcli.core.mechanics.robot_model import MechanicalModel, ModelMatrices
+from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile
-from rtcli.core.robot_model import MechanicalModel, ModelMatrices
-from rtcli.core.trajectory import Trajectory
 from rtcli.io.profile_yaml import load_profile
 
 
@@ -50,7 +50,7 @@ def conservative(model: MechanicalModel) -> MechanicalModel:
 
 def path_of(spec_text: str, profile: Profile | None = None) -> Trajectory:
     """A trajectory from skew-sine spec text, within the profile's limits."""
-    from rtcli.core.skew_sine import sample
+    from rtcli.core.paths.skew_sine import sample
     from rtcli.io.trajectory_spec import path_from_text
 
     return sample(path_from_text(spec_text, "<test spec>", profile or default_profile()).path)
@@ -59,7 +59,7 @@ def path_of(spec_text: str, profile: Profile | None = None) -> Trajectory:
 @cache
 def shipped_path(name: str) -> Trajectory:
     """A trajectory of trajectories/ (skew-sine.yaml, four-waves.yaml)."""
-    from rtcli.core.skew_sine import sample
+    from rtcli.core.paths.skew_sine import sample
     from rtcli.io.profile_yaml import shipped_file
     from rtcli.io.trajectory_spec import load_skew_sine
 
@@ -73,8 +73,8 @@ def schedule_for(
     model_load: float = 0.0,
 ) -> Schedule:
     """The controller's table for a path: computed torque and the profile's PD gains."""
-    from rtcli.core.computed_torque import computed_torque
-    from rtcli.core.replay import initial_parameters
+    from rtcli.core.control.computed_torque import computed_torque
+    from rtcli.core.control.replay import initial_parameters
 
     p = profile or default_profile()
     ff = computed_torque(p, trajectory, model_load, model_error)
@@ -93,7 +93,7 @@ def with_adaptation(profile: Profile, **changes: object) -> Profile:
 
 def with_feedback_gains(schedule: Schedule, **gains: float) -> Schedule:
     """The schedule with some PD gains (names of PARAMETER_NAMES) replaced."""
-    from rtcli.core.seraji import PARAMETER_NAMES
+    from rtcli.core.control.seraji import PARAMETER_NAMES
 
     theta = schedule.parameters.copy()
     for name, value in gains.items():

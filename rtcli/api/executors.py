@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from rtcli.api.sweep_runs import SweepContext, run_one
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.sweep import Row, SweepRun, failed_row
+from rtcli.core.study.sweep import Row, SweepRun, failed_row
 
 if TYPE_CHECKING:
     from collections.abc import Iterator

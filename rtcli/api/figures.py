@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from rtcli.api.reports import Input
-    from rtcli.core.sweep import SweepTable
+    from rtcli.core.study.sweep import SweepTable
     from rtcli.io.run_summary import FileData
 
 
@@ -286,7 +286,7 @@ def parameters_figure(files: Sequence[FileData]) -> Figure:
     import numpy as np
     from matplotlib.figure import Figure
 
-    from rtcli.core.seraji import PARAMETER_NAMES
+    from rtcli.core.control.seraji import PARAMETER_NAMES
 
     _require(files, "parameters", "control parameters", "plot a voltages or run file")
     labels = _labels(files)
@@ -361,7 +361,7 @@ def sweep_figure(table: SweepTable, axis: str | None = None, description: str = 
     from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
 
-    from rtcli.core.sweep import AXES
+    from rtcli.core.study.sweep import AXES
 
     if axis is not None and axis not in AXES:
         raise InvalidInputError(f"--axis {axis!r}: expected one of {', '.join(AXES)}")
@@ -466,7 +466,7 @@ def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
 
 def _heatmap(items: Sequence[Input]) -> Figure:
     """The heat map of one sweep file (or sweep in memory)."""
-    from rtcli.io.mcap_file import read_mcap
+    from rtcli.io.mcap.reader import read_mcap
     from rtcli.io.robot_files import read_provenance
     from rtcli.io.sweep_file import read_table
 

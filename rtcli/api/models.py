@@ -11,9 +11,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from rtcli.api.inputs import ProfileLike, load_profile
-from rtcli.core.derived import MODEL_NAMES, derived_figures, model_of, stroke_points
-from rtcli.core.errors import InvalidInputError
-from rtcli.core.margins import (
+from rtcli.core.control.derived import MODEL_NAMES, derived_figures, model_of, stroke_points
+from rtcli.core.control.margins import (
     MARGIN_TOLERANCE,
     MAX_FACTOR,
     MIN_FACTOR,
@@ -23,10 +22,11 @@ from rtcli.core.margins import (
     check_operating_point,
     operating_points,
 )
-from rtcli.core.modal import lowest_flexible
-from rtcli.core.modal import modes as modes_at
+from rtcli.core.control.seraji import GAIN_NAMES
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.mechanics.modal import lowest_flexible
+from rtcli.core.mechanics.modal import modes as modes_at
 from rtcli.core.quantity import field_unit
-from rtcli.core.seraji import GAIN_NAMES
 
 
 def profile_figures(profile: ProfileLike = None) -> dict[str, Any]:

@@ -7,10 +7,10 @@ from pathlib import Path
 
 from rtcli.api.inputs import ProfileLike, Source, compute_voltages, read_path, voltages_of
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
+from rtcli.core.control.replay import PLANTS, ReplaySettings, check_settings
+from rtcli.core.control.replay import replay as run_replay
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_GENERATIONS
-from rtcli.core.replay import PLANTS, ReplaySettings, check_settings
-from rtcli.core.replay import replay as run_replay
 
 Progress = Callable[[int, int], None]
 """Called with (samples done, samples in all) as a replay goes."""
@@ -175,7 +175,7 @@ def slow_loop_warning() -> str | None:
 
     Example: ``rtcli.api.replaying.slow_loop_warning()`` → None where ``cc`` works
     """
-    from rtcli.core import compiled_loop
+    from rtcli.core.control import compiled_loop
 
     if compiled_loop.available():
         return None

@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.statistics import percent_worse, ratio
-from rtcli.io.mcap_file import parse_mcap
+from rtcli.core.study.statistics import percent_worse, ratio
+from rtcli.io.mcap.reader import parse_mcap
 from rtcli.io.run_summary import (
     AXES,
     AXIS_UNITS,

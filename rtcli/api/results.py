@@ -17,14 +17,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.closed_loop import Divergence, RunResult, Schedule
-from rtcli.core.hand_guiding import TeachRecord
-from rtcli.core.plant import Motors
-from rtcli.core.replay import ReplaySettings
-from rtcli.core.seraji import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
-from rtcli.core.statistics import AxisErrorStatistics, error_statistics
-from rtcli.core.trajectory import CONTROL_DOF_NAMES, Trajectory
-from rtcli.io.mcap_file import McapOutput
+from rtcli.core.control.closed_loop import Divergence, RunResult, Schedule
+from rtcli.core.control.replay import ReplaySettings
+from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
+from rtcli.core.mechanics.plant import Motors
+from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, Trajectory
+from rtcli.core.study.statistics import AxisErrorStatistics, error_statistics
+from rtcli.core.teach.hand_guiding import TeachRecord
+from rtcli.io.mcap.reader import McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.robot_files import (
     SPEC_ATTACHMENT,
@@ -255,7 +255,7 @@ class Run(McapResult):
 
     source: the voltages replayed; settings: load (kg), plant, adaptive, … (`ReplaySettings`);
     generation: its place in a lineage of replays (1: replayed from the computed torque);
-    result: the closed loop's record (`rtcli.core.closed_loop.RunResult`: per sample
+    result: the closed loop's record (`rtcli.core.control.closed_loop.RunResult`: per sample
     k < `samples` the true and measured states, e, ė (K, 3) of [φm, φ, x], the voltages
     (K, 2); the parameter history; the table the next replay starts from). The
     statistics follow `rtcli report`: `rms`, `max_abs` and `per_wave` per axis of `AXES`

@@ -1,10 +1,10 @@
 """`rtcli study paper`: the paper's §4 as one command: every claim measured
-(`rtcli.core.paper_study`) beside the paper's words, the runs of its Figs. 7-11 and the
+(`rtcli.core.study.paper_study`) beside the paper's words, the runs of its Figs. 7-11 and the
 figures drawn from them, written into one folder.
 
 The figures are first runs, as the paper's are (Figs. 7-10 on the Fig. 6 path, Fig. 11 on
 the four-wave path with the control model 30 % low, 20 kg, on the extended plant); the
-claims also measure the settled runs (see the module `rtcli.core.paper_study`).
+claims also measure the settled runs (see the module `rtcli.core.study.paper_study`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from rtcli.api.inputs import ProfileLike, load_profile, skew_sine
 from rtcli.api.replaying import feedforward, replay
 from rtcli.api.results import Run
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.paper_study import FIG6, FOUR_WAVES, ClaimResult, finite, run_study
+from rtcli.core.study.paper_study import FIG6, FOUR_WAVES, ClaimResult, finite, run_study
 from rtcli.io.atomic import check_target, write_atomically
 
 RUN_NAMES = (

@@ -28,8 +28,8 @@ from rtcli.api.reports import (
 )
 from rtcli.api.sweep_result import Sweep, read_sweep, sweep_of
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.sweep import AXES, COLUMN_NAMES, SETTINGS, Row, SweepTable
-from rtcli.io.mcap_file import read_mcap
+from rtcli.core.study.sweep import AXES, COLUMN_NAMES, SETTINGS, Row, SweepTable
+from rtcli.io.mcap.reader import read_mcap
 from rtcli.io.robot_files import read_provenance
 from rtcli.io.run_summary import load_contents, number, summarize
 
@@ -229,7 +229,7 @@ class SweepComparison:
 
 
 def _ratio(value: float, base: float) -> float:
-    from rtcli.core.statistics import ratio
+    from rtcli.core.study.statistics import ratio
 
     return ratio(value, base)
 

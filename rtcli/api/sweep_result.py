@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING, Any
 
 from rtcli.api.results import McapResult
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.sweep import AXES, COLUMN_NAMES, SweepTable
+from rtcli.core.study.sweep import AXES, COLUMN_NAMES, SweepTable
 from rtcli.io.atomic import check_target, write_atomically
-from rtcli.io.mcap_file import McapContents, McapOutput, read_mcap
+from rtcli.io.mcap.reader import McapContents, McapOutput, read_mcap
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.robot_files import Provenance, read_provenance, write_provenance
 from rtcli.io.sweep_file import (
@@ -32,7 +32,7 @@ __all__ = ["Sweep", "read_sweep", "sweep_of", "table_format"]
 
 @dataclass(frozen=True, eq=False)
 class Sweep(McapResult):
-    """A sweep's table (`table`: one row per run, `rtcli.core.sweep.COLUMNS`), what made
+    """A sweep's table (`table`: one row per run, `rtcli.core.study.sweep.COLUMNS`), what made
     it (the spec's text and description, the profile, the digests of its paths) and the
     command that did (`command`, `options`). `to_mcap`, `to_table` write it; `worst`,
     `best` find runs; `plot` draws the heat map of RMS over load × model error."""

@@ -20,7 +20,7 @@ from rtcli.api.inputs import compute_voltages
 from rtcli.api.replaying import replay_voltages, settings_of
 from rtcli.api.results import NominalPath, Run, Voltages
 from rtcli.core.errors import RtcliError
-from rtcli.core.sweep import SETTINGS, Outcome, Row, SweepRun, failed_row, row_of
+from rtcli.core.study.sweep import SETTINGS, Outcome, Row, SweepRun, failed_row, row_of
 from rtcli.io.profile_yaml import LoadedProfile
 
 

@@ -21,7 +21,7 @@ from rtcli.api.inputs import ProfileLike, load_profile, read_path, skew_sine
 from rtcli.api.sweep_result import Sweep
 from rtcli.api.sweep_runs import SweepContext, kept_name, path_digest
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.sweep import (
+from rtcli.core.study.sweep import (
     Defaults,
     Row,
     SweepRun,

@@ -10,10 +10,10 @@ import numpy as np
 from rtcli.api.inputs import ProfileLike, load_profile
 from rtcli.api.results import NominalPath, TeachSession
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.hand_guiding import teach as simulate_session
 from rtcli.core.limits import max_samples
-from rtcli.core.skew_sine import path_limits
-from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
+from rtcli.core.paths.skew_sine import path_limits
+from rtcli.core.paths.teach_path import check_limits, nominal_path, passage_errors
+from rtcli.core.teach.hand_guiding import teach as simulate_session
 from rtcli.io.operator_script import load_script
 from rtcli.io.robot_files import as_stored
 

@@ -35,7 +35,7 @@ class PlantName(StrEnum):
 
 
 class StructureName(StrEnum):
-    """The adaptation structure (rtcli.core.seraji)."""
+    """The adaptation structure (rtcli.core.control.seraji)."""
 
     payload = "payload"
     paper = "paper"

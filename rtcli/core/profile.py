@@ -2,7 +2,7 @@
 
 Every field is SI. `profiles/rt-robot.yaml` fills these types for the robot of the
 paper, each value with its unit and its source in a comment. The lumped-parameter
-models (`rtcli.core.robot_model`) are built from nothing but this description.
+models (`rtcli.core.mechanics.robot_model`) are built from nothing but this description.
 
 Cross-field checks that the per-field bounds cannot express live in `profile_problems`.
 """
@@ -14,13 +14,13 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from rtcli.core.force_sensor import DEFAULT_SENSOR, ForceSensor, force_sensor_problems
 from rtcli.core.limits import (
     MAX_SAMPLE_TIME,
     MAX_UPDATE_EVERY,
     MIN_SAMPLE_TIME,
 )
 from rtcli.core.quantity import NON_NEGATIVE, Bounds, quantity
+from rtcli.core.teach.force_sensor import DEFAULT_SENSOR, ForceSensor, force_sensor_problems
 
 FRACTION = Bounds(gt=0.0, lt=1.0)
 
@@ -162,7 +162,7 @@ class PDGains:
     kd_arm: float = quantity("V s/m", NON_NEGATIVE)
 
     def as_array(self) -> np.ndarray:
-        """The six gains (6,) in the order of `rtcli.core.seraji.GAIN_NAMES`."""
+        """The six gains (6,) in the order of `rtcli.core.control.seraji.GAIN_NAMES`."""
         return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
 
 
@@ -184,7 +184,7 @@ class ReferenceModel:
 
 
 ADAPTATION_STRUCTURES = ("paper", "payload")
-"""The adaptation structures (`rtcli.core.seraji.STRUCTURES`): the paper's eqs. 13/15/24, or
+"""The adaptation structures (`rtcli.core.control.seraji.STRUCTURES`): the paper's eqs. 13/15/24, or
 regressors linear in physical parameters that identify the payload."""
 
 
@@ -201,7 +201,7 @@ class ErrorReference:
 
 @dataclass(frozen=True, kw_only=True)
 class Adaptation:
-    """Settings of the adaptive loop (paper §3.2–3.3); `rtcli.core.seraji.adaptation_law`
+    """Settings of the adaptive loop (paper §3.2–3.3); `rtcli.core.control.seraji.adaptation_law`
     derives the adaptation gains from them (the rule is in its docstring).
 
     structure: "paper" or "payload"; time_constant: how fast a model parameter's error

@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.force_sensor import FRAME_ID, ForceSensor, force_sensor_problems
-from rtcli.core.hand_guiding import OperatorScript, TeachRecord, script_problems
-from rtcli.core.skew_sine import PathLimits
-from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.io.mcap_file import McapOutput
+from rtcli.core.paths.skew_sine import PathLimits
+from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
+from rtcli.core.teach.force_sensor import FRAME_ID, ForceSensor, force_sensor_problems
+from rtcli.core.teach.hand_guiding import OperatorScript, TeachRecord, script_problems
+from rtcli.io.mcap.reader import McapOutput
 from rtcli.io.robot_files import (
     MEASURED,
     SPEC_ATTACHMENT,

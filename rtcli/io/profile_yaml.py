@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from rtcli.core.model_check import all_problems
+from rtcli.core.mechanics.model_check import all_problems
 from rtcli.core.profile import Profile
 from rtcli.io.shipped import check_kind, not_found_hint, resolve, shipped_file
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest

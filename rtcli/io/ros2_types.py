@@ -20,7 +20,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
 
-from rtcli.core.seraji import PARAMETER_NAMES
+from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.io.cdr import PRIMITIVES, Field, FixedLayout, LayoutBuilder, MsgDef
 
 _SEPARATOR = "=" * 80
@@ -262,7 +262,7 @@ def message_type(name: str, fields: Iterable[tuple[str, str, str]], comment: str
 
 
 def _sweep_run_fields() -> list[tuple[str, str, str]]:
-    from rtcli.core.sweep import COLUMNS
+    from rtcli.core.study.sweep import COLUMNS
 
     return [(c.name, c.kind, f"{c.unit}: {c.doc}" if c.unit else c.doc) for c in COLUMNS]
 

@@ -2,7 +2,7 @@
 
 `load_file` reads whatever the file holds (path, stored voltages, parameter history,
 run signals, measured joint states); `summarize` turns it into statistics
-(`rtcli.core.statistics`); `summary_document` into the stable JSON document of
+(`rtcli.core.study.statistics`); `summary_document` into the stable JSON document of
 `rtcli report --json` (schema ``rtcli.report/1``, see `summary_document`).
 """
 
@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.statistics import (
+from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
+from rtcli.core.study.statistics import (
     AxisErrorStatistics,
     AxisPathStatistics,
     MotorEffort,
@@ -28,8 +29,7 @@ from rtcli.core.statistics import (
     path_statistics,
     peak_abs,
 )
-from rtcli.core.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.io.mcap_file import McapContents, read_mcap
+from rtcli.io.mcap.reader import McapContents, read_mcap
 from rtcli.io.profile_yaml import parse_profile
 from rtcli.io.robot_files import (
     MEASURED,
@@ -102,9 +102,9 @@ def load_file(path: Path) -> FileData:
 
 def load_contents(contents: McapContents) -> FileData:
     """`load_file` of a file already read (and its CRCs checked)."""
-    from rtcli.core.plant import Motors
-    from rtcli.core.seraji import PARAMETER_NAMES
-    from rtcli.core.skew_sine import path_limits
+    from rtcli.core.control.seraji import PARAMETER_NAMES
+    from rtcli.core.mechanics.plant import Motors
+    from rtcli.core.paths.skew_sine import path_limits
 
     path = contents.path
     info = read_provenance(contents)
@@ -133,7 +133,7 @@ def load_contents(contents: McapContents) -> FileData:
         measured = (js.names, js.t, np.asarray(js.position), np.asarray(js.velocity))
     wrench = None
     if contents.has_topic(WRENCH):
-        from rtcli.core.force_sensor import wrench_size
+        from rtcli.core.teach.force_sensor import wrench_size
 
         w = contents.wrenches(WRENCH)
         moments = profile is None or wrench_size(profile.force_sensor) == 6
@@ -446,7 +446,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         }
     parameters = None
     if s.parameters is not None:
-        from rtcli.core.seraji import PARAMETER_NAMES, PARAMETER_UNITS
+        from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS
 
         p = s.parameters
         parameters = {

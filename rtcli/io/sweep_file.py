@@ -4,7 +4,7 @@ A spec is read as strictly as a profile: unknown or missing keys, wrong types an
 out of range are all reported at once, ``FILE: key.path: message``. The table is the
 topic ``/sweep/runs`` of `rtcli_msgs/msg/SweepRun` messages (one per run, run k logged at
 k ms), which every ROS 2 MCAP reader decodes; CSV and Parquet hold the same columns
-(`rtcli.core.sweep.COLUMNS`) for pandas and polars. The same table gives the same bytes.
+(`rtcli.core.study.sweep.COLUMNS`) for pandas and polars. The same table gives the same bytes.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_SWEEP_RUNS
-from rtcli.core.sweep import (
+from rtcli.core.study.sweep import (
     COLUMN_NAMES,
     COLUMNS,
     OUTCOMES,
@@ -31,7 +31,7 @@ from rtcli.core.sweep import (
     SweepTable,
     sweep_problems,
 )
-from rtcli.io.mcap_file import McapContents, McapOutput
+from rtcli.io.mcap.reader import McapContents, McapOutput
 from rtcli.io.ros2_types import SWEEP_RUN
 from rtcli.io.shipped import check_kind, not_found_hint, resolve
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file

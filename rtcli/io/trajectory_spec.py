@@ -1,4 +1,4 @@
-"""Skew-sine trajectory specs: YAML in, `rtcli.core.skew_sine.SkewSineSpec` and path out.
+"""Skew-sine trajectory specs: YAML in, `rtcli.core.paths.skew_sine.SkewSineSpec` and path out.
 
 As strict as the profile loader: unknown or missing keys, wrong types, NaN/inf and
 non-physical values are all reported at once, each as ``FILE: key.path: message``; a spec
@@ -13,8 +13,7 @@ from pathlib import Path
 
 from rtcli.core.errors import LimitViolation
 from rtcli.core.limits import MAX_SAMPLES
-from rtcli.core.profile import Profile
-from rtcli.core.skew_sine import (
+from rtcli.core.paths.skew_sine import (
     PathLimitViolation,
     SkewSinePath,
     SkewSineSpec,
@@ -22,7 +21,8 @@ from rtcli.core.skew_sine import (
     sample,
     spec_problems,
 )
-from rtcli.core.trajectory import Trajectory
+from rtcli.core.paths.trajectory import Trajectory
+from rtcli.core.profile import Profile
 from rtcli.io.shipped import check_kind, not_found_hint, resolve
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 

@@ -19,7 +19,7 @@ from rtcli.api.sweep_result import read_sweep
 from rtcli.api.sweeps import plan, sweep
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_SWEEP_RUNS
-from rtcli.core.sweep import (
+from rtcli.core.study.sweep import (
     COLUMN_NAMES,
     COLUMNS,
     SETTINGS,
@@ -69,7 +69,7 @@ def test_the_grid_expands_in_order_the_first_setting_slowest(small: Path) -> Non
 
 
 def test_random_samples_are_seeded_and_crossed_with_the_grid() -> None:
-    from rtcli.core.sweep import RandomSamples, SweepGrid
+    from rtcli.core.study.sweep import RandomSamples, SweepGrid
 
     spec = SweepSpec(
         grid=SweepGrid(adaptive=(False, True)),

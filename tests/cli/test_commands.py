@@ -13,9 +13,9 @@ from typer.testing import CliRunner
 
 from rtcli import __version__
 from rtcli.cli.app import app
-from rtcli.core.seraji import FEEDBACK_GAINS
-from rtcli.core.skew_sine import sample
-from rtcli.io.mcap_file import read_mcap
+from rtcli.core.control.seraji import FEEDBACK_GAINS
+from rtcli.core.paths.skew_sine import sample
+from rtcli.io.mcap.reader import read_mcap
 from rtcli.io.profile_yaml import load_profile, shipped_file
 from rtcli.io.robot_files import read_run, read_stored_control
 from rtcli.io.trajectory_spec import load_skew_sine
@@ -289,7 +289,7 @@ def test_replay_with_no_input_is_the_papers_four_wave_path(
 
 
 def test_feedforward_of_an_mcap_without_a_trajectory(tmp_path: Path) -> None:
-    from rtcli.io.mcap_file import McapOutput
+    from rtcli.io.mcap.reader import McapOutput
 
     empty = tmp_path / "empty.mcap"
     with McapOutput(empty) as out:
@@ -365,7 +365,7 @@ def test_a_diverged_run_is_not_replayed_and_no_base_for_a_gate(tmp_path: Path) -
 def test_a_replay_without_a_c_compiler_warns_that_it_runs_the_python_loop(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from rtcli.core import compiled_loop
+    from rtcli.core.control import compiled_loop
 
     monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "no-such-compiler")

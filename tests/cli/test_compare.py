@@ -45,7 +45,7 @@ def test_ratios_to_the_base(made: Made) -> None:
             assert set(ratio) == {"rms", "max_abs", "p95", "last_wave_rms"}
     assert doc["runs"][0]["ratio_to_base"]["arm"]["rms"] == 1.0
     # adaptive control is better on the arm under a 50 kg load (the paper's point; its
-    # factors are held by tests/core/test_paper_claims.py)
+    # factors are held by tests/core/study/test_paper_study.py)
     factor = rms(doc, 0, "arm") / rms(doc, 1, "arm")
     assert factor > 2.0
     sentence = (

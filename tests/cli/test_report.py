@@ -16,8 +16,8 @@ from numpy.testing import assert_allclose
 
 from rtcli.api.reports import Threshold, check_thresholds
 from rtcli.cli.report_cmd import finish_checks
+from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import ThresholdError
-from rtcli.core.seraji import PARAMETER_NAMES
 from rtcli.io.run_summary import load_file, summarize
 from tests.cli.report_fixtures import (
     ARM_STROKE,

@@ -1,12 +1,12 @@
-/* The closed loop of rtcli.core.closed_loop.run in C: the controller, the adaptation law
- * and the ETD2 step, sample by sample (see rtcli/core/compiled_loop.py, which compiles
+/* The closed loop of rtcli.core.control.closed_loop.run in C: the controller, the adaptation law
+ * and the ETD2 step, sample by sample (see rtcli/core/control/compiled_loop.py, which compiles
  * this file once per machine and calls it through ctypes).
  *
  * Every operation is the Python loop's, in its order, in IEEE double precision: build
  * without -ffast-math and with -ffp-contract=off, so that no multiply-add is fused and
  * the numbers are the same on every machine. Arrays are C-contiguous; shapes are given
  * in the comments of `Loop`, N samples, s = 3 n + 2 states (positions, velocities,
- * currents... as `rtcli.core.plant.Plant` orders them), G grid points, P parameters, M
+ * currents... as `rtcli.core.mechanics.plant.Plant` orders them), G grid points, P parameters, M
  * model parameters, A adapted parameters.
  */
 #include <math.h>
@@ -80,7 +80,7 @@ static double greater(double a, double b) { return b > a ? b : a; }
 
 static double sign(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : v); }
 
-/* rtcli.core.plant.remainder into g (s,), with work (4 n,) as scratch. */
+/* rtcli.core.mechanics.plant.remainder into g (s,), with work (4 n,) as scratch. */
 static void plant_remainder(const Loop *L, int64_t j, const double *z, double *g, double *work) {
     const int64_t n = L->n, s = L->s, xi = L->xi;
     const double dx = z[xi] - (L->x_grid0 + L->spacing * (double)j);
@@ -303,7 +303,7 @@ void rtcli_loop(const Loop *L, int64_t k0, int64_t k1) {
 
         if (L->adaptive && k < N - 1 && adapt(L, k, e, de, sig, w, step_w, w_adapted)) return;
 
-        /* the plant across the sample: ETD2RK, as rtcli.core.plant.etd2_step */
+        /* the plant across the sample: ETD2RK, as rtcli.core.mechanics.plant.etd2_step */
         int64_t jj = (int64_t)nearbyint((z[L->xi] - L->x_grid0) / L->spacing);
         jj = jj < 0 ? 0 : (jj > L->grid - 1 ? L->grid - 1 : jj);
         plant_remainder(L, jj, z, g0, work);

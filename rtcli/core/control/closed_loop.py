@@ -3,18 +3,18 @@
 Every sample k (t_k = k Ts) the controller reads the encoders (quantized) and tachos
 (noisy), forms e = q_d − q, ė = q̇_d − q̇ for q = [φm, φ, x], computes
 
-    u = u_stored + Σ_p Δθ_p φ_p(t_k)  +  Kp e + Kd ė        (rtcli.core.seraji)
+    u = u_stored + Σ_p Δθ_p φ_p(t_k)  +  Kp e + Kd ė        (rtcli.core.control.seraji)
 
 clips it to the amplifier limits and holds it until t_{k+1} (zero-order hold) while the
-plant is integrated across the sample (`rtcli.core.plant.etd2_step`). The adaptive
+plant is integrated across the sample (`rtcli.core.mechanics.plant.etd2_step`). The adaptive
 loop accumulates the integral laws every sample and changes the parameters every N
 samples; a parameter that moves the desired motor path (the payload's windup) moves it
 from then on. A state beyond a physical bound, a non-finite number, or runaway
 adaptation (a model voltage beyond twice the amplifier's limit, or a parameter leaving
 its physical bounds when the law does not project) stops the run at once.
 
-This is the readable reference; `rtcli.core.compiled_loop` runs the same numbers
-compiled, and `tests/core/test_compiled_loop.py` holds the two together.
+This is the readable reference; `rtcli.core.control.compiled_loop` runs the same numbers
+compiled, and `tests/core/control/test_compiled_loop.py` holds the two together.
 """
 
 from __future__ import annotations
@@ -27,9 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Vector
-from rtcli.core.plant import Plant
-from rtcli.core.seraji import (
+from rtcli.core.control.seraji import (
     ACTUATOR_OF,
     FEEDBACK_GAINS,
     MODEL_COUNT,
@@ -42,7 +40,9 @@ from rtcli.core.seraji import (
     PathRegressors,
     feedback_effort,
 )
-from rtcli.core.trajectory import zero_order_hold_average
+from rtcli.core.mechanics.chain import Vector
+from rtcli.core.mechanics.plant import Plant
+from rtcli.core.paths.trajectory import zero_order_hold_average
 
 Array = NDArray[np.float64]
 AXES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")

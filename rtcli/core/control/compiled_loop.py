@@ -1,10 +1,10 @@
-"""The closed loop of `rtcli.core.closed_loop.run`, compiled: `_loop.c`.
+"""The closed loop of `rtcli.core.control.closed_loop.run`, compiled: `_loop.c`.
 
 Same controller, same adaptation law, same ETD2 step as the Python code, in C with
 explicit loops over arrays: a replay of the four-wave path then costs 2-3 ms instead of
 0.25 s (fixed gains) to 0.4 s (adaptive). The Python `closed_loop.run` stays the readable reference;
-`tests/core/test_compiled_loop.py` holds the two to the same numbers. Used by
-`rtcli.core.replay` when the plant is stepped by the exponential integrator.
+`tests/core/control/test_compiled_loop.py` holds the two to the same numbers. Used by
+`rtcli.core.control.replay` when the plant is stepped by the exponential integrator.
 
 The C file is compiled once per machine, on first use, with the system's C compiler
 (``$CC``, else ``cc``; about 0.3 s) into rtcli's cache folder (``$RTCLI_CACHE_DIR``, else
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from rtcli.core.closed_loop import (
+from rtcli.core.control.closed_loop import (
     AXES,
     RUNAWAY_FACTOR,
     Bounds,
@@ -47,8 +47,14 @@ from rtcli.core.closed_loop import (
     parameter_beyond,
     runaway_voltage,
 )
-from rtcli.core.plant import GRID_SPACING, Plant, StepTables
-from rtcli.core.seraji import GAIN_ACTUATOR, MODEL_COUNT, PAYLOAD, AdaptationLaw, PathRegressors
+from rtcli.core.control.seraji import (
+    GAIN_ACTUATOR,
+    MODEL_COUNT,
+    PAYLOAD,
+    AdaptationLaw,
+    PathRegressors,
+)
+from rtcli.core.mechanics.plant import GRID_SPACING, Plant, StepTables
 
 CHUNK = 256
 """Samples per compiled call; the progress callback runs between calls."""
@@ -233,7 +239,7 @@ def run_compiled(
     feedforward: bool = True,
     progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
-    """`rtcli.core.closed_loop.run` with the plant stepped by `etd2_step`, compiled (see
+    """`rtcli.core.control.closed_loop.run` with the plant stepped by `etd2_step`, compiled (see
     `available`)."""
     library = _library()[0]
     if library is None:

@@ -28,12 +28,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Matrix, Vector
+from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import LimitViolation
-from rtcli.core.guyan import reduce_model
-from rtcli.core.plant import Motors
-from rtcli.core.profile import Profile
-from rtcli.core.robot_model import (
+from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.mechanics.guyan import reduce_model
+from rtcli.core.mechanics.plant import Motors
+from rtcli.core.mechanics.robot_model import (
     ARM,
     ROTATION_MOTOR,
     TURNTABLE,
@@ -45,8 +45,8 @@ from rtcli.core.robot_model import (
     slip,
     tabulate,
 )
-from rtcli.core.seraji import PARAMETER_NAMES
-from rtcli.core.trajectory import Trajectory, zero_order_hold_average
+from rtcli.core.paths.trajectory import Trajectory, zero_order_hold_average
+from rtcli.core.profile import Profile
 
 CONTROL_MASTERS: tuple[str, str, str] = (ROTATION_MOTOR, TURNTABLE, ARM)
 WINDUP_ITERATIONS = 4

@@ -6,13 +6,13 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from rtcli.core.computed_torque import control_model, model_parameters
-from rtcli.core.modal import lowest_flexible_frequency
-from rtcli.core.plant import Motors
+from rtcli.core.control.computed_torque import control_model, model_parameters
+from rtcli.core.control.seraji import MODEL_PARAMETERS, PARAMETER_NAMES
+from rtcli.core.mechanics.modal import lowest_flexible_frequency
+from rtcli.core.mechanics.plant import Motors
+from rtcli.core.mechanics.robot_model import MechanicalModel, extended_model, turntable_inertia
+from rtcli.core.mechanics.simulation_model import simulation_model
 from rtcli.core.profile import Profile
-from rtcli.core.robot_model import MechanicalModel, extended_model, turntable_inertia
-from rtcli.core.seraji import MODEL_PARAMETERS, PARAMETER_NAMES
-from rtcli.core.simulation_model import simulation_model
 
 MODEL_NAMES = ("extended", "simulation", "control")
 

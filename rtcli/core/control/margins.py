@@ -1,20 +1,20 @@
 """Stability margins of the sampled PD loop: closed-loop poles and the gain margin of each
 of the six feedback gains, at one operating point (arm position x, payload).
 
-The loop is the controller of `rtcli.core.closed_loop`, linearised about rest:
+The loop is the controller of `rtcli.core.control.closed_loop`, linearised about rest:
 
 * every Ts the controller reads the encoders y = [φm, φ, x] (their quantization ignored)
   and the rotation motor's tacho; e = −y (the path does not enter a linear loop's
   stability);
 * ė: the rotation motor's from its tacho, the turntable's and the arm's as backward
   differences (e_k − e_k−1) / Ts of their encoder errors;
-* u = Kp e + Kd ė with the structure of eqs. 8/15 (`rtcli.core.seraji`), held over the
+* u = Kp e + Kd ė with the structure of eqs. 8/15 (`rtcli.core.control.seraji`), held over the
   sample (zero-order hold). The simulation computes u at t_k and applies it at once,
   with no computation delay: `delay` 0. `delay` 1 applies the voltage computed at t_k
   over [t_k+1, t_k+2), as a board that needs a whole sample to compute it would: what
   such a delay would cost.
 * The plant is the 5-DOF simulation model with its DC motors, linearised at x:
-  ż = A z + B u (`rtcli.core.plant.linear_part`), sampled exactly,
+  ż = A z + B u (`rtcli.core.mechanics.plant.linear_part`), sampled exactly,
   z⁺ = e^{A Ts} z + ∫₀^Ts e^{As} ds B u. Coulomb friction (nonlinear) is left out; the
   Coriolis and centrifugal terms vanish at rest; a small deviation does not saturate the
   amplifiers.
@@ -35,13 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Matrix, Vector
+from rtcli.core.control.seraji import GAIN_ACTUATOR, GAIN_NAMES, GAIN_SIGNAL
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.modal import lowest_flexible_frequency
-from rtcli.core.plant import Motors, Plant, exponential_functions, linear_part
+from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.mechanics.modal import lowest_flexible_frequency
+from rtcli.core.mechanics.plant import Motors, Plant, exponential_functions, linear_part
+from rtcli.core.mechanics.simulation_model import simulation_model
 from rtcli.core.profile import Profile
-from rtcli.core.seraji import GAIN_ACTUATOR, GAIN_NAMES, GAIN_SIGNAL
-from rtcli.core.simulation_model import simulation_model
 
 DELAYS = (0, 1)
 """Computation delays the analysis knows, samples."""
@@ -161,7 +161,7 @@ class LoopAnalysis:
 
 
 def gain_matrices(gains: Vector) -> tuple[Matrix, Matrix]:
-    """Kp, Kd (2, 3) of the six gains in the structure of eqs. 8/15 (`rtcli.core.seraji`):
+    """Kp, Kd (2, 3) of the six gains in the structure of eqs. 8/15 (`rtcli.core.control.seraji`):
     rows the rotation and the arm motor, columns the errors (rates) of φm, φ, x."""
     kp = np.zeros((2, 3))
     kd = np.zeros((2, 3))

@@ -2,7 +2,7 @@
 
 This module assembles the pieces — the plant model with its payload, the exponential
 step tables over the path's stretch of stroke, the sensors, the adaptation law — and
-runs the closed loop (`rtcli.core.closed_loop.run`).
+runs the closed loop (`rtcli.core.control.closed_loop.run`).
 """
 
 from __future__ import annotations
@@ -14,22 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtcli.core import compiled_loop
-from rtcli.core.closed_loop import Bounds, RunResult, Schedule, Sensors, run
-from rtcli.core.computed_torque import CONTROL_MASTERS, Feedforward, control_model
-from rtcli.core.errors import InvalidInputError
-from rtcli.core.limits import MAX_UPDATE_EVERY
-from rtcli.core.plant import (
-    Motors,
-    Plant,
-    SolveIvp,
-    exponential_step,
-    reference_step,
-    step_tables,
-)
-from rtcli.core.profile import ADAPTATION_STRUCTURES, Profile
-from rtcli.core.robot_model import STRIBECK_FRACTION, extended_model, rigid_positions
-from rtcli.core.seraji import (
+from rtcli.core.control import compiled_loop
+from rtcli.core.control.closed_loop import Bounds, RunResult, Schedule, Sensors, run
+from rtcli.core.control.computed_torque import CONTROL_MASTERS, Feedforward, control_model
+from rtcli.core.control.seraji import (
     FEEDBACK_GAINS,
     MODEL_COUNT,
     PARAMETER_COUNT,
@@ -39,7 +27,19 @@ from rtcli.core.seraji import (
     adaptation_law,
     path_regressors,
 )
-from rtcli.core.simulation_model import simulation_model
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.limits import MAX_UPDATE_EVERY
+from rtcli.core.mechanics.plant import (
+    Motors,
+    Plant,
+    SolveIvp,
+    exponential_step,
+    reference_step,
+    step_tables,
+)
+from rtcli.core.mechanics.robot_model import STRIBECK_FRACTION, extended_model, rigid_positions
+from rtcli.core.mechanics.simulation_model import simulation_model
+from rtcli.core.profile import ADAPTATION_STRUCTURES, Profile
 
 PLANTS = ("simulation", "extended")
 STROKE_OVERRUN = 0.05
@@ -56,7 +56,7 @@ class ReplaySettings:
     setting that integrates the plant instead of the exponential integrator (slow; None:
     the exponential integrator);
     `compiled` runs the compiled loop where a C compiler built it (the same numbers as
-    the Python loop, `rtcli.core.closed_loop.run`). `structure`, `update_every` and
+    the Python loop, `rtcli.core.control.closed_loop.run`). `structure`, `update_every` and
     `adaptation_scale` override the profile's adaptation settings (None: the profile's)."""
 
     load: float = 0.0

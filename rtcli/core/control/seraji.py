@@ -77,9 +77,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Matrix, Vector
+from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.paths.trajectory import zero_order_hold_average
 from rtcli.core.profile import Adaptation, ReferenceModel
-from rtcli.core.trajectory import zero_order_hold_average
 
 Array = NDArray[np.float64]
 

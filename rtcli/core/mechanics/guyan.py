@@ -20,8 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rtcli.core.chain import Matrix, Vector
-from rtcli.core.robot_model import MechanicalModel, ModelMatrices
+from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.mechanics.robot_model import MechanicalModel, ModelMatrices
 
 
 def condensation_matrix(stiffness: Matrix, masters: Sequence[int]) -> Matrix:

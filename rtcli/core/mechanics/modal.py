@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from rtcli.core.chain import Vector
-from rtcli.core.robot_model import MechanicalModel
+from rtcli.core.mechanics.chain import Vector
+from rtcli.core.mechanics.robot_model import MechanicalModel
 
 RIGID_TOLERANCE_HZ = 1e-3
 """Modes below this frequency count as rigid-body modes."""

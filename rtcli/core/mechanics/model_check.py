@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from rtcli.core.limits import MAX_MASS_CONDITION
+from rtcli.core.mechanics.robot_model import extended_model
+from rtcli.core.mechanics.simulation_model import simulation_model
 from rtcli.core.profile import Profile, profile_problems
-from rtcli.core.robot_model import extended_model
-from rtcli.core.simulation_model import simulation_model
 
 
 def all_problems(profile: Profile) -> list[tuple[str, str]]:

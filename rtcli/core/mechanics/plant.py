@@ -2,7 +2,7 @@
 
 State z = [q (n), q̇ (n), i (2)] with armature currents i of [rotation motor, arm motor]:
 
-    M(x) q̈ = f(q, q̇) + G Kt i                     (rtcli.core.robot_model)
+    M(x) q̈ = f(q, q̇) + G Kt i                     (rtcli.core.mechanics.robot_model)
     L di/dt = u − R i − Ke Gᵀ q̇                      (DC motor; Gᵀ q̇ are the motor speeds)
 
 The motor voltages u are held constant over each sample (zero-order hold).
@@ -26,9 +26,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import Matrix, Vector
-from rtcli.core.profile import DCMotor, Profile
-from rtcli.core.robot_model import (
+from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.mechanics.robot_model import (
     ARM,
     ROTATION_MOTOR,
     TURNTABLE,
@@ -37,6 +36,7 @@ from rtcli.core.robot_model import (
     generalized_forces,
     slip,
 )
+from rtcli.core.profile import DCMotor, Profile
 
 GRID_SPACING = 0.01
 """Spacing of the arm positions at which the plant's exponentials are tabulated, m: the

@@ -14,7 +14,7 @@ With T = ½ q̇ᵀ M(x) q̇ and V = ½ qᵀ K(x) q, Lagrange's equations give
 
 whose ẋ M' q̇ term is the Coriolis torque ∂J2/∂t φ̇ on the turntable (paper eq. 3) and
 whose ½ q̇ᵀ M' q̇ term is the centrifugal force ½ ∂J2/∂x φ̇² on the arm (eq. 4).
-The same form holds for the Guyan-reduced models (`rtcli.core.guyan`).
+The same form holds for the Guyan-reduced models (`rtcli.core.mechanics.guyan`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.chain import (
+from rtcli.core.mechanics.chain import (
     Body,
     Chain,
     Link,

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import functools
 
-from rtcli.core.guyan import reduce_model
+from rtcli.core.mechanics.guyan import reduce_model
+from rtcli.core.mechanics.robot_model import MechanicalModel, extended_model
 from rtcli.core.profile import Profile
-from rtcli.core.robot_model import MechanicalModel, extended_model
 
 SIMULATION_MASTERS: tuple[str, ...] = ("phi0", "phi7", "gamma", "psi0", "x")
 

@@ -49,9 +49,9 @@ from rtcli.core.limits import (
     MIN_SAMPLE_TIME,
     check_samples,
 )
+from rtcli.core.paths.trajectory import JOINT_NAMES, Trajectory
 from rtcli.core.profile import Profile
 from rtcli.core.quantity import ANY, NON_NEGATIVE, field_bounds, quantity
-from rtcli.core.trajectory import JOINT_NAMES, Trajectory
 
 TWO_PI = 2.0 * math.pi
 TIME_TOLERANCE = 1e-9

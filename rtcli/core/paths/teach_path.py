@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.errors import LimitViolation
-from rtcli.core.skew_sine import LIMIT_TOLERANCE, PathLimits
-from rtcli.core.trajectory import Trajectory
+from rtcli.core.paths.skew_sine import LIMIT_TOLERANCE, PathLimits
+from rtcli.core.paths.trajectory import Trajectory
 
 Array = NDArray[np.float64]
 

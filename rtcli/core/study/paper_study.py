@@ -24,13 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtcli.core.closed_loop import RunResult, Schedule
-from rtcli.core.computed_torque import computed_torque
+from rtcli.core.control.closed_loop import RunResult, Schedule
+from rtcli.core.control.computed_torque import computed_torque
+from rtcli.core.control.replay import ReplaySettings, initial_parameters, replay
+from rtcli.core.control.seraji import FEEDBACK_GAINS, GAIN_NAMES, PARAMETER_NAMES, PAYLOAD
+from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile
-from rtcli.core.replay import ReplaySettings, initial_parameters, replay
-from rtcli.core.seraji import FEEDBACK_GAINS, GAIN_NAMES, PARAMETER_NAMES, PAYLOAD
-from rtcli.core.statistics import rms, span_rms
-from rtcli.core.trajectory import Trajectory
+from rtcli.core.study.statistics import rms, span_rms
 
 FIG6, FOUR_WAVES = "fig6", "four_waves"
 PATH_NAMES = {FIG6: "Fig. 6 path", FOUR_WAVES: "four-wave path"}

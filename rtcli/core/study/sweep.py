@@ -29,7 +29,7 @@ from rtcli.core.limits import (
     MAX_UPDATE_EVERY,
 )
 from rtcli.core.profile import ADAPTATION_STRUCTURES
-from rtcli.core.statistics import rms, span_rms
+from rtcli.core.study.statistics import rms, span_rms
 
 AXES = ("turntable", "arm", "rotation_motor")
 """Axes in the order reports show them; the control model's columns are [φm, φ, x]."""
@@ -140,7 +140,7 @@ class Defaults:
 def sweep_problems(spec: SweepSpec, defaults: Defaults) -> list[tuple[str, str]]:
     """Every problem of a spec as (key path, message): values out of range, settings both
     in the grid and drawn at random, too many runs. Empty when it can run."""
-    from rtcli.core.replay import PLANTS
+    from rtcli.core.control.replay import PLANTS
 
     problems: list[tuple[str, str]] = []
     grid = spec.grid

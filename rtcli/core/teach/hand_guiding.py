@@ -10,7 +10,7 @@ One sample (Ts) of the session, in this order:
    in (φ, x) along skew-sine motions at the hand's peak speed; at each point the hand
    dwells, and corrects the rest of the error like a human does (c grows by
    (p_i − q)/T_fine while dwelling). Or the force is a recorded profile (open loop).
-2. The sensor (`rtcli.core.force_sensor`): bridge voltages, tare during the first
+2. The sensor (`rtcli.core.teach.force_sensor`): bridge voltages, tare during the first
    `tare_time` (nobody touches), wrench by C⁺, weight compensation, low-pass filter.
 3. The admittance: the horizontal force through a dead zone; per axis M a + D v = F with
    the turntable driven by r F_tangential, the arm by F_radial, integrated exactly over a
@@ -33,9 +33,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.computed_torque import control_model, model_parameters
+from rtcli.core.control.computed_torque import control_model, model_parameters
+from rtcli.core.control.replay import plant_of, sensors_of
+from rtcli.core.control.seraji import FEEDBACK_GAINS, paper_effort
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.force_sensor import (
+from rtcli.core.limits import MAX_SAMPLES, check_samples
+from rtcli.core.mechanics.plant import Motors, etd2_step, step_tables
+from rtcli.core.mechanics.robot_model import rigid_positions, turntable_inertia
+from rtcli.core.paths.skew_sine import PathLimits, StartPosition, cycloid, path_limits
+from rtcli.core.profile import Profile
+from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
+from rtcli.core.teach.force_sensor import (
     ForceSensor,
     applied_wrench,
     bridge_voltages,
@@ -46,14 +54,6 @@ from rtcli.core.force_sensor import (
     tare,
     wrench_size,
 )
-from rtcli.core.limits import MAX_SAMPLES, check_samples
-from rtcli.core.plant import Motors, etd2_step, step_tables
-from rtcli.core.profile import Profile
-from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
-from rtcli.core.replay import plant_of, sensors_of
-from rtcli.core.robot_model import rigid_positions, turntable_inertia
-from rtcli.core.seraji import FEEDBACK_GAINS, paper_effort
-from rtcli.core.skew_sine import PathLimits, StartPosition, cycloid, path_limits
 
 Array = NDArray[np.float64]
 

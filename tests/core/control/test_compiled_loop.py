@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtcli.core import compiled_loop
-from rtcli.core.replay import ReplaySettings, replay
-from rtcli.core.statistics import rms
+from rtcli.core.control import compiled_loop
+from rtcli.core.control.replay import ReplaySettings, replay
+from rtcli.core.study.statistics import rms
 from tests.physics import (
     default_profile,
     schedule_for,

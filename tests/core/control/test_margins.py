@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from rtcli.core.closed_loop import Schedule
-from rtcli.core.errors import InvalidInputError
-from rtcli.core.margins import (
+from rtcli.core.control.closed_loop import Schedule
+from rtcli.core.control.margins import (
     GAIN_NAMES,
     MARGIN_TOLERANCE,
     SampledLoop,
@@ -21,11 +20,12 @@ from rtcli.core.margins import (
     spectral_radius,
     turntable_mode,
 )
-from rtcli.core.plant import exponential_functions
-from rtcli.core.replay import ReplaySettings, replay
-from rtcli.core.seraji import FEEDBACK_GAINS, PARAMETER_COUNT
-from rtcli.core.simulation_model import simulation_model
-from rtcli.core.statistics import rms
+from rtcli.core.control.replay import ReplaySettings, replay
+from rtcli.core.control.seraji import FEEDBACK_GAINS, PARAMETER_COUNT
+from rtcli.core.errors import InvalidInputError
+from rtcli.core.mechanics.plant import exponential_functions
+from rtcli.core.mechanics.simulation_model import simulation_model
+from rtcli.core.study.statistics import rms
 from tests.physics import default_profile, schedule_for, shipped_path, without_coulomb
 
 TS = 0.007

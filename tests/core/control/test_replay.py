@@ -7,11 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rtcli.core.computed_torque import computed_torque, control_model
+from rtcli.core.control.computed_torque import computed_torque, control_model
+from rtcli.core.control.replay import ReplaySettings, replay
 from rtcli.core.errors import LimitViolation
-from rtcli.core.plant import TIGHT, Motors, Plant
-from rtcli.core.replay import ReplaySettings, replay
-from rtcli.core.statistics import rms
+from rtcli.core.mechanics.plant import TIGHT, Motors, Plant
+from rtcli.core.study.statistics import rms
 from tests.physics import (
     default_profile,
     schedule_for,

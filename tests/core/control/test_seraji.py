@@ -9,17 +9,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from rtcli.core.computed_torque import control_model, model_parameters
-from rtcli.core.plant import Motors, Plant
-from rtcli.core.profile import AxisReference, ReferenceModel
-from rtcli.core.replay import (
+from rtcli.core.control.computed_torque import control_model, model_parameters
+from rtcli.core.control.replay import (
     ReplaySettings,
     law_of,
     regressors_of,
     replay,
     sensors_of,
 )
-from rtcli.core.seraji import (
+from rtcli.core.control.seraji import (
     FEEDBACK_GAINS,
     MODEL_PARAMETERS,
     PARAMETER_NAMES,
@@ -33,7 +31,9 @@ from rtcli.core.seraji import (
     reference_matrix,
     static_sensitivity,
 )
-from rtcli.core.statistics import rms
+from rtcli.core.mechanics.plant import Motors, Plant
+from rtcli.core.profile import AxisReference, ReferenceModel
+from rtcli.core.study.statistics import rms
 from tests.physics import (
     default_profile,
     path_of,
@@ -140,7 +140,7 @@ def test_the_gain_rule_gives_every_direction_the_profiles_time_constant(
     rates = _mean_rates(profile, schedule)
     assert np.all(np.abs(rates.imag) < 1e-9 * np.abs(rates.real))
     assert np.all(rates.real > 0.1 / tau) and np.all(rates.real <= 1.0 / tau * 1.001)
-    monkeypatch.setattr("rtcli.core.seraji.RIDGE", 0.0)
+    monkeypatch.setattr("rtcli.core.control.seraji.RIDGE", 0.0)
     exact = _mean_rates(profile, schedule)
     assert_allclose(exact, 1.0 / tau, rtol=1e-6)
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rtcli.core.plant import expm, exponential_functions, linear_part
-from rtcli.core.replay import plant_of
+from rtcli.core.control.replay import plant_of
+from rtcli.core.mechanics.plant import expm, exponential_functions, linear_part
 from tests.physics import default_profile
 
 STEP = 0.007  # s, the controller's sample

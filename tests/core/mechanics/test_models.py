@@ -7,10 +7,10 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from rtcli.core.computed_torque import CONTROL_MASTERS, control_model
-from rtcli.core.guyan import condensation_matrix
-from rtcli.core.modal import lowest_flexible_frequency, modes
-from rtcli.core.robot_model import (
+from rtcli.core.control.computed_torque import CONTROL_MASTERS, control_model
+from rtcli.core.mechanics.guyan import condensation_matrix
+from rtcli.core.mechanics.modal import lowest_flexible_frequency, modes
+from rtcli.core.mechanics.robot_model import (
     EXTENDED_COORDINATES,
     extended_model,
     generalized_forces,
@@ -18,7 +18,7 @@ from rtcli.core.robot_model import (
     rigid_positions,
     turntable_inertia,
 )
-from rtcli.core.simulation_model import SIMULATION_MASTERS, simulation_model
+from rtcli.core.mechanics.simulation_model import SIMULATION_MASTERS, simulation_model
 from tests.physics import conservative, default_profile
 
 STROKE = np.linspace(-0.270, 0.365, 12)

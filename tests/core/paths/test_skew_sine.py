@@ -12,8 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from rtcli.core.errors import InvalidInputError, LimitViolation
-from rtcli.core.profile import Profile
-from rtcli.core.skew_sine import (
+from rtcli.core.paths.skew_sine import (
     DESIGN_LIMITS,
     ArmMove,
     PathLimitViolation,
@@ -31,9 +30,10 @@ from rtcli.core.skew_sine import (
     sample_times,
     spec_problems,
 )
+from rtcli.core.profile import Profile
 
 TS = 0.007
-TRAJECTORIES = Path(__file__).resolve().parents[2] / "trajectories"
+TRAJECTORIES = Path(__file__).resolve().parents[3] / "trajectories"
 
 
 def out_and_back(

@@ -1,4 +1,4 @@
-"""The paper's §4 claims, measured by `rtcli.core.paper_study` on both of its paths, with
+"""The paper's §4 claims, measured by `rtcli.core.study.paper_study` on both of its paths, with
 thresholds at what is measured: a regression trips them, and a claim that does not hold
 is held to its figures (the arm's error floor is the encoder's quantization)."""
 
@@ -8,7 +8,7 @@ from collections.abc import Mapping
 
 import pytest
 
-from rtcli.core.paper_study import FIG6, FOUR_WAVES, ClaimResult, run_study
+from rtcli.core.study.paper_study import FIG6, FOUR_WAVES, ClaimResult, run_study
 from tests.physics import default_profile, shipped_path
 
 

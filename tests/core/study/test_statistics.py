@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from numpy.testing import assert_allclose
 
-from rtcli.core.statistics import (
+from rtcli.core.study.statistics import (
     effort_statistics,
     error_statistics,
     parameter_drift,

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rtcli.core.force_sensor import (
+from rtcli.core.teach.force_sensor import (
     DEFAULT_SENSOR,
     GRAVITY,
     MAX_CONDITION,

@@ -8,8 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtcli.core.force_sensor import DEFAULT_SENSOR
-from rtcli.core.hand_guiding import (
+from rtcli.core.paths.skew_sine import StartPosition, path_limits
+from rtcli.core.paths.teach_path import check_limits, nominal_path, passage_errors
+from rtcli.core.paths.trajectory import Trajectory
+from rtcli.core.profile import Profile
+from rtcli.core.teach.force_sensor import DEFAULT_SENSOR
+from rtcli.core.teach.hand_guiding import (
     OperatorScript,
     RecordedForce,
     TeachRecord,
@@ -17,15 +21,11 @@ from rtcli.core.hand_guiding import (
     guiding_limits,
     teach,
 )
-from rtcli.core.profile import Profile
-from rtcli.core.skew_sine import StartPosition, path_limits
-from rtcli.core.teach_path import check_limits, nominal_path, passage_errors
-from rtcli.core.trajectory import Trajectory
 from rtcli.io.operator_script import load_script, parse_script
 from rtcli.io.profile_yaml import load_profile
 from rtcli.io.strict_yaml import ProfileError
 
-TRAJECTORIES = Path(__file__).resolve().parents[2] / "trajectories"
+TRAJECTORIES = Path(__file__).resolve().parents[3] / "trajectories"
 SESSION = TRAJECTORIES / "operator-four-points.yaml"
 OPERATOR_SCRIPTS = sorted(TRAJECTORIES.glob("operator-*.yaml"))
 
