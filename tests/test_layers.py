@@ -98,3 +98,33 @@ def test_no_import_cycles() -> None:
     for name in sorted(graph):
         if name not in state:
             visit(name, [])
+
+
+SUBJECTS = ("mechanics", "paths", "control", "teach", "study")
+"""core's subjects, lowest first: a subject imports the shared types at core's root and the
+subjects before it here, never one after it (no arrow back up, no circle). The shared
+types import no subject."""
+
+
+def _subject(module: str) -> int:
+    """-1 for core's root modules (the shared types), else the subject's rank."""
+    parts = module.split(".")
+    if len(parts) < 4 or parts[:2] != ["rtcli", "core"]:
+        return -1
+    return SUBJECTS.index(parts[2])
+
+
+def test_each_subject_of_core_imports_only_the_subjects_below_it() -> None:
+    for name, imports in import_graph().items():
+        if not name.startswith("rtcli.core"):
+            continue
+        core_imports = [i for i in imports if i.startswith("rtcli.core.")]
+        above = sorted(i for i in core_imports if _subject(i) > _subject(name))
+        assert not above, f"{name} imports {above}"
+
+
+def test_core_is_laid_out_by_subject() -> None:
+    core = PACKAGE / "core"
+    folders = sorted(p.name for p in core.iterdir() if p.is_dir() and p.name != "__pycache__")
+    assert folders == sorted(SUBJECTS)
+    assert len(list(core.glob("*.py"))) <= 8

@@ -14,9 +14,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-from numpy.typing import NDArray
-
+from rtcli.core.arrays import Array
 from rtcli.core.control.closed_loop import Divergence, RunResult, Schedule
 from rtcli.core.control.replay import ReplaySettings
 from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
@@ -55,7 +53,6 @@ __all__ = [
     "Voltages",
 ]
 
-Array = NDArray[np.float64]
 _COLUMN = {name: i for i, name in enumerate(CONTROL_DOF_NAMES)}
 
 

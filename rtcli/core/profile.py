@@ -14,15 +14,162 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from rtcli.core.arrays import Array
+from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import (
     MAX_SAMPLE_TIME,
     MAX_UPDATE_EVERY,
     MIN_SAMPLE_TIME,
 )
 from rtcli.core.quantity import NON_NEGATIVE, Bounds, quantity
-from rtcli.core.teach.force_sensor import DEFAULT_SENSOR, ForceSensor, force_sensor_problems
 
 FRACTION = Bounds(gt=0.0, lt=1.0)
+
+
+# --------------------------------------------------------------------------- the force sensor
+
+BRIDGES = 6
+"""Number of strain-gauge bridges (the fields bridge_1 … bridge_6 of the bridges topic)."""
+
+MAX_CONDITION = 100.0
+"""Largest admissible condition number of the calibration matrix, its columns scaled to
+unit norm (so that N and N m columns compare): beyond it the bridges cannot tell the
+wrench's components apart, and C⁺ amplifies the bridge noise more than a hundredfold."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Admittance:
+    """Hand guiding: M a + D v = F per axis, on the force of the hand (after the sensor).
+
+    Turntable: virtual inertia (kg m²) and damping (N m s/rad) driven by the tangential
+    force × the sensor's radius; arm: virtual mass (kg) and damping (N s/m) driven by the
+    radial force. The vertical force is ignored. A horizontal force below `threshold` (N)
+    moves nothing (a dead zone: above it the force counts less the threshold). The guided
+    motion keeps `limit_fraction` of the design velocity and acceleration limits and
+    `position_margin` (m or rad) inside the stroke ends and angle limits.
+    """
+
+    turntable_inertia: float = quantity("kg m^2")
+    turntable_damping: float = quantity("N m s/rad")
+    arm_mass: float = quantity("kg")
+    arm_damping: float = quantity("N s/m")
+    threshold: float = quantity("N", NON_NEGATIVE)
+    limit_fraction: float = quantity("1", Bounds(gt=0.0, le=1.0), default=0.9)
+    position_margin: float = quantity("m", NON_NEGATIVE, default=0.002)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ForceSensor:
+    """The 3-D strain-gauge force sensor with its ADC, its handle and the guiding law.
+
+    calibration: 6 rows (bridges) × 3 columns (Fx, Fy, Fz; V/N) or 6 columns (…, Mx, My,
+    Mz; V/(N m)). offset: (6,) V; drift: (6,) V/s; noise: V RMS per bridge; adc_range:
+    ±V; adc_resolution: V per LSB; filter_cutoff: Hz; tare_time: s; handle_mass: kg;
+    handle_offset: (3,) m, its centre of mass in the sensor frame.
+    """
+
+    calibration: tuple[tuple[float, ...], ...]
+    offset: tuple[float, ...]
+    drift: tuple[float, ...]
+    noise: float = quantity("V", NON_NEGATIVE)
+    adc_range: float = quantity("V")
+    adc_resolution: float = quantity("V", NON_NEGATIVE)
+    filter_cutoff: float = quantity("Hz")
+    tare_time: float = quantity("s")
+    handle_mass: float = quantity("kg", NON_NEGATIVE)
+    handle_offset: tuple[float, float, float]
+    admittance: Admittance
+
+
+def _column_condition(c: Array) -> float:
+    norms = np.linalg.norm(c, axis=0)
+    if np.any(norms == 0.0):
+        return math.inf
+    s = np.linalg.svd(c / norms, compute_uv=False)
+    singular = s[-1] <= s[0] * max(c.shape) * np.finfo(np.float64).eps
+    return math.inf if singular else float(s[0] / s[-1])
+
+
+def force_sensor_problems(sensor: ForceSensor, prefix: str = "") -> list[tuple[str, str]]:
+    """Cross-field problems as (key path, message): the calibration's shape and condition,
+    the lengths of offset and drift, the ADC's resolution against its range."""
+    key = (prefix + ".") if prefix else ""
+    problems: list[tuple[str, str]] = []
+    rows = sensor.calibration
+    widths = sorted({len(r) for r in rows})
+    if len(rows) != BRIDGES or len(widths) != 1 or widths[0] not in (3, 6):
+        shape = f"{len(rows)} rows of {'/'.join(str(w) for w in widths) or 0} columns"
+        problems.append(
+            (
+                f"{key}calibration",
+                f"{shape}: expected a {BRIDGES} x 3 (forces) or {BRIDGES} x 6 (forces and "
+                "moments) matrix, one row per bridge",
+            )
+        )
+    else:
+        kappa = _column_condition(np.array(rows, dtype=float))
+        if not kappa <= MAX_CONDITION:
+            what = "singular" if math.isinf(kappa) else f"ill-conditioned ({kappa:.3g})"
+            problems.append(
+                (
+                    f"{key}calibration",
+                    f"{what}: its condition number (columns scaled to unit norm) must be at "
+                    f"most {MAX_CONDITION:g}; the bridges cannot tell the forces apart",
+                )
+            )
+    for name in ("offset", "drift"):
+        values = getattr(sensor, name)
+        if len(values) != BRIDGES:
+            problems.append((f"{key}{name}", f"{len(values)} values: expected {BRIDGES}, V"))
+    if sensor.adc_resolution >= sensor.adc_range:
+        problems.append(
+            (
+                f"{key}adc_resolution",
+                f"{sensor.adc_resolution:g} V: expected below adc_range {sensor.adc_range:g} V",
+            )
+        )
+    return problems
+
+
+def check_force_sensor(sensor: ForceSensor, prefix: str = "force_sensor") -> None:
+    """Raise InvalidInputError listing every problem of `sensor`."""
+    problems = force_sensor_problems(sensor, prefix)
+    if problems:
+        raise InvalidInputError("\n".join(f"{k}: {m}" for k, m in problems))
+
+
+DEFAULT_SENSOR = ForceSensor(
+    calibration=(
+        (0.0500, 0.0012, -0.0008),
+        (-0.0490, 0.0010, 0.0015),
+        (0.0009, 0.0510, -0.0011),
+        (-0.0014, -0.0495, 0.0007),
+        (0.0011, -0.0006, 0.0480),
+        (-0.0007, 0.0013, -0.0505),
+    ),
+    offset=(0.120, -0.080, 0.050, 0.150, -0.110, 0.070),
+    drift=(2.0e-5, -1.0e-5, 1.5e-5, -2.0e-5, 1.0e-5, 0.5e-5),
+    noise=0.002,
+    adc_range=10.0,
+    adc_resolution=20.0 / 4096.0,
+    filter_cutoff=10.0,
+    tare_time=0.2,
+    handle_mass=0.4,
+    handle_offset=(0.06, 0.0, -0.02),
+    admittance=Admittance(
+        turntable_inertia=3.0,
+        turntable_damping=30.0,
+        arm_mass=10.0,
+        arm_damping=100.0,
+        threshold=1.0,
+        limit_fraction=0.9,
+        position_margin=0.002,
+    ),
+)
+"""The sensor of the default profile (the numbers of its `force_sensor` block)."""
+
+
+# --------------------------------------------------------------------------- the robot
 
 
 @dataclass(frozen=True, kw_only=True)

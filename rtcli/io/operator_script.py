@@ -33,7 +33,8 @@ from numpy.typing import NDArray
 
 from rtcli.core.paths.skew_sine import PathLimits
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.core.teach.force_sensor import FRAME_ID, ForceSensor, force_sensor_problems
+from rtcli.core.profile import ForceSensor, force_sensor_problems
+from rtcli.core.teach.force_sensor import FRAME_ID
 from rtcli.core.teach.hand_guiding import OperatorScript, TeachRecord, script_problems
 from rtcli.io.mcap.reader import McapOutput
 from rtcli.io.robot_files import (

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli import __version__
+from rtcli.core.arrays import Array
 from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.skew_sine import PathLimits, sampled_limit_violations
@@ -46,8 +47,6 @@ from rtcli.io.mcap.reader import NS_PER_S, McapContents, McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text
-
-Array = NDArray[np.float64]
 
 TRAJECTORY = "/trajectory"
 DESIRED = "/desired/joint_states"

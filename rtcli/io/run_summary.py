@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from rtcli.core.arrays import Array
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.core.study.statistics import (
     AxisErrorStatistics,
@@ -52,7 +52,6 @@ from rtcli.io.robot_files import (
 from rtcli.io.ros2_types import CONTROL_PARAMETERS
 from rtcli.io.strict_yaml import ProfileError, parse_yaml
 
-Array = NDArray[np.float64]
 Setting = str | float | int | bool | None
 
 SCHEMA = "rtcli.report/1"

@@ -27,6 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from rtcli.core.arrays import Array, Vector
 from rtcli.core.control.seraji import (
     ACTUATOR_OF,
     FEEDBACK_GAINS,
@@ -40,11 +41,9 @@ from rtcli.core.control.seraji import (
     PathRegressors,
     feedback_effort,
 )
-from rtcli.core.mechanics.chain import Vector
 from rtcli.core.mechanics.plant import Plant
 from rtcli.core.paths.trajectory import zero_order_hold_average
 
-Array = NDArray[np.float64]
 AXES: tuple[str, str, str] = ("rotation_motor", "turntable", "arm")
 RUNAWAY_FACTOR = 2.0
 """A model voltage (stored table plus the adapted part) beyond this × the amplifier's

@@ -28,9 +28,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
+from rtcli.core.arrays import Matrix, Vector
 from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import LimitViolation
-from rtcli.core.mechanics.chain import Matrix, Vector
 from rtcli.core.mechanics.guyan import reduce_model
 from rtcli.core.mechanics.plant import Motors
 from rtcli.core.mechanics.robot_model import (

@@ -35,9 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rtcli.core.arrays import Matrix, Vector
 from rtcli.core.control.seraji import GAIN_ACTUATOR, GAIN_NAMES, GAIN_SIGNAL
 from rtcli.core.errors import InvalidInputError
-from rtcli.core.mechanics.chain import Matrix, Vector
 from rtcli.core.mechanics.modal import lowest_flexible_frequency
 from rtcli.core.mechanics.plant import Motors, Plant, exponential_functions, linear_part
 from rtcli.core.mechanics.simulation_model import simulation_model

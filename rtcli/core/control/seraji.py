@@ -77,11 +77,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.arrays import Array, Matrix, Vector
 from rtcli.core.paths.trajectory import zero_order_hold_average
 from rtcli.core.profile import Adaptation, ReferenceModel
-
-Array = NDArray[np.float64]
 
 MODEL_NAMES: tuple[str, ...] = (
     "a_r", "a_t", "b1_r", "b2_r", "b1_t", "b2_t", "c1_r", "c2_r", "c_t", "f_r", "f_t",

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.arrays import Matrix, Vector
 from rtcli.core.mechanics.robot_model import MechanicalModel, ModelMatrices
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from rtcli.core.mechanics.chain import Vector
+from rtcli.core.arrays import Vector
 from rtcli.core.mechanics.robot_model import MechanicalModel
 
 RIGID_TOLERANCE_HZ = 1e-3

@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.mechanics.chain import Matrix, Vector
+from rtcli.core.arrays import Matrix, Vector
 from rtcli.core.mechanics.robot_model import (
     ARM,
     ROTATION_MOTOR,

@@ -29,12 +29,11 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from rtcli.core.arrays import Matrix, Vector
 from rtcli.core.mechanics.chain import (
     Body,
     Chain,
     Link,
-    Matrix,
-    Vector,
     block_diagonal,
     damping_matrix,
     link_direction,

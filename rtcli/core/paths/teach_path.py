@@ -18,13 +18,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from rtcli.core.arrays import Array
 from rtcli.core.errors import LimitViolation
 from rtcli.core.paths.skew_sine import LIMIT_TOLERANCE, PathLimits
 from rtcli.core.paths.trajectory import Trajectory
-
-Array = NDArray[np.float64]
 
 SMOOTHING = 0.04
 """σ of the Gaussian kernel, s: well above the plant's 18 Hz mode and the encoder steps,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-Array = NDArray[np.float64]
+from rtcli.core.arrays import Array
 
 PERCENTILE = 95.0
 """The percentile of |e| that `error_statistics` reports."""

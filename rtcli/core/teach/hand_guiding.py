@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rtcli.core.arrays import Array
 from rtcli.core.control.computed_torque import control_model, model_parameters
 from rtcli.core.control.replay import plant_of, sensors_of
 from rtcli.core.control.seraji import FEEDBACK_GAINS, paper_effort
@@ -41,21 +42,17 @@ from rtcli.core.limits import MAX_SAMPLES, check_samples
 from rtcli.core.mechanics.plant import Motors, etd2_step, step_tables
 from rtcli.core.mechanics.robot_model import rigid_positions, turntable_inertia
 from rtcli.core.paths.skew_sine import PathLimits, StartPosition, cycloid, path_limits
-from rtcli.core.profile import Profile
+from rtcli.core.profile import ForceSensor, Profile, check_force_sensor
 from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
 from rtcli.core.teach.force_sensor import (
-    ForceSensor,
     applied_wrench,
     bridge_voltages,
-    check_force_sensor,
     dead_zone,
     estimate_wrench,
     low_pass_gain,
     tare,
     wrench_size,
 )
-
-Array = NDArray[np.float64]
 
 STANDSTILL = np.array([1e-3, 1e-3])
 """|v| (rad/s, m/s) below which the command stops when no force acts."""

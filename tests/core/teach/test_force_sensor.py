@@ -7,17 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
+from rtcli.core.profile import DEFAULT_SENSOR, MAX_CONDITION, ForceSensor, force_sensor_problems
 from rtcli.core.teach.force_sensor import (
-    DEFAULT_SENSOR,
     GRAVITY,
-    MAX_CONDITION,
-    ForceSensor,
     applied_wrench,
     bridge_voltages,
     calibration_matrix,
     dead_zone,
     estimate_wrench,
-    force_sensor_problems,
     low_pass,
     tare,
     wrench_noise,

@@ -11,8 +11,7 @@ import pytest
 from rtcli.core.paths.skew_sine import StartPosition, path_limits
 from rtcli.core.paths.teach_path import check_limits, nominal_path, passage_errors
 from rtcli.core.paths.trajectory import Trajectory
-from rtcli.core.profile import Profile
-from rtcli.core.teach.force_sensor import DEFAULT_SENSOR
+from rtcli.core.profile import DEFAULT_SENSOR, Profile
 from rtcli.core.teach.hand_guiding import (
     OperatorScript,
     RecordedForce,
