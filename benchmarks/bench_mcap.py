@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtcli.io.mcap.reader import McapOutput, read_mcap
+from rtcli.io.mcap import McapOutput, read_mcap
 from rtcli.io.ros2_types import TRACKING_ERROR, schema_text
 
 NAMES = ["turntable", "arm"]

@@ -50,7 +50,7 @@ def _write(path: Path, seconds: float) -> None:
     import numpy as np
 
     from rtcli.core.paths.trajectory import Trajectory
-    from rtcli.io.mcap.reader import McapOutput
+    from rtcli.io.mcap import McapOutput
     from rtcli.io.robot_files import (
         RunRecord,
         StoredControl,
@@ -86,7 +86,7 @@ def _write(path: Path, seconds: float) -> None:
 
 
 def _read(path: Path) -> None:
-    from rtcli.io.mcap.reader import read_mcap
+    from rtcli.io.mcap import read_mcap
     from rtcli.io.robot_files import read_run, read_stored_control, read_trajectory
 
     contents = read_mcap(path)
@@ -97,7 +97,7 @@ def _read(path: Path) -> None:
 
 def _phase(phase: str, path: Path, seconds: float) -> None:
     """Run one phase in this interpreter and print {"time": s, "peak": MB} as JSON."""
-    import rtcli.io.mcap.reader
+    import rtcli.io.mcap
     import rtcli.io.robot_files  # noqa: F401  (the imports are part of the baseline)
 
     base = _peak_mb()

@@ -466,7 +466,7 @@ def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
 
 def _heatmap(items: Sequence[Input]) -> Figure:
     """The heat map of one sweep file (or sweep in memory)."""
-    from rtcli.io.mcap.reader import read_mcap
+    from rtcli.io.mcap import read_mcap
     from rtcli.io.robot_files import read_provenance
     from rtcli.io.sweep_file import read_table
 

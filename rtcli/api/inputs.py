@@ -14,7 +14,7 @@ from rtcli.core.control.replay import initial_parameters
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import check_samples, max_samples
 from rtcli.core.paths.skew_sine import off_sample_boundaries, path_limits, sample
-from rtcli.io.mcap.reader import McapContents, read_mcap
+from rtcli.io.mcap import McapContents, read_mcap
 from rtcli.io.profile_yaml import LoadedProfile, parse_profile
 from rtcli.io.profile_yaml import load_profile as _load_profile_file
 from rtcli.io.robot_files import (

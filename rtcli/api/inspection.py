@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rtcli.io.cdr import Columns
-from rtcli.io.mcap.reader import McapContents, read_mcap
+from rtcli.io.mcap import McapContents, read_mcap
 from rtcli.io.message_sample import Sample, first_messages
 
 __all__ = ["Columns", "Inspection", "inspect"]

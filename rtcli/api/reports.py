@@ -15,7 +15,7 @@ from typing import Any, Protocol
 
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.study.statistics import percent_worse, ratio
-from rtcli.io.mcap.reader import parse_mcap
+from rtcli.io.mcap import parse_mcap
 from rtcli.io.run_summary import (
     AXES,
     AXIS_UNITS,

@@ -22,7 +22,7 @@ from rtcli.core.mechanics.plant import Motors
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, Trajectory
 from rtcli.core.study.statistics import AxisErrorStatistics, error_statistics
 from rtcli.core.teach.hand_guiding import TeachRecord
-from rtcli.io.mcap.reader import McapOutput
+from rtcli.io.mcap import McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.robot_files import (
     SPEC_ATTACHMENT,

@@ -29,7 +29,7 @@ from rtcli.api.reports import (
 from rtcli.api.sweep_result import Sweep, read_sweep, sweep_of
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.study.sweep import AXES, COLUMN_NAMES, SETTINGS, Row, SweepTable
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 from rtcli.io.robot_files import read_provenance
 from rtcli.io.run_summary import load_contents, number, summarize
 

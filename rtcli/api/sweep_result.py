@@ -13,7 +13,7 @@ from rtcli.api.results import McapResult
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.study.sweep import AXES, COLUMN_NAMES, SweepTable
 from rtcli.io.atomic import check_target, write_atomically
-from rtcli.io.mcap.reader import McapContents, McapOutput, read_mcap
+from rtcli.io.mcap import McapContents, McapOutput, read_mcap
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.robot_files import Provenance, read_provenance, write_provenance
 from rtcli.io.sweep_file import (

@@ -14,7 +14,7 @@ from typing import Any
 
 from rtcli.core.limits import MAX_SAMPLE_BYTES
 from rtcli.io.cdr import CdrError, decode
-from rtcli.io.mcap.reader import McapContents
+from rtcli.io.mcap import McapContents
 from rtcli.io.ros2msg import Schema, SchemaError, parse_schema
 
 DECODED = "CDR messages with a ros2msg schema, and JSON messages"

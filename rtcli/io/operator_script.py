@@ -36,7 +36,7 @@ from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajecto
 from rtcli.core.profile import ForceSensor, force_sensor_problems
 from rtcli.core.teach.force_sensor import FRAME_ID
 from rtcli.core.teach.hand_guiding import OperatorScript, TeachRecord, script_problems
-from rtcli.io.mcap.reader import McapOutput
+from rtcli.io.mcap import McapOutput
 from rtcli.io.robot_files import (
     MEASURED,
     SPEC_ATTACHMENT,

@@ -43,7 +43,7 @@ from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.skew_sine import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.io.mcap.reader import NS_PER_S, McapContents, McapOutput
+from rtcli.io.mcap import NS_PER_S, McapContents, McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text

@@ -29,7 +29,7 @@ from rtcli.core.study.statistics import (
     path_statistics,
     peak_abs,
 )
-from rtcli.io.mcap.reader import McapContents, read_mcap
+from rtcli.io.mcap import McapContents, read_mcap
 from rtcli.io.profile_yaml import parse_profile
 from rtcli.io.robot_files import (
     MEASURED,

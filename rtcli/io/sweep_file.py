@@ -31,7 +31,7 @@ from rtcli.core.study.sweep import (
     SweepTable,
     sweep_problems,
 )
-from rtcli.io.mcap.reader import McapContents, McapOutput
+from rtcli.io.mcap import McapContents, McapOutput
 from rtcli.io.ros2_types import SWEEP_RUN
 from rtcli.io.shipped import check_kind, not_found_hint, resolve
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file

@@ -68,7 +68,7 @@ def _rtcli(*args: str | Path) -> None:
 def _teach_file(trajectory: Path, out: Path) -> None:
     import numpy as np
 
-    from rtcli.io.mcap.reader import McapOutput, read_mcap
+    from rtcli.io.mcap import McapOutput, read_mcap
     from rtcli.io.profile_yaml import load_profile
     from rtcli.io.robot_files import (
         MEASURED,

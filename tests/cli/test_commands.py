@@ -15,7 +15,7 @@ from rtcli import __version__
 from rtcli.cli.app import app
 from rtcli.core.control.seraji import FEEDBACK_GAINS
 from rtcli.core.paths.skew_sine import sample
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 from rtcli.io.profile_yaml import load_profile, shipped_file
 from rtcli.io.robot_files import read_run, read_stored_control
 from rtcli.io.trajectory_spec import load_skew_sine
@@ -289,7 +289,7 @@ def test_replay_with_no_input_is_the_papers_four_wave_path(
 
 
 def test_feedforward_of_an_mcap_without_a_trajectory(tmp_path: Path) -> None:
-    from rtcli.io.mcap.reader import McapOutput
+    from rtcli.io.mcap import McapOutput
 
     empty = tmp_path / "empty.mcap"
     with McapOutput(empty) as out:

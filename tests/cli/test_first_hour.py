@@ -14,7 +14,7 @@ import yaml
 from typer.testing import CliRunner
 
 from rtcli.cli.app import app
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 from rtcli.io.robot_files import read_trajectory
 from rtcli.io.shipped import shipped_file
 
@@ -221,7 +221,7 @@ def test_model_modes_json_gives_the_lowest_flexible_mode_of_each_axis() -> None:
 def test_a_teach_report_gives_moments_only_for_a_sensor_that_measures_them(
     tmp_path: Path,
 ) -> None:
-    from rtcli.io.mcap.reader import McapOutput
+    from rtcli.io.mcap import McapOutput
     from rtcli.io.profile_yaml import load_profile
     from rtcli.io.robot_files import Provenance, seconds_to_ns, write_provenance
 

@@ -19,7 +19,7 @@ import yaml
 from typer.testing import CliRunner
 
 from rtcli.cli.app import app
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 
 TRAJECTORIES = Path(__file__).resolve().parents[2] / "trajectories"
 KINDS = ("trajectory", "voltages", "run", "adaptive", "teach", "sweep")

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from rtcli.cli import teach_cmd
 from rtcli.cli.app import app
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 from rtcli.io.robot_files import read_provenance, read_run, read_trajectory
 
 TRAJECTORIES = Path(__file__).resolve().parents[2] / "trajectories"

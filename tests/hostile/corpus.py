@@ -115,7 +115,7 @@ def rewrite(
     """`source` (an rtcli file) written again to `target` by rtcli's writer, every CRC
     honest, with `topics[name](arrays)` editing a topic's arrays in place (``t_ns`` and its
     fields), metadata records and attachments replaced or added by those given."""
-    from rtcli.io.mcap.reader import McapOutput, read_mcap
+    from rtcli.io.mcap import McapOutput, read_mcap
     from rtcli.io.ros2_types import FLAT_TYPES
 
     contents = read_mcap(source)

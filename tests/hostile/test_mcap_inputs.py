@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 from tests.hostile.checks import PEAK_MB, SKEW_SINE, cli, refused, refused_in_child
 from tests.hostile.corpus import (
     chunk_record,

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from rtcli.io.atomic import OutputExistsError
-from rtcli.io.mcap.reader import McapOutput, read_mcap
+from rtcli.io.mcap import McapOutput, read_mcap
 from rtcli.io.ros2_types import TRACKING_ERROR
 from tests.hostile.checks import FOUR_WAVES, SKEW_SINE, cli, edited, refused
 from tests.hostile.corpus import run_rtcli
@@ -103,7 +103,7 @@ def test_a_signal_after_the_commit_is_a_completed_write(tmp_path: Path) -> None:
     """The window between the rename and the exit (printing, interpreter shutdown)."""
     prelude = """
 import os, signal
-import rtcli.io.mcap.reader as mcap_file
+import rtcli.io.mcap.writer as mcap_file
 real = mcap_file.write_atomically
 def then_interrupted(*args):
     real(*args)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rtcli.io.cdr import Field
-from rtcli.io.mcap.reader import read_mcap
+from rtcli.io.mcap import read_mcap
 from rtcli.io.ros2_types import (
     FLAT_TYPES,
     MSG_DEFS,

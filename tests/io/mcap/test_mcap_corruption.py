@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rtcli.core.errors import InvalidInputError
-from rtcli.io.mcap.reader import (
+from rtcli.io.mcap import (
     CorruptFileError,
     McapOutput,
     TopicNotFoundError,

@@ -15,7 +15,7 @@ import typer
 from typer.testing import CliRunner
 
 from rtcli.cli import inspect_cmd
-from rtcli.io.mcap.reader import McapOutput, read_mcap
+from rtcli.io.mcap import McapOutput, read_mcap
 from rtcli.io.message_sample import first_messages
 from rtcli.io.ros2_types import TRACKING_ERROR
 from rtcli.io.ros2msg import SchemaError, parse_schema

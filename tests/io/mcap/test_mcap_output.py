@@ -10,7 +10,7 @@ import pytest
 
 from rtcli.core.errors import InvalidInputError
 from rtcli.io.atomic import OutputExistsError
-from rtcli.io.mcap.reader import McapOutput, read_mcap
+from rtcli.io.mcap import McapOutput, read_mcap
 from rtcli.io.ros2_types import TRACKING_ERROR
 
 

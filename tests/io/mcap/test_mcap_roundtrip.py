@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from rtcli.io.mcap.reader import McapOutput, read_mcap
+from rtcli.io.mcap import McapOutput, read_mcap
 from rtcli.io.ros2_types import (
     BRIDGE_VOLTAGES,
     CONTROL_PARAMETERS,
