@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtcli.core.paths.skew_sine import path_limits
+from rtcli.core.paths.path_limits import path_limits
 from rtcli.core.paths.teach_path import nominal_path
 from rtcli.core.teach.hand_guiding import teach
 from rtcli.io.operator_script import load_script

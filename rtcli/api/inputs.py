@@ -13,7 +13,8 @@ from rtcli.core.control.computed_torque import computed_torque
 from rtcli.core.control.replay import initial_parameters
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import check_samples, max_samples
-from rtcli.core.paths.skew_sine import off_sample_boundaries, path_limits, sample
+from rtcli.core.paths.path_limits import path_limits
+from rtcli.core.paths.skew_sine import off_sample_boundaries, sample
 from rtcli.io.mcap import McapContents, read_mcap
 from rtcli.io.profile_yaml import LoadedProfile, parse_profile
 from rtcli.io.profile_yaml import load_profile as _load_profile_file

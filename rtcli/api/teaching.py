@@ -11,7 +11,7 @@ from rtcli.api.inputs import ProfileLike, load_profile
 from rtcli.api.results import NominalPath, TeachSession
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import max_samples
-from rtcli.core.paths.skew_sine import path_limits
+from rtcli.core.paths.path_limits import path_limits
 from rtcli.core.paths.teach_path import check_limits, nominal_path, passage_errors
 from rtcli.core.teach.hand_guiding import teach as simulate_session
 from rtcli.io.operator_script import load_script

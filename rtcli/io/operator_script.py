@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.paths.skew_sine import PathLimits
+from rtcli.core.paths.path_limits import PathLimits
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.core.profile import ForceSensor, force_sensor_problems
 from rtcli.core.teach.force_sensor import FRAME_ID

@@ -41,7 +41,7 @@ from rtcli import __version__
 from rtcli.core.arrays import Array
 from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import InvalidInputError, LimitViolation
-from rtcli.core.paths.skew_sine import PathLimits, sampled_limit_violations
+from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.io.mcap import NS_PER_S, McapContents, McapOutput
 from rtcli.io.profile_yaml import LoadedProfile

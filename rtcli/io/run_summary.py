@@ -103,7 +103,7 @@ def load_contents(contents: McapContents) -> FileData:
     """`load_file` of a file already read (and its CRCs checked)."""
     from rtcli.core.control.seraji import PARAMETER_NAMES
     from rtcli.core.mechanics.plant import Motors
-    from rtcli.core.paths.skew_sine import path_limits
+    from rtcli.core.paths.path_limits import path_limits
 
     path = contents.path
     info = read_provenance(contents)

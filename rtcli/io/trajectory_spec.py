@@ -13,14 +13,9 @@ from pathlib import Path
 
 from rtcli.core.errors import LimitViolation
 from rtcli.core.limits import MAX_SAMPLES
-from rtcli.core.paths.skew_sine import (
-    PathLimitViolation,
-    SkewSinePath,
-    SkewSineSpec,
-    build_path_for_profile,
-    sample,
-    spec_problems,
-)
+from rtcli.core.paths.path_limits import PathLimitViolation
+from rtcli.core.paths.skew_sine import SkewSinePath, build_path_for_profile, sample
+from rtcli.core.paths.skew_sine_spec import SkewSineSpec, spec_problems
 from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile
 from rtcli.io.shipped import check_kind, not_found_hint, resolve

@@ -10,7 +10,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from rtcli.core.errors import InvalidInputError, LimitViolation
-from rtcli.core.paths.skew_sine import DESIGN_LIMITS, build_path, path_limits, sample
+from rtcli.core.paths.path_limits import DESIGN_LIMITS, path_limits
+from rtcli.core.paths.skew_sine import build_path, sample
 from rtcli.core.profile import Profile
 from rtcli.io.strict_yaml import ProfileError
 from rtcli.io.trajectory_spec import (

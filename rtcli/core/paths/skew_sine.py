@@ -32,424 +32,34 @@ the wave each segment belongs to.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rtcli.core.errors import InvalidInputError, LimitViolation
+from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import (
-    MAX_PATH_SEGMENTS,
-    MAX_SAMPLE_TIME,
     MAX_SAMPLES,
     MAX_SAMPLES_LONG,
-    MIN_SAMPLE_TIME,
     check_samples,
 )
-from rtcli.core.paths.trajectory import JOINT_NAMES, Trajectory
-from rtcli.core.profile import Profile
-from rtcli.core.quantity import ANY, NON_NEGATIVE, field_bounds, quantity
-
-TWO_PI = 2.0 * math.pi
-TIME_TOLERANCE = 1e-9
-"""s: a duration within this of a multiple of the sample time counts as that multiple."""
-
-LIMIT_TOLERANCE = 1e-9
-"""Relative (velocity, acceleration) and absolute (position, rad or m) slack of the limits."""
-
-TAU_TOLERANCE = 1e-9
-"""A sample within this fraction of a motion's duration of its start or end belongs to it."""
-
-AXIS_UNITS: tuple[str, str] = ("rad", "m")
-"""Units of [turntable, arm] positions."""
-
-
-# --------------------------------------------------------------------------- spec types
-
-
-@dataclass(frozen=True, kw_only=True)
-class TurntableMove:
-    """The turntable's motion within a segment: stroke (rad, signed), duration (s; None: the
-    segment's)."""
-
-    stroke: float = quantity("rad", ANY)
-    duration: float | None = quantity("s", default=None)
-
-
-@dataclass(frozen=True, kw_only=True)
-class ArmMove:
-    """The arm's motion within a segment: stroke (m, signed), duration (s; None: the
-    segment's)."""
-
-    stroke: float = quantity("m", ANY)
-    duration: float | None = quantity("s", default=None)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Segment:
-    """One motion segment of duration `duration` (s); an axis left out (None) rests.
-
-    `dwell` (s): the rest between this segment and the next one (None: the spec's `dwell`);
-    after the path's very last segment `rest_after` applies instead.
-    """
-
-    duration: float = quantity("s")
-    turntable: TurntableMove | None = None
-    arm: ArmMove | None = None
-    dwell: float | None = quantity("s", NON_NEGATIVE, default=None)
-
-
-@dataclass(frozen=True, kw_only=True)
-class StartPosition:
-    """Where the path starts: turntable angle (rad), arm position (m)."""
-
-    turntable: float = quantity("rad", ANY)
-    arm: float = quantity("m", ANY)
-
-
-@dataclass(frozen=True, kw_only=True)
-class SkewSineSpec:
-    """A skew-sine path: one wave of `segments`, repeated `waves` times.
-
-    sample_time (s; None: the profile's controller sample time), dwell (s, default rest
-    between segments), rest_before / rest_after (s, at rest before the first and after the
-    last segment).
-    """
-
-    description: str = ""
-    sample_time: float | None = quantity("s", default=None)
-    start: StartPosition
-    segments: tuple[Segment, ...]
-    waves: int = 1
-    dwell: float = quantity("s", NON_NEGATIVE, default=0.0)
-    rest_before: float = quantity("s", NON_NEGATIVE, default=0.0)
-    rest_after: float = quantity("s", NON_NEGATIVE, default=0.0)
-
-
-def _bounds_problems(obj: Any, path: str, problems: list[tuple[str, str]]) -> None:
-    """The loader's per-field checks (finite, within bounds), for specs built in Python."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        key = f"{path}.{f.name}" if path else f.name
-        if dataclasses.is_dataclass(value):
-            _bounds_problems(value, key, problems)
-        elif isinstance(value, tuple):
-            for i, item in enumerate(value):
-                if dataclasses.is_dataclass(item):
-                    _bounds_problems(item, f"{key}[{i}]", problems)
-        elif isinstance(value, float) and not isinstance(value, bool):
-            if not math.isfinite(value):
-                problems.append((key, f"{value!r}: expected a finite number"))
-            elif (why := field_bounds(f).violation(value)) is not None:
-                unit = str(f.metadata.get("unit", ""))
-                problems.append((key, f"{f'{value:g} {unit}'.strip()}: expected {why}"))
-
-
-def spec_problems(spec: SkewSineSpec) -> list[tuple[str, str]]:
-    """Cross-field problems of a spec as (key path, message); empty when it is consistent."""
-    problems: list[tuple[str, str]] = []
-    _bounds_problems(spec, "", problems)
-    if problems:
-        return problems
-    if spec.waves < 1:
-        problems.append(("waves", f"{spec.waves}: expected an integer >= 1"))
-    if not spec.segments:
-        problems.append(("segments", "empty: expected at least one segment"))
-    elif spec.waves * len(spec.segments) > MAX_PATH_SEGMENTS:
-        problems.append(
-            (
-                "waves",
-                f"{spec.waves:,} waves of {len(spec.segments)} segments: "
-                f"{spec.waves * len(spec.segments):,} segments, more than MAX_PATH_SEGMENTS = "
-                f"{MAX_PATH_SEGMENTS:,} (rtcli/core/limits.py)",
-            )
-        )
-    if spec.sample_time is not None and not MIN_SAMPLE_TIME <= spec.sample_time <= MAX_SAMPLE_TIME:
-        problems.append(
-            (
-                "sample_time",
-                f"{spec.sample_time:g} s: expected {MIN_SAMPLE_TIME:g} to {MAX_SAMPLE_TIME:g} s "
-                "(MIN_SAMPLE_TIME, MAX_SAMPLE_TIME in rtcli/core/limits.py)",
-            )
-        )
-    for i, seg in enumerate(spec.segments):
-        for name, move in (("turntable", seg.turntable), ("arm", seg.arm)):
-            if move is not None and move.duration is not None and move.duration > seg.duration:
-                problems.append(
-                    (
-                        f"segments[{i}].{name}.duration",
-                        f"{move.duration:g} s: expected <= the segment's duration "
-                        f"{seg.duration:g} s",
-                    )
-                )
-    return problems
-
-
-# --------------------------------------------------------------------------- limits
-
-
-@dataclass(frozen=True, kw_only=True)
-class AxisLimits:
-    """Design limits of one axis: velocity (unit/s), acceleration (unit/s²), position range."""
-
-    velocity: float
-    acceleration: float
-    position_min: float
-    position_max: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class PathLimits:
-    """Design limits of both axes (turntable in rad, arm in m)."""
-
-    turntable: AxisLimits
-    arm: AxisLimits
-
-    def axis(self, index: int) -> AxisLimits:
-        """Limits of axis 0 (turntable) or 1 (arm)."""
-        return (self.turntable, self.arm)[index]
-
-
-DESIGN_LIMITS = PathLimits(
-    turntable=AxisLimits(
-        velocity=math.pi / 2, acceleration=math.pi / 2, position_min=-math.pi, position_max=math.pi
-    ),
-    arm=AxisLimits(velocity=1.0, acceleration=5.0, position_min=-0.270, position_max=0.365),
+from rtcli.core.paths.path_limits import (
+    PathLimits,
+    PathLimitViolation,
+    limit_violations,
+    path_limits,
+    segment_moves,
 )
-"""The paper's design limits (Table 1, §2): arm 1 m/s, 5 m/s², x in −0.270…+0.365 m;
-turntable π/2 rad/s, π/2 rad/s², ±π rad."""
-
-
-def path_limits(profile: Profile) -> PathLimits:
-    """The limits a path must keep, taken from a profile."""
-    rot, arm = profile.rotation, profile.arm
-    return PathLimits(
-        turntable=AxisLimits(
-            velocity=rot.velocity_limit,
-            acceleration=rot.acceleration_limit,
-            position_min=rot.angle_min,
-            position_max=rot.angle_max,
-        ),
-        arm=AxisLimits(
-            velocity=arm.velocity_limit,
-            acceleration=arm.acceleration_limit,
-            position_min=arm.stroke_min,
-            position_max=arm.stroke_max,
-        ),
-    )
-
-
-def _shown_limit(value: float) -> str:
-    """A limit as the paper writes it: 1.0, 5.0, 1.57."""
-    text = f"{value:.3g}"
-    return text if any(c in text for c in ".e") else text + ".0"
-
-
-def _round_up(value: float, decimals: int) -> float:
-    """`value` rounded up at `decimals`, so that a remedy shown with them is sufficient
-    (a value too large to round, e.g. from a stroke of 1e308 m, is returned as it is)."""
-    scale = 10.0**decimals
-    if not abs(value) * scale < 1e15:
-        return value
-    return math.ceil(value * scale - 1e-9) / scale
-
-
-def _fixed(value: float, decimals: int) -> str:
-    """`value` with `decimals` decimals, or in exponent form when it is very large."""
-    return f"{value:.{decimals}f}" if abs(value) < 1e6 else f"{value:.3g}"
-
-
-_LIMIT_NOUN = ("angle limit", "stroke end")
-_RANGE_NOUN = ("angle range", "stroke")
-
-
-def _moves(seg: Segment) -> tuple[TurntableMove | None, ArmMove | None]:
-    return seg.turntable, seg.arm
-
-
-def limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
-    """Every way `spec` breaks `limits`, one message each (segments numbered from 1 as
-    listed in the spec; the velocity and acceleration of a segment are the same in every wave).
-
-    Within one motion an axis moves monotonically, so its extreme positions are the ends
-    of its motions; the start and every segment's end are checked in every wave.
-    """
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _limit_violations(spec, limits)
-
-
-def _limit_violations(spec: SkewSineSpec, limits: PathLimits) -> list[str]:
-    messages: list[str] = []
-    start = (spec.start.turntable, spec.start.arm)
-    # positions at every segment end of every wave: (waves, segments, 2)
-    strokes = np.array(
-        [[0.0 if m is None else m.stroke for m in _moves(seg)] for seg in spec.segments]
-    ).reshape(-1, 2)
-    per_wave = np.cumsum(strokes, axis=0)
-    drift = per_wave[-1] if len(per_wave) else np.zeros(2)
-    ends = (
-        np.asarray(start)[None, None, :]
-        + np.arange(spec.waves)[:, None, None] * drift[None, None, :]
-        + per_wave[None, :, :]
-    )
-    # an axis whose path spans more than its travel: no start fits, so say that instead
-    overlong = set()
-    for axis, name in enumerate(JOINT_NAMES):
-        lim, unit = limits.axis(axis), AXIS_UNITS[axis]
-        reached = np.concatenate(([start[axis]], ends[:, :, axis].ravel()))
-        lo, hi = float(reached.min()), float(reached.max())
-        travel = lim.position_max - lim.position_min
-        if hi - lo > travel + LIMIT_TOLERANCE:
-            overlong.add(axis)
-            messages.append(
-                f"{name}: the path spans {hi - lo:.3f} {unit} ({lo:.3f} to {hi:.3f} {unit}), "
-                f"more than the {_RANGE_NOUN[axis]} of {travel:.3f} {unit} "
-                f"({lim.position_min:.3f} to {lim.position_max:.3f} {unit}); shorten the "
-                "strokes (no start position fits)"
-            )
-    for axis, name in enumerate(JOINT_NAMES):
-        if axis in overlong:
-            continue
-        lim, unit, noun = limits.axis(axis), AXIS_UNITS[axis], _LIMIT_NOUN[axis]
-        p = start[axis]
-        for side, excess, bound in (
-            ("upper", p - lim.position_max, lim.position_max),
-            ("lower", lim.position_min - p, lim.position_min),
-        ):
-            if excess > LIMIT_TOLERANCE:
-                messages.append(
-                    f"start, {name}: position {_fixed(p, 3)} {unit} is {_fixed(excess, 3)} "
-                    f"{unit} beyond the {side} {noun} {_fixed(bound, 3)} {unit}; move the start by "
-                    f"≥ {_fixed(_round_up(excess, 3), 3)} {unit}"
-                )
-    for k, seg in enumerate(spec.segments):
-        where = f"segment {k + 1}"
-        for axis, move in enumerate(_moves(seg)):
-            if move is None:
-                continue
-            name, unit, lim = JOINT_NAMES[axis], AXIS_UNITS[axis], limits.axis(axis)
-            T = seg.duration if move.duration is None else move.duration
-            h = abs(move.stroke)
-            own = move.duration is not None
-            lengthen = f"lengthen the {name}'s motion" if own else "lengthen the segment"
-            v = 2.0 * h / T
-            if v > lim.velocity * (1.0 + LIMIT_TOLERANCE):
-                t_min = 2.0 * h / lim.velocity
-                messages.append(
-                    f"{where}, {name}: peak velocity {_fixed(v, 2)} {unit}/s exceeds "
-                    f"{_shown_limit(lim.velocity)} {unit}/s; {lengthen} to "
-                    f"≥ {_fixed(_round_up(t_min, 2), 2)} s"
-                )
-            a = TWO_PI * h / T**2
-            if a > lim.acceleration * (1.0 + LIMIT_TOLERANCE):
-                t_min = math.sqrt(TWO_PI * h / lim.acceleration)
-                messages.append(
-                    f"{where}, {name}: peak acceleration {_fixed(a, 2)} {unit}/s² exceeds "
-                    f"{_shown_limit(lim.acceleration)} {unit}/s²; {lengthen} to "
-                    f"≥ {_fixed(_round_up(t_min, 2), 2)} s"
-                )
-            if axis in overlong:
-                continue
-            noun = _LIMIT_NOUN[axis]
-            positions = ends[:, k, axis]
-            for side, excess_w, bound in (
-                ("upper", positions - lim.position_max, lim.position_max),
-                ("lower", lim.position_min - positions, lim.position_min),
-            ):
-                worst = float(excess_w.max())
-                if worst <= LIMIT_TOLERANCE:
-                    continue
-                wave = int(np.argmax(excess_w >= worst - LIMIT_TOLERANCE))
-                prefix = f"wave {wave + 1}, {where}" if spec.waves > 1 else where
-                p = float(positions[wave])
-                messages.append(
-                    f"{prefix}, {name}: position reaches {_fixed(p, 3)} {unit}, "
-                    f"{_fixed(worst, 3)} {unit} beyond the {side} {noun} {_fixed(bound, 3)} "
-                    f"{unit}; shorten the stroke or move the start by "
-                    f"≥ {_fixed(_round_up(worst, 3), 3)} {unit}"
-                )
-    return messages
-
-
-SAMPLED_TOLERANCE = 1e-6
-"""Relative slack of the limits on a sampled path read from a file (its times are whole ns,
-its values rounded by the writer)."""
-
-STEP_TOLERANCE = 0.02
-"""Relative slack of the limits on the steps between two samples: a step |Δq|/Δt is a mean
-of the velocity over the sample (at most the peak, which may fall between samples)."""
-
-
-def sampled_limit_violations(
-    t: NDArray[np.float64],
-    q: NDArray[np.float64],
-    dq: NDArray[np.float64],
-    ddq: NDArray[np.float64],
-    limits: PathLimits,
-) -> list[str]:
-    """Every way a sampled path breaks `limits`, one message each: t (N,) s; q, dq, ddq
-    (N, 2) [turntable, arm]. A position outside the range, a velocity or an acceleration
-    beyond its limit, and a step between two samples faster than the velocity limit allows
-    (or a velocity step faster than the acceleration limit): a path that jumps cannot be
-    followed, whatever its derivatives claim."""
-    messages: list[str] = []
-    dt = np.diff(t)
-    with np.errstate(all="ignore"):
-        for axis, name in enumerate(JOINT_NAMES):
-            lim, unit = limits.axis(axis), AXIS_UNITS[axis]
-            x, v, a = q[:, axis], dq[:, axis], ddq[:, axis]
-            outside = (x < lim.position_min - SAMPLED_TOLERANCE) | (
-                x > lim.position_max + SAMPLED_TOLERANCE
-            )
-            if outside.any():
-                k = int(np.argmax(outside))
-                messages.append(
-                    f"{name}: position {_fixed(float(x[k]), 3)} {unit} at t = {t[k]:.3f} s is "
-                    f"outside {lim.position_min:.3f}…{lim.position_max:.3f} {unit}"
-                )
-            vel, acc = f"{unit}/s", f"{unit}/s²"
-            for what, values, bound, u, slack, limit in (
-                ("velocity", v, lim.velocity, vel, SAMPLED_TOLERANCE, "velocity"),
-                ("acceleration", a, lim.acceleration, acc, SAMPLED_TOLERANCE, "acceleration"),
-                ("a step", np.diff(x) / dt, lim.velocity, vel, STEP_TOLERANCE, "velocity"),
-                (
-                    "a velocity step",
-                    np.diff(v) / dt,
-                    lim.acceleration,
-                    acc,
-                    STEP_TOLERANCE,
-                    "acceleration",
-                ),
-            ):
-                beyond = np.abs(values) > bound * (1.0 + slack)
-                if beyond.any():
-                    k = int(np.argmax(beyond))
-                    messages.append(
-                        f"{name}: {what} of {_fixed(abs(float(values[k])), 3)} {u} at t = "
-                        f"{t[k]:.3f} s, beyond the {limit} limit {_shown_limit(bound)} {u}"
-                    )
-    return messages
-
-
-class PathLimitViolation(LimitViolation):
-    """A spec breaks the design limits; `violations` lists every message (without a source)."""
-
-    def __init__(self, violations: list[str], limits: PathLimits, source: str | None = None):
-        self.violations = list(violations)
-        self.limits = limits
-        prefix = f"{source}: " if source else ""
-        tt, arm = limits.turntable, limits.arm
-        hint = (
-            f"limits: turntable {_shown_limit(tt.velocity)} rad/s, "
-            f"{_shown_limit(tt.acceleration)} rad/s², {tt.position_min:.3f}…{tt.position_max:.3f}"
-            f" rad; arm {_shown_limit(arm.velocity)} m/s, {_shown_limit(arm.acceleration)} m/s², "
-            f"{arm.position_min:.3f}…{arm.position_max:.3f} m (from the profile)"
-        )
-        super().__init__("\n".join(prefix + v for v in self.violations), hint)
-
+from rtcli.core.paths.skew_sine_spec import (
+    TAU_TOLERANCE,
+    TIME_TOLERANCE,
+    TWO_PI,
+    SkewSineSpec,
+    spec_problems,
+)
+from rtcli.core.paths.trajectory import Trajectory
+from rtcli.core.profile import Profile
 
 # --------------------------------------------------------------------------- the path
 
@@ -516,12 +126,15 @@ def build_path(
     segments = np.column_stack((starts, starts + seg_duration))
     one_wave = np.array(
         [
-            [seg.duration if m is None or m.duration is None else m.duration for m in _moves(seg)]
+            [
+                seg.duration if m is None or m.duration is None else m.duration
+                for m in segment_moves(seg)
+            ]
             for seg in spec.segments
         ]
     )
     stroke_one = np.array(
-        [[0.0 if m is None else m.stroke for m in _moves(seg)] for seg in spec.segments]
+        [[0.0 if m is None else m.stroke for m in segment_moves(seg)] for seg in spec.segments]
     )
     axis_duration = np.tile(one_wave, (spec.waves, 1))
     stroke = np.tile(stroke_one, (spec.waves, 1))

@@ -21,7 +21,8 @@ import numpy as np
 
 from rtcli.core.arrays import Array
 from rtcli.core.errors import LimitViolation
-from rtcli.core.paths.skew_sine import LIMIT_TOLERANCE, PathLimits
+from rtcli.core.paths.path_limits import PathLimits
+from rtcli.core.paths.skew_sine_spec import LIMIT_TOLERANCE
 from rtcli.core.paths.trajectory import Trajectory
 
 SMOOTHING = 0.04

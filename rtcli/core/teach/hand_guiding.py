@@ -41,7 +41,9 @@ from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_SAMPLES, check_samples
 from rtcli.core.mechanics.plant import Motors, etd2_step, step_tables
 from rtcli.core.mechanics.robot_model import rigid_positions, turntable_inertia
-from rtcli.core.paths.skew_sine import PathLimits, StartPosition, cycloid, path_limits
+from rtcli.core.paths.path_limits import PathLimits, path_limits
+from rtcli.core.paths.skew_sine import cycloid
+from rtcli.core.paths.skew_sine_spec import StartPosition
 from rtcli.core.profile import ForceSensor, Profile, check_force_sensor
 from rtcli.core.quantity import ANY, NON_NEGATIVE, quantity
 from rtcli.core.teach.force_sensor import (

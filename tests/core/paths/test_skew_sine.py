@@ -12,22 +12,26 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from rtcli.core.errors import InvalidInputError, LimitViolation
-from rtcli.core.paths.skew_sine import (
+from rtcli.core.paths.path_limits import (
     DESIGN_LIMITS,
-    ArmMove,
     PathLimitViolation,
+    limit_violations,
+    path_limits,
+)
+from rtcli.core.paths.skew_sine import (
+    build_path,
+    cycloid,
+    evaluate,
+    sample,
+    sample_path,
+    sample_times,
+)
+from rtcli.core.paths.skew_sine_spec import (
+    ArmMove,
     Segment,
     SkewSineSpec,
     StartPosition,
     TurntableMove,
-    build_path,
-    cycloid,
-    evaluate,
-    limit_violations,
-    path_limits,
-    sample,
-    sample_path,
-    sample_times,
     spec_problems,
 )
 from rtcli.core.profile import Profile

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtcli.core.paths.skew_sine import StartPosition, path_limits
+from rtcli.core.paths.path_limits import path_limits
+from rtcli.core.paths.skew_sine_spec import StartPosition
 from rtcli.core.paths.teach_path import check_limits, nominal_path, passage_errors
 from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import DEFAULT_SENSOR, Profile
