@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rtcli.core.control import compiled_loop
+from rtcli.core.control import compiled_loop, loop_build
 from rtcli.core.control.replay import ReplaySettings, replay
 from rtcli.core.study.statistics import rms
 from tests.physics import (
@@ -54,7 +54,7 @@ def test_a_damaged_library_in_the_cache_is_built_anew(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rebuilt: None
 ) -> None:
     monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path))
-    damaged = tmp_path / compiled_loop._library_name()
+    damaged = tmp_path / loop_build.library_name()
     damaged.write_bytes(b"\x7fELF truncated")
     damaged.chmod(0o600)
     assert compiled_loop.available(), compiled_loop.unavailable_reason()
@@ -78,7 +78,7 @@ def test_a_cache_others_may_write_to_is_not_loaded_from(
     shared.mkdir()
     shared.chmod(0o777)
     monkeypatch.setenv("RTCLI_CACHE_DIR", str(shared))
-    planted = shared / compiled_loop._library_name()
+    planted = shared / loop_build.library_name()
     planted.write_bytes(b"not a library")
     assert compiled_loop.available(), compiled_loop.unavailable_reason()
     assert [p.name for p in shared.iterdir()] == [planted.name]  # built privately instead
@@ -118,7 +118,7 @@ def test_a_compiler_that_fails_is_reported(
 def test_the_c_source_compiles_without_warnings(tmp_path: Path) -> None:
     flags = ["-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror", "-fsyntax-only"]
     done = subprocess.run(
-        ["cc", *compiled_loop.FLAGS[:2], *flags, str(compiled_loop.SOURCE)],
+        ["cc", *loop_build.FLAGS[:2], *flags, str(loop_build.SOURCE)],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
