@@ -32,8 +32,9 @@ from pathlib import Path
 import numpy as np
 
 import rtcli
-from rtcli.core.control.closed_loop import RunResult, Schedule
 from rtcli.core.control.replay import ReplaySettings, replay
+from rtcli.core.control.run_result import RunResult
+from rtcli.core.control.schedule import Schedule
 from rtcli.core.mechanics.plant import SolveIvp
 from rtcli.core.study.statistics import rms
 

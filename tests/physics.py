@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from functools import cache
 
-from rtcli.core.control.closed_loop import Schedule
+from rtcli.core.control.schedule import Schedule
 from rtcli.core.mechanics.robot_model import MechanicalModel, ModelMatrices
 from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile

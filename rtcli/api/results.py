@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rtcli.core.arrays import Array
-from rtcli.core.control.closed_loop import Divergence, RunResult, Schedule
 from rtcli.core.control.replay import ReplaySettings
+from rtcli.core.control.run_result import Divergence, RunResult
+from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
 from rtcli.core.mechanics.plant import Motors
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, Trajectory

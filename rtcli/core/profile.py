@@ -381,9 +381,13 @@ class Adaptation:
 
 @dataclass(frozen=True, kw_only=True)
 class Controller:
-    """The controller board: sample time, PD gains, adaptation settings."""
+    """The controller board: sample time; the computation delay τ (s, 0 ≤ τ ≤ sample
+    time): the voltage computed from the readings at t_k acts from t_k + τ, the previous
+    one until then (`rtcli.core.control.sample_hold`; 0, a profile's default, is the
+    paper's simulation); PD gains, adaptation settings."""
 
     sample_time: float = quantity("s")
+    computation_delay: float = quantity("s", NON_NEGATIVE, default=0.0)
     pd: PDGains
     adaptation: Adaptation
 
@@ -474,6 +478,15 @@ def profile_problems(profile: Profile) -> list[tuple[str, str]]:
             )
         )
     ts = profile.controller.sample_time
+    delay = profile.controller.computation_delay
+    if delay > ts:
+        problems.append(
+            (
+                "controller.computation_delay",
+                f"{delay:g} s: expected at most the sample time, {ts:g} s (a board that "
+                "needs longer than a sample cannot keep it)",
+            )
+        )
     if not MIN_SAMPLE_TIME <= ts <= MAX_SAMPLE_TIME:
         problems.append(
             (

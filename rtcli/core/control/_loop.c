@@ -1,49 +1,80 @@
-/* The closed loop of rtcli.core.control.closed_loop.run in C: the controller, the adaptation law
- * and the ETD2 step, sample by sample (see rtcli/core/control/compiled_loop.py, which compiles
- * this file once per machine and calls it through ctypes).
+/* The closed loop in C: the controller, the adaptation law and the ETD2 step of the plant,
+ * sample by sample (rtcli/core/control/compiled_loop.py builds the structs and calls
+ * rtcli_loop through ctypes; rtcli/core/control/closed_loop.py is the same loop in Python).
  *
- * Every operation is the Python loop's, in its order, in IEEE double precision: build
- * without -ffast-math and with -ffp-contract=off, so that no multiply-add is fused and
- * the numbers are the same on every machine. Arrays are C-contiguous; shapes are given
- * in the comments of `Loop`, N samples, s = 3 n + 2 states (positions, velocities,
- * currents... as `rtcli.core.mechanics.plant.Plant` orders them), G grid points, P parameters, M
- * model parameters, A adapted parameters.
+ * The two loops give the same numbers to the bit: each performs the operations written
+ * here, in this order, in IEEE double precision. Every sum runs from its first term to its
+ * last, one addition at a time (no blocked, pairwise or fused sums); build without
+ * -ffast-math and with -ffp-contract=off, so that no multiply-add is fused. The only
+ * library functions are tanh (friction; the Python loop calls the C library's through
+ * math.tanh) and nearbyint (the encoders; Python's round, both half to even).
+ *
+ * Arrays are C-contiguous; shapes are given in the comments, N samples, n mechanical DOF,
+ * s = 2 n + 2 states ([q, q', currents], as rtcli.core.mechanics.plant.Plant orders them),
+ * G grid points, P parameters, M model parameters, A adapted parameters.
  */
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 
+/* Why a run stopped: status[1] (rtcli.core.control.run_result.StopCode mirrors these,
+ * and a test reads them from this file). */
+#define STOP_NONE 0
+#define STOP_NON_FINITE_STATE 1
+#define STOP_OUT_OF_STROKE 2
+#define STOP_ERROR_BOUND 3
+#define STOP_NON_FINITE_VOLTAGE 4
+#define STOP_RUNAWAY_VOLTAGE 5
+#define STOP_PARAMETER_BOUND 6
+
+/* How the voltage computed at t_k acts (the computation delay τ; rtcli.core.control.
+ * sample_hold.Hold mirrors these): over [t_k, t_k+1) (τ = 0), over [t_k+1, t_k+2)
+ * (τ = Ts), or from t_k + τ, the previous one held over [t_k, t_k + τ). */
+#define HOLD_NOW 0
+#define HOLD_PREVIOUS 1
+#define HOLD_SPLIT 2
+
+/* The plant and its step tables: what every run of one plant shares. */
 typedef struct {
-    /* the plant and its tables */
     int64_t n, s, xi, grid, frictions;
     const int64_t *measured;     /* (3,) state index of φm, φ, x */
     const double *motor_column;  /* (n,) the rotation motor's speed from the velocities */
     const double *inductance;    /* (2,) H */
     const double *voltage_limit; /* (2,) V */
-    double x_grid0, spacing;     /* m */
-    const double *phi, *phi1, *phi2; /* (G, s, s) */
+    const double *x_grid;        /* (G,) m */
+    double spacing;              /* m */
+    int64_t hold;                /* HOLD_* */
+    const double *phi_a, *phi1_a, *phi2_a; /* (G, s, s) over the sample's first part */
+    const double *phi_b, *phi1_b, *phi2_b; /* (G, s, s) over its second (HOLD_SPLIT) */
     const double *inverse_mass;      /* (G, n, n) */
     const double *drift;             /* (G, n, s) */
     const double *stiffness_dx;      /* (G, n, n) */
     const double *mass_dx;           /* (G, n, n) */
     const double *directions;        /* (frictions, n) */
     const double *levels, *speeds;   /* (frictions,) */
-    /* sensors, schedule, regressors, settings */
-    const double *resolution;  /* (3,) */
+} Plant;
+
+/* One run: sensors, schedule, regressors, bounds, the law, its state and its outputs. */
+typedef struct {
+    const Plant *plant;
+    const double *resolution;  /* (3,) encoders, 0: exact */
     const double *tacho_noise; /* (N,) rad/s */
-    int64_t samples, models, count;
+    int64_t samples;
+    double ts;
     const double *t;           /* (N,) s */
     const double *q_d, *dq_d;  /* (N, 3) */
     const double *u_stored;    /* (N, 2) V */
+    int64_t feedforward;
+    int64_t models, payload;   /* M, the payload's index */
     const double *voltage;     /* (N, M, 2), or nothing when no model parameter moves */
     const double *windup, *windup_rate; /* (N,) */
-    int64_t windup_moves, payload;
-    double ts;
-    int64_t feedforward;
     double x_min, x_max;
-    const double *max_error; /* (3,) */
+    const double *max_error;   /* (3,) */
     double runaway;
-    /* the adaptation */
-    int64_t adaptive, n_adapted, n_moving;
+    int64_t gains;                 /* the feedback gains, P = M + gains */
+    const int64_t *gain_actuator;  /* (gains,) the motor each acts on */
+    const int64_t *gain_signal;    /* (gains,) its signal in [e (3), e' (3)] */
+    int64_t adaptive, count, n_adapted, n_moving, windup_moves;
     double windup_weight;
     const double *gain;       /* (A, A) Γ of the adapted parameters */
     const int64_t *adapted;   /* (A,) */
@@ -57,20 +88,20 @@ typedef struct {
     const double *sigma;         /* (P,) leakage rates */
     double proportional_ratio;
     int64_t update_every;
-    const int64_t *gain_actuator; /* (6,) */
-    const double *theta_stored;   /* (P,) */
+    const double *theta_stored;  /* (P,) */
     /* state carried between calls */
     double *z;           /* (s,) */
     double *previous_e;  /* (3,) */
+    double *previous_u;  /* (2,) the voltage acting at the start of the sample */
     double *theta, *integral; /* (P,) */
     double *delta;       /* (M,) */
     double *history;     /* (updates, P) */
     double *update_times;
     int64_t *updates;    /* (1,) */
     double *scratch;     /* (4 s + 4 n + 2 P + A,) */
-    /* outputs */
-    double *out_q_true, *out_q_meas, *out_dq_meas, *out_e, *out_de; /* (N, 3) */
-    double *out_ff, *out_fb, *out_cmd, *out_applied;                 /* (N, 2) */
+    /* outputs, (N, 3) and (N, 2) */
+    double *out_q_true, *out_q_meas, *out_dq_meas, *out_e, *out_de, *out_e_true, *out_de_true;
+    double *out_ff, *out_fb, *out_cmd, *out_applied;
     double *status; /* (4,) samples done, stop code, index, value */
 } Loop;
 
@@ -80,42 +111,64 @@ static double greater(double a, double b) { return b > a ? b : a; }
 
 static double sign(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : v); }
 
+/* Σ a[c] b[c], c = 0 .. size - 1, from the first term (size >= 1). */
+static double dot(const double *a, const double *b, int64_t size) {
+    double acc = a[0] * b[0];
+    for (int64_t c = 1; c < size; c++) acc += a[c] * b[c];
+    return acc;
+}
+
 /* rtcli.core.mechanics.plant.remainder into g (s,), with work (4 n,) as scratch. */
-static void plant_remainder(const Loop *L, int64_t j, const double *z, double *g, double *work) {
-    const int64_t n = L->n, s = L->s, xi = L->xi;
-    const double dx = z[xi] - (L->x_grid0 + L->spacing * (double)j);
+static void plant_remainder(const Plant *P, int64_t j, const double *z, double *g, double *work) {
+    const int64_t n = P->n, s = P->s, xi = P->xi;
+    const double dx = z[xi] - P->x_grid[j];
     double *spring = work, *inertia = work + n, *nonlinear = work + 2 * n;
-    const double *kdx = L->stiffness_dx + j * n * n, *mdx = L->mass_dx + j * n * n;
+    const double *kdx = P->stiffness_dx + j * n * n, *mdx = P->mass_dx + j * n * n;
     for (int64_t r = 0; r < n; r++) {
-        double a = 0.0, b = 0.0;
-        for (int64_t c = 0; c < n; c++) {
-            a += kdx[r * n + c] * z[c];
-            b += mdx[r * n + c] * z[n + c];
-        }
-        spring[r] = a;
-        inertia[r] = b;
+        spring[r] = dot(kdx + r * n, z, n);
+        inertia[r] = dot(mdx + r * n, z + n, n);
     }
-    double qkq = 0.0, vmv = 0.0;
-    for (int64_t r = 0; r < n; r++) {
-        qkq += z[r] * spring[r];
-        vmv += z[n + r] * inertia[r];
-    }
+    const double qkq = dot(z, spring, n), vmv = dot(z + n, inertia, n);
     const double dxdot = z[n + xi];
     for (int64_t r = 0; r < n; r++) nonlinear[r] = -dx * spring[r] - dxdot * inertia[r];
     nonlinear[xi] += 0.5 * (vmv - qkq);
-    for (int64_t f = 0; f < L->frictions; f++) {
-        double v = 0.0;
-        for (int64_t c = 0; c < n; c++) v += L->directions[f * n + c] * z[n + c];
-        const double force = L->levels[f] * (L->speeds[f] > 0.0 ? tanh(v / L->speeds[f]) : sign(v));
-        for (int64_t c = 0; c < n; c++) nonlinear[c] -= L->directions[f * n + c] * force;
+    for (int64_t f = 0; f < P->frictions; f++) {
+        const double *d = P->directions + f * n;
+        const double v = dot(d, z + n, n);
+        const double force = P->levels[f] * (P->speeds[f] > 0.0 ? tanh(v / P->speeds[f]) : sign(v));
+        for (int64_t c = 0; c < n; c++) nonlinear[c] -= d[c] * force;
     }
     for (int64_t r = 0; r < s; r++) g[r] = 0.0;
-    const double *im = L->inverse_mass + j * n * n, *dr = L->drift + j * n * s;
-    for (int64_t r = 0; r < n; r++) {
-        double acc = 0.0, d = 0.0;
-        for (int64_t c = 0; c < n; c++) acc += im[r * n + c] * nonlinear[c];
-        for (int64_t c = 0; c < s; c++) d += dr[r * s + c] * z[c];
-        g[n + r] = acc - dx * d;
+    const double *im = P->inverse_mass + j * n * n, *dr = P->drift + j * n * s;
+    for (int64_t r = 0; r < n; r++) g[n + r] = dot(im + r * n, nonlinear, n) - dx * dot(dr + r * s, z, s);
+}
+
+/* The plant across one part of a sample with the voltages u held: ETD2RK, as
+ * rtcli.core.mechanics.plant.etd2_step; scratch (4 s + 4 n,). */
+static void etd2(const Plant *P, const double *phi_all, const double *phi1_all,
+                 const double *phi2_all, double *z, const double *u, double *scratch) {
+    const int64_t n = P->n, s = P->s;
+    double *g0 = scratch, *g1 = g0 + s, *forced = g1 + s, *predicted = forced + s;
+    double *work = predicted + s;
+    int64_t j = (int64_t)nearbyint((z[P->xi] - P->x_grid[0]) / P->spacing);
+    j = j < 0 ? 0 : (j > P->grid - 1 ? P->grid - 1 : j);
+    plant_remainder(P, j, z, g0, work);
+    /* the remainder acts on the accelerations only, the voltages on the currents */
+    for (int64_t c = 0; c < s; c++) forced[c] = g0[c];
+    forced[2 * n] = u[0] / P->inductance[0];
+    forced[2 * n + 1] = u[1] / P->inductance[1];
+    const double *phi = phi_all + j * s * s, *phi1 = phi1_all + j * s * s;
+    const double *phi2 = phi2_all + j * s * s;
+    for (int64_t row = 0; row < s; row++) {
+        double acc = dot(phi + row * s, z, s);
+        for (int64_t c = n; c < s; c++) acc += phi1[row * s + c] * forced[c];
+        predicted[row] = acc;
+    }
+    plant_remainder(P, j, predicted, g1, work);
+    for (int64_t row = 0; row < s; row++) {
+        double acc = predicted[row];
+        for (int64_t c = n; c < 2 * n; c++) acc += phi2[row * s + c] * (g1[c] - g0[c]);
+        z[row] = acc;
     }
 }
 
@@ -126,26 +179,30 @@ static void stop(const Loop *L, int64_t k, int code, int64_t index, double value
     L->status[3] = value;
 }
 
+/* Held inside the law's bounds when it projects; the feedback gains non-negative in any
+ * case (p >= M). */
+static double projected(const Loop *L, int64_t p, double value) {
+    if (L->projected) return lesser(greater(value, L->lower[p]), L->upper[p]);
+    if (p >= L->models && value < 0.0) return 0.0;
+    return value;
+}
+
 /* One step of the adaptation law at sample k (k < N - 1): the integral and, at an
- * update, θ. Returns 0, or 6 when a parameter leaves its bounds (status set). */
+ * update, θ. Returns STOP_NONE, or STOP_PARAMETER_BOUND when an adapted parameter leaves
+ * its bounds (status set). sig (6,) = [e, e']. */
 static int adapt(const Loop *L, int64_t k, const double *e, const double *de,
                  const double *sig, double *w, double *step_w, double *w_adapted) {
     const int64_t models = L->models, count = L->count, A = L->n_adapted;
-    double e_dz[3], r[3], r_u[2];
+    double e_dz[3], terms[3], r[3], r_u[2];
     for (int i = 0; i < 3; i++) {
         const double beyond = fabs(e[i]) - L->dead_zone[i];
         e_dz[i] = beyond > 0.0 ? (e[i] > 0.0 ? 1.0 : -1.0) * beyond : 0.0;
     }
     for (int i = 0; i < 3; i++) {
-        double acc = 0.0;
-        for (int c = 0; c < 3; c++) acc += L->p2[i * 3 + c] * e_dz[c] + L->p3[i * 3 + c] * de[c];
-        r[i] = acc;
+        for (int c = 0; c < 3; c++) terms[c] = L->p2[i * 3 + c] * e_dz[c] + L->p3[i * 3 + c] * de[c];
+        r[i] = terms[0] + terms[1] + terms[2];
     }
-    for (int a = 0; a < 2; a++) {
-        double acc = 0.0;
-        for (int c = 0; c < 3; c++) acc += L->actuator_map[a * 3 + c] * r[c];
-        r_u[a] = acc;
-    }
+    for (int a = 0; a < 2; a++) r_u[a] = dot(L->actuator_map + a * 3, r, 3);
     double norm = 1.0;
     for (int64_t i = 0; i < L->n_moving; i++) {
         const int64_t p = L->moving[i];
@@ -154,43 +211,33 @@ static int adapt(const Loop *L, int64_t k, const double *e, const double *de,
         if (p == L->payload) learning += L->windup_weight * L->windup[k];
         w[p] = learning * r_u[0] + v[1] * r_u[1];
         if (L->normalized) {
-            const double size = learning * learning + v[1] * v[1];
             const double ref = L->reference[p];
-            norm += size / (ref * ref);
+            norm += (learning * learning + v[1] * v[1]) / (ref * ref);
         }
     }
     for (int64_t i = 0; i < L->n_moving; i++) w[L->moving[i]] /= norm;
-    for (int g = 0; g < 6; g++) {
-        w[models + g] = r_u[L->gain_actuator[g]] * sig[g];
+    for (int64_t g = 0; g < L->gains; g++) {
+        const double signal = sig[L->gain_signal[g]];
+        w[models + g] = r_u[L->gain_actuator[g]] * signal;
         if (L->normalized) {
-            const double ratio = sig[g] / L->reference[models + g];
+            const double ratio = signal / L->reference[models + g];
             w[models + g] /= 1.0 + ratio * ratio;
         }
     }
     for (int64_t j = 0; j < A; j++) w_adapted[j] = w[L->adapted[j]];
-    for (int64_t i = 0; i < A; i++) {
-        double acc = 0.0;
-        for (int64_t j = 0; j < A; j++) acc += L->gain[i * A + j] * w_adapted[j];
-        step_w[L->adapted[i]] = acc;
-    }
+    for (int64_t i = 0; i < A; i++) step_w[L->adapted[i]] = dot(L->gain + i * A, w_adapted, A);
     for (int64_t i = 0; i < A; i++) {
         const int64_t p = L->adapted[i];
-        w[p] = step_w[p];
-        double value = L->integral[p]
-                     + L->ts * (w[p] - L->sigma[p] * (L->integral[p] - L->theta_stored[p]));
-        if (L->projected) value = lesser(greater(value, L->lower[p]), L->upper[p]);
-        else if (p >= models && value < 0.0) value = 0.0;
-        L->integral[p] = value;
+        const double leak = L->sigma[p] * (L->integral[p] - L->theta_stored[p]);
+        L->integral[p] = projected(L, p, L->integral[p] + L->ts * (step_w[p] - leak));
     }
     if ((k + 1) % L->update_every == 0 || k == L->samples - 2) {
         for (int64_t i = 0; i < A; i++) {
             const int64_t p = L->adapted[i];
-            double value = L->integral[p] + L->proportional_ratio * w[p];
-            if (L->projected) value = lesser(greater(value, L->lower[p]), L->upper[p]);
-            else if (p >= models && value < 0.0) value = 0.0;
+            const double value = projected(L, p, L->integral[p] + L->proportional_ratio * step_w[p]);
             if (!(L->lower[p] <= value && value <= L->upper[p])) {
-                stop(L, k + 1, 6, p, value);
-                return 6;
+                stop(L, k + 1, STOP_PARAMETER_BOUND, p, value);
+                return STOP_PARAMETER_BOUND;
             }
             L->theta[p] = value;
         }
@@ -203,86 +250,94 @@ static int adapt(const Loop *L, int64_t k, const double *e, const double *de,
         L->update_times[L->updates[0]] = L->t[k + 1];
         L->updates[0] += 1;
     }
-    return 0;
+    return STOP_NONE;
 }
 
-/* Samples k0 .. k1 - 1 of the loop; status[0] = k1, or where and why the run stopped:
- * 1 non-finite state, 2 arm out of the stroke, 3 error bound, 4 non-finite voltage,
- * 5 runaway model voltage, 6 a parameter beyond its bounds. */
+/* Samples k0 .. k1 - 1 of the loop; status[0] = k1, or where and why the run stopped. */
 void rtcli_loop(const Loop *L, int64_t k0, int64_t k1) {
-    const int64_t n = L->n, s = L->s, models = L->models, N = L->samples;
-    double *g0 = L->scratch, *g1 = g0 + s, *forced = g1 + s, *predicted = forced + s;
-    double *work = predicted + s, *w = work + 4 * n, *step_w = w + L->count;
+    const Plant *P = L->plant;
+    const int64_t n = P->n, s = P->s, models = L->models, N = L->samples;
+    double *plant_scratch = L->scratch;
+    double *w = plant_scratch + 4 * s + 4 * n, *step_w = w + L->count;
     double *w_adapted = step_w + L->count;
     double *z = L->z;
     for (int64_t p = 0; p < L->count; p++) step_w[p] = 0.0;
     for (int64_t k = k0; k < k1; k++) {
-        double q_now[3], y[3], e[3], de[3], sig[6], u_ff[2], u_fb[2], u[2];
-        double path_offset = 0.0, rate_offset = 0.0;
+        double q_d[3], dq_d[3], q_now[3], dq_now[3], y[3], e[3], de[3], sig[6];
+        double u_ff[2], u_fb[2], u[2];
+        /* 1. the readings: encoders, the rotation motor's tacho, the errors */
+        for (int i = 0; i < 3; i++) {
+            q_d[i] = L->q_d[k * 3 + i];
+            dq_d[i] = L->dq_d[k * 3 + i];
+        }
         if (L->windup_moves) {
-            path_offset = L->windup[k] * L->delta[L->payload];
-            rate_offset = L->windup_rate[k] * L->delta[L->payload];
+            q_d[0] += L->windup[k] * L->delta[L->payload];
+            dq_d[0] += L->windup_rate[k] * L->delta[L->payload];
         }
         for (int i = 0; i < 3; i++) {
-            q_now[i] = z[L->measured[i]];
+            q_now[i] = z[P->measured[i]];
+            dq_now[i] = z[n + P->measured[i]];
             const double res = L->resolution[i];
             y[i] = res <= 0.0 ? q_now[i] : nearbyint(q_now[i] / res) * res;
-            e[i] = L->q_d[k * 3 + i] - y[i];
+            e[i] = q_d[i] - y[i];
         }
-        e[0] += path_offset;
-        double motor_speed = L->tacho_noise[k];
-        for (int64_t c = 0; c < n; c++) motor_speed += L->motor_column[c] * z[n + c];
+        const double motor_speed = dot(P->motor_column, z + n, n) + L->tacho_noise[k];
         for (int i = 0; i < 3; i++) de[i] = k > 0 ? (e[i] - L->previous_e[i]) / L->ts : 0.0;
-        de[0] = L->dq_d[k * 3] + rate_offset - motor_speed;
+        de[0] = dq_d[0] - motor_speed;
         for (int i = 0; i < 3; i++) L->previous_e[i] = e[i];
 
-        double total = 0.0;
-        for (int64_t c = 0; c < s; c++) total += z[c];
+        /* 2. a state beyond its bounds stops the run */
+        double total = z[0];
+        for (int64_t c = 1; c < s; c++) total += z[c];
         if (!isfinite(total)) {
-            stop(L, k, 1, 0, 0.0);
+            int64_t axis = 0;
+            while (axis < 3 && isfinite(q_now[axis])) axis++;
+            stop(L, k, STOP_NON_FINITE_STATE, axis < 3 ? axis : 0, 0.0);
             return;
         }
         if (!(L->x_min <= q_now[2] && q_now[2] <= L->x_max)) {
-            stop(L, k, 2, 2, q_now[2]);
+            stop(L, k, STOP_OUT_OF_STROKE, 2, q_now[2]);
             return;
         }
         static const int order[3] = {1, 2, 0};
         for (int o = 0; o < 3; o++) {
             const int i = order[o];
             if (fabs(e[i]) > L->max_error[i]) {
-                stop(L, k, 3, i, e[i]);
+                stop(L, k, STOP_ERROR_BOUND, i, e[i]);
                 return;
             }
         }
 
+        /* 3. the voltages: the stored table with the adapted model part, and the PD */
         for (int i = 0; i < 3; i++) {
             sig[i] = e[i];
             sig[3 + i] = de[i];
         }
-        u_ff[0] = u_ff[1] = u_fb[0] = u_fb[1] = 0.0;
-        if (L->feedforward) {
-            for (int a = 0; a < 2; a++) {
-                double acc = L->u_stored[k * 2 + a];
-                for (int64_t i = 0; i < L->n_moving; i++) {
-                    const int64_t p = L->moving[i];
-                    const double *v = L->voltage + (k * models + p) * 2 + a;
-                    /* the zero-order hold's average, as PathRegressors.held */
-                    const double held = k == N - 1 ? v[0] : 0.5 * (v[0] + v[models * 2]);
-                    acc += held * L->delta[p];
-                }
-                u_ff[a] = acc;
+        for (int a = 0; a < 2; a++) {
+            u_fb[a] = 0.0;
+            u_ff[a] = 0.0;
+            if (!L->feedforward) continue;
+            double acc = L->u_stored[k * 2 + a];
+            for (int64_t i = 0; i < L->n_moving; i++) {
+                const int64_t p = L->moving[i];
+                const double *v = L->voltage + (k * models + p) * 2 + a;
+                /* the zero-order hold's average, as PathRegressors.held */
+                const double held = k == N - 1 ? v[0] : 0.5 * (v[0] + v[models * 2]);
+                acc += held * L->delta[p];
             }
+            u_ff[a] = acc;
         }
-        for (int g = 0; g < 6; g++) u_fb[L->gain_actuator[g]] += L->theta[models + g] * sig[g];
+        for (int64_t g = 0; g < L->gains; g++)
+            u_fb[L->gain_actuator[g]] += L->theta[models + g] * sig[L->gain_signal[g]];
         for (int a = 0; a < 2; a++) {
             const double command = u_ff[a] + u_fb[a];
-            const double limit = L->voltage_limit[a];
+            const double limit = P->voltage_limit[a];
             if (!isfinite(command)) {
-                stop(L, k, 4, a, 0.0);
+                stop(L, k, STOP_NON_FINITE_VOLTAGE, a, 0.0);
                 return;
             }
             if (fabs(u_ff[a]) > L->runaway * limit) {
-                stop(L, k, 5, a, u_ff[a]);
+                stop(L, k, STOP_RUNAWAY_VOLTAGE, a, u_ff[a]);
                 return;
             }
             u[a] = lesser(greater(command, -limit), limit);
@@ -296,38 +351,65 @@ void rtcli_loop(const Loop *L, int64_t k0, int64_t k1) {
             L->out_q_meas[k * 3 + i] = y[i];
             L->out_e[k * 3 + i] = e[i];
             L->out_de[k * 3 + i] = de[i];
+            L->out_e_true[k * 3 + i] = q_d[i] - q_now[i];
+            L->out_de_true[k * 3 + i] = dq_d[i] - dq_now[i];
+            L->out_dq_meas[k * 3 + i] = dq_d[i] - de[i];
         }
-        L->out_dq_meas[k * 3] = L->dq_d[k * 3] + rate_offset - de[0];
-        L->out_dq_meas[k * 3 + 1] = L->dq_d[k * 3 + 1] - de[1];
-        L->out_dq_meas[k * 3 + 2] = L->dq_d[k * 3 + 2] - de[2];
 
+        /* 4. the adaptation law */
         if (L->adaptive && k < N - 1 && adapt(L, k, e, de, sig, w, step_w, w_adapted)) return;
 
-        /* the plant across the sample: ETD2RK, as rtcli.core.mechanics.plant.etd2_step */
-        int64_t jj = (int64_t)nearbyint((z[L->xi] - L->x_grid0) / L->spacing);
-        jj = jj < 0 ? 0 : (jj > L->grid - 1 ? L->grid - 1 : jj);
-        plant_remainder(L, jj, z, g0, work);
-        /* the remainder acts on the accelerations only, the voltages on the currents */
-        for (int64_t c = 0; c < s; c++) forced[c] = g0[c];
-        forced[2 * n] = u[0] / L->inductance[0];
-        forced[2 * n + 1] = u[1] / L->inductance[1];
-        const double *phi = L->phi + jj * s * s, *phi1 = L->phi1 + jj * s * s;
-        const double *phi2 = L->phi2 + jj * s * s;
-        for (int64_t row = 0; row < s; row++) {
-            double acc = 0.0;
-            for (int64_t c = 0; c < s; c++) acc += phi[row * s + c] * z[c];
-            for (int64_t c = n; c < s; c++) acc += phi1[row * s + c] * forced[c];
-            predicted[row] = acc;
+        /* 5. the plant across the sample, the voltage acting as the board's delay says */
+        if (P->hold == HOLD_NOW) {
+            etd2(P, P->phi_a, P->phi1_a, P->phi2_a, z, u, plant_scratch);
+        } else {
+            etd2(P, P->phi_a, P->phi1_a, P->phi2_a, z, L->previous_u, plant_scratch);
+            if (P->hold == HOLD_SPLIT) etd2(P, P->phi_b, P->phi1_b, P->phi2_b, z, u, plant_scratch);
         }
-        plant_remainder(L, jj, predicted, g1, work);
-        for (int64_t row = 0; row < s; row++) {
-            double acc = predicted[row];
-            for (int64_t c = n; c < 2 * n; c++) acc += phi2[row * s + c] * (g1[c] - g0[c]);
-            z[row] = acc;
-        }
+        L->previous_u[0] = u[0];
+        L->previous_u[1] = u[1];
     }
     L->status[0] = (double)k1;
 }
 
-/* sizeof(Loop): the Python side checks that its view of the struct is this one. */
-int64_t rtcli_loop_size(void) { return (int64_t)sizeof(Loop); }
+/* The structs' layouts, so that the Python side can check its view of them field by
+ * field: each field's name and offset, in declaration order. */
+#define PLANT_FIELDS(X)                                                                     \
+    X(Plant, n) X(Plant, s) X(Plant, xi) X(Plant, grid) X(Plant, frictions)                 \
+    X(Plant, measured) X(Plant, motor_column) X(Plant, inductance) X(Plant, voltage_limit)  \
+    X(Plant, x_grid) X(Plant, spacing) X(Plant, hold) X(Plant, phi_a) X(Plant, phi1_a)      \
+    X(Plant, phi2_a) X(Plant, phi_b) X(Plant, phi1_b) X(Plant, phi2_b)                      \
+    X(Plant, inverse_mass) X(Plant, drift) X(Plant, stiffness_dx) X(Plant, mass_dx)         \
+    X(Plant, directions) X(Plant, levels) X(Plant, speeds)
+#define LOOP_FIELDS(X)                                                                      \
+    X(Loop, plant) X(Loop, resolution) X(Loop, tacho_noise) X(Loop, samples) X(Loop, ts)    \
+    X(Loop, t) X(Loop, q_d) X(Loop, dq_d) X(Loop, u_stored) X(Loop, feedforward)            \
+    X(Loop, models) X(Loop, payload) X(Loop, voltage) X(Loop, windup) X(Loop, windup_rate)  \
+    X(Loop, x_min) X(Loop, x_max) X(Loop, max_error) X(Loop, runaway) X(Loop, gains)        \
+    X(Loop, gain_actuator) X(Loop, gain_signal) X(Loop, adaptive) X(Loop, count)            \
+    X(Loop, n_adapted) X(Loop, n_moving) X(Loop, windup_moves) X(Loop, windup_weight)       \
+    X(Loop, gain) X(Loop, adapted) X(Loop, moving) X(Loop, reference) X(Loop, normalized)   \
+    X(Loop, projected) X(Loop, lower) X(Loop, upper) X(Loop, dead_zone) X(Loop, p2)         \
+    X(Loop, p3) X(Loop, actuator_map) X(Loop, sigma) X(Loop, proportional_ratio)            \
+    X(Loop, update_every) X(Loop, theta_stored) X(Loop, z) X(Loop, previous_e)              \
+    X(Loop, previous_u) X(Loop, theta) X(Loop, integral) X(Loop, delta) X(Loop, history)    \
+    X(Loop, update_times) X(Loop, updates) X(Loop, scratch) X(Loop, out_q_true)             \
+    X(Loop, out_q_meas) X(Loop, out_dq_meas) X(Loop, out_e) X(Loop, out_de)                 \
+    X(Loop, out_e_true) X(Loop, out_de_true) X(Loop, out_ff) X(Loop, out_fb)                \
+    X(Loop, out_cmd) X(Loop, out_applied) X(Loop, status)
+#define OFFSET(type, field) (int64_t) offsetof(type, field),
+#define NAME(type, field) #field "\0"
+
+static const int64_t plant_offsets[] = {PLANT_FIELDS(OFFSET) (int64_t)sizeof(Plant)};
+static const int64_t loop_offsets[] = {LOOP_FIELDS(OFFSET) (int64_t)sizeof(Loop)};
+static const char plant_names[] = PLANT_FIELDS(NAME);
+static const char loop_names[] = LOOP_FIELDS(NAME);
+
+/* The offsets of struct `which` (0: Plant, 1: Loop), its size last; *names its field names,
+ * each ended by a NUL. Returns the number of fields. */
+int64_t rtcli_layout(int64_t which, const int64_t **offsets, const char **names) {
+    *offsets = which == 0 ? plant_offsets : loop_offsets;
+    *names = which == 0 ? plant_names : loop_names;
+    return which == 0 ? (int64_t)(sizeof(plant_offsets) / sizeof(int64_t)) - 1
+                      : (int64_t)(sizeof(loop_offsets) / sizeof(int64_t)) - 1;
+}

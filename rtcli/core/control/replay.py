@@ -1,22 +1,28 @@
 """A replay as the user asks for it: which plant, which load, adaptive or not.
 
 This module assembles the pieces — the plant model with its payload, the exponential
-step tables over the path's stretch of stroke, the sensors, the adaptation law — and
-runs the closed loop (`rtcli.core.control.closed_loop.run`).
+step tables over the path's stretch of stroke for the board's computation delay, the
+sensors and their noise, the adaptation law — into `LoopInputs` and runs the closed loop:
+compiled (`compiled_loop`) where a C compiler built it, else in Python (`closed_loop`),
+the same numbers either way.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from rtcli.core.control import compiled_loop
-from rtcli.core.control.closed_loop import Bounds, RunResult, Schedule, Sensors, run
+from rtcli.core.control.closed_loop import Progress, run
 from rtcli.core.control.computed_torque import CONTROL_MASTERS, Feedforward, control_model
+from rtcli.core.control.loop_inputs import LoopInputs
+from rtcli.core.control.run_result import Bounds, RunResult
+from rtcli.core.control.sample_hold import exponential_sample, held_steps, reference_sample
+from rtcli.core.control.schedule import Schedule
+from rtcli.core.control.sensors import Sensors
 from rtcli.core.control.seraji import (
     FEEDBACK_GAINS,
     MODEL_COUNT,
@@ -29,14 +35,7 @@ from rtcli.core.control.seraji import (
 )
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_UPDATE_EVERY
-from rtcli.core.mechanics.plant import (
-    Motors,
-    Plant,
-    SolveIvp,
-    exponential_step,
-    reference_step,
-    step_tables,
-)
+from rtcli.core.mechanics.plant import Motors, Plant, SolveIvp
 from rtcli.core.mechanics.robot_model import STRIBECK_FRACTION, extended_model, rigid_positions
 from rtcli.core.mechanics.simulation_model import simulation_model
 from rtcli.core.profile import ADAPTATION_STRUCTURES, Profile
@@ -57,7 +56,8 @@ class ReplaySettings:
     the exponential integrator);
     `compiled` runs the compiled loop where a C compiler built it (the same numbers as
     the Python loop, `rtcli.core.control.closed_loop.run`). `structure`, `update_every` and
-    `adaptation_scale` override the profile's adaptation settings (None: the profile's)."""
+    `adaptation_scale` override the profile's adaptation settings, `computation_delay`
+    (s) the board's (None: the profile's)."""
 
     load: float = 0.0
     plant: str = "simulation"
@@ -70,6 +70,13 @@ class ReplaySettings:
     ideal_sensors: bool = False
     reference_integrator: SolveIvp | None = None
     compiled: bool = True
+    computation_delay: float | None = None
+
+    def delay(self, profile: Profile) -> float:
+        """The computation delay this replay runs with, s."""
+        if self.computation_delay is None:
+            return profile.controller.computation_delay
+        return self.computation_delay
 
 
 def initial_parameters(profile: Profile, feedforward: Feedforward) -> np.ndarray:
@@ -207,30 +214,18 @@ def check_settings(profile: Profile, settings: ReplaySettings) -> None:
     scale = settings.adaptation_scale
     if scale is not None and not (math.isfinite(scale) and scale > 0.0):
         raise InvalidInputError(f"--adaptation-scale {scale:g}: expected a finite number > 0")
-
-
-def replay(
-    profile: Profile,
-    schedule: Schedule,
-    settings: ReplaySettings,
-    progress: Callable[[int, int], None] | None = None,
-    plant: Plant | None = None,
-) -> RunResult:
-    """Run the schedule on the chosen plant (or on `plant`, for studies), starting at rest
-    on the path's first point."""
-    check_settings(profile, settings)
-    ts = profile.controller.sample_time
-    if schedule.t.shape[0] > 1 and not np.isclose(schedule.t[1] - schedule.t[0], ts, rtol=1e-9):
+    delay, ts = settings.computation_delay, profile.controller.sample_time
+    if delay is not None and not 0.0 <= delay <= ts:
         raise InvalidInputError(
-            f"the path is sampled every {schedule.t[1] - schedule.t[0]:g} s, "
-            f"the profile's controller every {ts:g} s"
+            f"--computation-delay {delay:g} s: expected 0 to the sample time, {ts:g} s"
         )
-    if plant is None:
-        plant = plant_of(profile, settings.plant, settings.load)
-    x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
-    x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
-    reference = settings.reference_integrator
-    tables = None if reference is not None else step_tables(plant, x_lo, x_hi, ts)
+
+
+def loop_inputs(
+    profile: Profile, schedule: Schedule, settings: ReplaySettings, plant: Plant
+) -> LoopInputs:
+    """What the loop of a replay takes: the plant starting at rest on the path's first
+    point, the sensors and their noise drawn from the seed, the bounds, the law."""
     z0 = np.zeros(plant.state_size)
     z0[: plant.n] = rigid_positions(
         profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
@@ -250,27 +245,40 @@ def replay(
     bounds = Bounds(
         profile.arm.stroke_min - STROKE_OVERRUN, profile.arm.stroke_max + STROKE_OVERRUN, MAX_ERROR
     )
-    rng = np.random.default_rng(settings.seed)
-    if tables is not None and settings.compiled and compiled_loop.available():
-        return compiled_loop.run_compiled(
-            plant, tables, schedule, regressors, z0, sensors, bounds, law, rng,
-            settings.feedforward, progress,
-        )  # fmt: skip
-    if reference is not None:
-        step = reference_step(plant, ts, reference)
-    else:
-        assert tables is not None
-        step = exponential_step(plant, tables)
-    return run(
-        plant,
-        step,
-        schedule,
-        regressors,
-        z0,
-        sensors,
-        bounds,
-        law,
-        rng,
-        feedforward=settings.feedforward,
-        progress=progress,
+    noise = sensors.tacho_noise[0] * np.random.default_rng(settings.seed).standard_normal(
+        schedule.samples
     )
+    return LoopInputs(
+        plant, schedule, regressors, z0, sensors, noise, bounds, law, settings.feedforward,
+        settings.delay(profile),
+    )  # fmt: skip
+
+
+def replay(
+    profile: Profile,
+    schedule: Schedule,
+    settings: ReplaySettings,
+    progress: Progress | None = None,
+    plant: Plant | None = None,
+) -> RunResult:
+    """Run the schedule on the chosen plant (or on `plant`, for studies), starting at rest
+    on the path's first point."""
+    check_settings(profile, settings)
+    ts = profile.controller.sample_time
+    if schedule.samples > 1 and not np.isclose(schedule.sample_time, ts, rtol=1e-9):
+        raise InvalidInputError(
+            f"the path is sampled every {schedule.sample_time:g} s, "
+            f"the profile's controller every {ts:g} s"
+        )
+    if plant is None:
+        plant = plant_of(profile, settings.plant, settings.load)
+    inputs = loop_inputs(profile, schedule, settings, plant)
+    reference = settings.reference_integrator
+    if reference is not None:
+        return run(inputs, reference_sample(plant, ts, inputs.delay, reference), progress)
+    x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
+    x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
+    steps = held_steps(plant, x_lo, x_hi, ts, inputs.delay)
+    if settings.compiled and compiled_loop.available():
+        return compiled_loop.run_compiled(inputs, steps, progress)
+    return run(inputs, exponential_sample(plant, steps), progress)

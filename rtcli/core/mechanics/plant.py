@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from rtcli.core.arrays import Matrix, Vector
+from rtcli.core.arrays import Array, Matrix, Vector
 from rtcli.core.mechanics.robot_model import (
     ARM,
     ROTATION_MOTOR,
@@ -34,7 +34,6 @@ from rtcli.core.mechanics.robot_model import (
     MechanicalModel,
     ModelMatrices,
     generalized_forces,
-    slip,
 )
 from rtcli.core.profile import DCMotor, Profile
 
@@ -149,6 +148,11 @@ class StepTables:
     mass_dx: NDArray[np.float64]
     h: float
 
+    @functools.cached_property
+    def spring_and_inertia_dx(self) -> NDArray[np.float64]:
+        """(G, 2, n, n): K' and M' stacked at each grid point (one product for both)."""
+        return np.ascontiguousarray(np.stack([self.stiffness_dx, self.mass_dx], axis=1))
+
     def nearest(self, x: float) -> int:
         """Index of the grid point nearest to x (clamped to the grid)."""
         j = round((x - float(self.x_grid[0])) / GRID_SPACING)
@@ -246,6 +250,23 @@ def _step_tables(plant: Plant, lo: int, count: int, h: float) -> StepTables:
     return StepTables(x_grid, phi, phi1, phi2, inverse_mass, drift, mats, stiffness_dx, mass_dx, h)
 
 
+def ordered_dot(a: Array, b: Vector | None) -> Array:
+    """Σ_c a[..., c] b[c] (a (..., m), b (m,); b None: the sums of a's terms themselves),
+    each sum from its first term to its last, one addition at a time: the order of
+    `_loop.c`'s `dot`, so that the Python loop gives the compiled one's numbers to the bit
+    (a BLAS product sums in blocks, and may fuse a multiply with an add)."""
+    terms = a if b is None else a * b
+    return np.asarray(np.add.accumulate(terms, axis=-1)[..., -1], dtype=np.float64)
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    """`_loop.c`'s dot of two lists of floats."""
+    acc = a[0] * b[0]
+    for c in range(1, len(a)):
+        acc += a[c] * b[c]
+    return acc
+
+
 def remainder(
     plant: Plant, tables: StepTables, j: int, z: Vector, external: Vector | None = None
 ) -> Vector:
@@ -259,36 +280,64 @@ def remainder(
     change Δx K'_j q, Coriolis, centrifugal and Coulomb terms, and `external` (n,)
     generalised forces held across the sample (the hand of `rtcli teach`).
     """
-    m = tables.matrices[j]
-    model = plant.model
-    n = plant.n
-    q, dq = z[:n], z[n : 2 * n]
-    xi = model.x_index
-    dx = float(q[xi]) - float(tables.x_grid[j])
-    spring_dx_q = m.stiffness_dx @ q
-    nonlinear = -dx * spring_dx_q - float(dq[xi]) * (m.mass_dx @ dq)
-    nonlinear[xi] += 0.5 * (float(dq @ m.mass_dx @ dq) - float(q @ spring_dx_q))
-    if model.friction_levels.size:
-        nonlinear -= model.friction_directions.T @ (model.friction_levels * slip(model, dq))
-    if external is not None:
-        nonlinear += external
     g = np.zeros_like(z)
-    g[n : 2 * n] = tables.inverse_mass[j] @ nonlinear - dx * (tables.drift[j] @ z)
+    g[plant.n : 2 * plant.n] = acceleration_remainder(plant, tables, j, z, external)
     return g
+
+
+def acceleration_remainder(
+    plant: Plant, tables: StepTables, j: int, z: Vector, external: Vector | None = None
+) -> Vector:
+    """The accelerations' part (n,) of `remainder`: the operations of `_loop.c`'s
+    `plant_remainder`, in its order, the matrix products as numpy's ordered sums, the
+    n-vectors as Python floats (IEEE doubles, as C's, and faster than numpy on a few)."""
+    model = plant.model
+    n, xi = plant.n, model.x_index
+    dx = float(z[xi]) - float(tables.x_grid[j])
+    q_dq = z[: 2 * n]
+    products = tables.spring_and_inertia_dx[j] * q_dq.reshape(2, 1, n)
+    spring, inertia = np.add.accumulate(products, axis=-1)[..., -1].tolist()
+    q, dq = q_dq[:n].tolist(), q_dq[n:].tolist()
+    qkq, vmv = _dot(q, spring), _dot(dq, inertia)
+    dxdot = dq[xi]
+    nonlinear = [-dx * a - dxdot * b for a, b in zip(spring, inertia, strict=True)]
+    nonlinear[xi] += 0.5 * (vmv - qkq)
+    for direction, level, speed in model.frictions:
+        v = _dot(direction, dq)
+        force = level * (math.tanh(v / speed) if speed > 0.0 else _sign(v))
+        nonlinear = [a - d * force for a, d in zip(nonlinear, direction, strict=True)]
+    forces = np.array(nonlinear)
+    if external is not None:
+        forces += external
+    inertial = np.add.accumulate(tables.inverse_mass[j] * forces, axis=-1)[:, -1]
+    drift = np.add.accumulate(tables.drift[j] * z, axis=-1)[:, -1]
+    return np.asarray(inertial - dx * drift, dtype=np.float64)
+
+
+def _sign(v: float) -> float:
+    """`_loop.c`'s sign: ±1, or v itself (±0, NaN)."""
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else v)
 
 
 def etd2_step(
     plant: Plant, tables: StepTables, z: Vector, u: Vector, external: Vector | None = None
 ) -> Vector:
-    """Advance the state one sample h with the voltages u (and the generalised forces
-    `external`, (n,)) held (ETD2RK, Cox & Matthews 2002)."""
+    """Advance the state one step h with the voltages u (and the generalised forces
+    `external`, (n,)) held (ETD2RK, Cox & Matthews 2002); the operations of `_loop.c`'s
+    `etd2`, in its order."""
+    n, s = plant.n, plant.state_size
     j = tables.nearest(float(z[plant.model.x_index]))
-    g0 = remainder(plant, tables, j, z, external)
-    forced = g0.copy()
-    forced[2 * plant.n :] = u / plant.motors.inductance  # g0 is zero on the currents
-    predicted = tables.phi[j] @ z + tables.phi1[j] @ forced
-    g1 = remainder(plant, tables, j, predicted, external)
-    return np.asarray(predicted + tables.phi2[j] @ (g1 - g0), dtype=np.float64)
+    g0 = acceleration_remainder(plant, tables, j, z, external)
+    forced = np.concatenate([g0, u / plant.motors.inductance])  # g0: the accelerations'
+    terms = np.empty((s, 2 * s - n))
+    np.multiply(tables.phi[j], z, out=terms[:, :s])
+    np.multiply(tables.phi1[j][:, n:], forced, out=terms[:, s:])
+    predicted = np.add.accumulate(terms, axis=1)[:, -1].copy()
+    g1 = acceleration_remainder(plant, tables, j, predicted, external)
+    terms = terms[:, : n + 1]
+    terms[:, 0] = predicted
+    np.multiply(tables.phi2[j][:, n : 2 * n], g1 - g0, out=terms[:, 1:])
+    return np.asarray(np.add.accumulate(terms, axis=1)[:, -1], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -321,14 +370,5 @@ def reference_step(
             atol=setting.rtol,
         )
         return np.asarray(sol.y[:, -1], dtype=np.float64)
-
-    return step
-
-
-def exponential_step(plant: Plant, tables: StepTables) -> Callable[[Vector, Vector], Vector]:
-    """`etd2_step` bound to its plant and tables."""
-
-    def step(z: Vector, u: Vector) -> Vector:
-        return etd2_step(plant, tables, z, u)
 
     return step

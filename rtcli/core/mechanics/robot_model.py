@@ -106,6 +106,18 @@ class MechanicalModel:
         """Index of the arm position x in q."""
         return self.coordinates.index(ARM)
 
+    @functools.cached_property
+    def frictions(self) -> tuple[tuple[list[float], float, float], ...]:
+        """Each Coulomb friction as (direction (n,), level, smoothing speed), Python floats
+        (what the Python loop's remainder reads every step)."""
+        return tuple(
+            (d.tolist(), float(level), float(speed))
+            for d, level, speed in zip(
+                self.friction_directions, self.friction_levels, self.friction_velocities,
+                strict=True,
+            )
+        )
+
     def index(self, name: str) -> int:
         """Index of a named coordinate."""
         return self.coordinates.index(name)

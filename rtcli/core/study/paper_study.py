@@ -24,9 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtcli.core.control.closed_loop import RunResult, Schedule
 from rtcli.core.control.computed_torque import computed_torque
 from rtcli.core.control.replay import ReplaySettings, initial_parameters, replay
+from rtcli.core.control.run_result import RunResult
+from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.seraji import FEEDBACK_GAINS, GAIN_NAMES, PARAMETER_NAMES, PAYLOAD
 from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile

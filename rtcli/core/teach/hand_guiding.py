@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from rtcli.core.arrays import Array
 from rtcli.core.control.computed_torque import control_model, model_parameters
 from rtcli.core.control.replay import plant_of, sensors_of
+from rtcli.core.control.sensors import read_sensors
 from rtcli.core.control.seraji import FEEDBACK_GAINS, paper_effort
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_SAMPLES, check_samples
@@ -415,6 +416,7 @@ def teach(
     gear = profile.rotation.gear_ratio
     motors = Motors.of(profile)
     sensors = sensors_of(profile)
+    resolution = sensors.resolution.tolist()
     start = np.array([script.start.turntable, script.start.arm])
     theta = model_parameters(control_model(profile), motors, float(start[1]), 1.0)
     theta[FEEDBACK_GAINS] = profile.controller.pd.as_array()
@@ -446,7 +448,7 @@ def teach(
     correction = np.zeros(2)
     offset = np.zeros(6)
     filtered = np.zeros(k_w)
-    previous_e = np.zeros(3)
+    previous_e: list[float] | None = None
     motion_end = 0
     for k in range(N):
         tk = float(t[k])
@@ -483,15 +485,16 @@ def teach(
         if np.any(v_next != 0.0) or np.any(v_c != 0.0):
             motion_end = k + 1
         # 4. the position loops (as the replay's controller reads its sensors)
-        y = sensors.quantize(q3)
         q_d = np.array([gear * p_c[0], p_c[0], p_c[1]])
         dq_d = np.array([gear * v_c[0], v_c[0], v_c[1]])
         ddq_d = np.array([gear * a_c[0], a_c[0], a_c[1]])
-        e = q_d - y
-        de = (e - previous_e) / ts if k > 0 else np.zeros(3)
-        de[0] = dq_d[0] - (float(dq3[0]) + float(sensors.tacho_noise[0]) * tacho[k])
-        previous_e = e
-        out["q_measured"][k] = y
+        motor_speed = float(dq3[0]) + float(sensors.tacho_noise[0]) * tacho[k]
+        reading = read_sensors(
+            resolution, q3.tolist(), q_d.tolist(), float(dq_d[0]), motor_speed, previous_e, ts
+        )
+        previous_e = reading.e
+        e, de = np.array(reading.e), np.array(reading.de)
+        out["q_measured"][k] = reading.y
         out["dq_measured"][k] = dq_d - de
         u = paper_effort(theta, q_d, dq_d, ddq_d, e, de)
         u[0] += k_r * turntable_inertia(profile, float(p_c[1]), 0.0) * a_c[0] / gear

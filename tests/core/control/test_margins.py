@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from rtcli.core.control.closed_loop import Schedule
 from rtcli.core.control.margins import (
     GAIN_NAMES,
     MARGIN_TOLERANCE,
@@ -21,6 +20,7 @@ from rtcli.core.control.margins import (
     turntable_mode,
 )
 from rtcli.core.control.replay import ReplaySettings, replay
+from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.seraji import FEEDBACK_GAINS, PARAMETER_COUNT
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.mechanics.plant import exponential_functions
