@@ -207,7 +207,7 @@ def read(
         )
     loaded = profile_for_file(contents, profile, strict=True)
     path = _path_of(contents, loaded, allow_long)
-    stored = read_stored_control(contents, path.trajectory)
+    stored = read_stored_control(contents, path.trajectory, loaded.profile.arm.max_load)
     model_error = metadata_number(
         contents.metadata, contents.path, "feedforward", "model_error", float
     )

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from rtcli import __version__
 from rtcli.core.arrays import Array
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.seraji import PARAMETER_NAMES, parameter_problems
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
@@ -406,11 +406,12 @@ def write_stored_control(
 
 
 def read_stored_control(
-    contents: McapContents, trajectory: Trajectory | None = None
+    contents: McapContents, trajectory: Trajectory | None = None, max_load: float | None = None
 ) -> StoredControl:
     """The desired states, stored voltages and latest parameters of a voltages or run file:
     finite, the states and the voltages on one uniform grid from 0 and, given the file's
-    `trajectory`, at its times and on its path."""
+    `trajectory`, at its times and on its path; given the arm's rated load (kg), the
+    parameters inside their physical bounds (`seraji.parameter_problems`)."""
     for topic in (CONTROL_STATES, STORED_VOLTAGE, PARAMETERS):
         if not contents.has_topic(topic):
             raise InvalidInputError(
@@ -437,6 +438,13 @@ def read_stored_control(
         raise InvalidInputError(f"{contents.path}: /control/parameters holds no message")
     theta = np.array([params.values[name][-1] for name in PARAMETER_NAMES])
     _finite(contents, PARAMETERS, theta[None, :])
+    problems = [] if max_load is None else parameter_problems(theta, max_load)
+    if problems:
+        raise InvalidInputError(
+            f"{contents.path}: {PARAMETERS}: {problems[0]}"
+            + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""),
+            hint="a table rtcli wrote keeps its parameters inside these bounds",
+        )
     if trajectory is not None:
         if not np.array_equal(states.t_ns, seconds_to_ns(trajectory.t)):
             raise InvalidInputError(

@@ -97,7 +97,7 @@ def layout_problem(library: ctypes.CDLL) -> str:
         ctypes.POINTER(ctypes.POINTER(ctypes.c_int64)),
         ctypes.POINTER(ctypes.c_char_p),
     ]
-    for which, struct in enumerate((_PlantStruct, _LoopStruct)):
+    for which, (c_name, struct) in enumerate((("Plant", _PlantStruct), ("Loop", _LoopStruct))):
         offsets = ctypes.POINTER(ctypes.c_int64)()
         names = ctypes.c_char_p()
         count = int(function(which, ctypes.byref(offsets), ctypes.byref(names)))
@@ -105,7 +105,8 @@ def layout_problem(library: ctypes.CDLL) -> str:
         theirs = [(name.decode(), int(offsets[i])) for i, name in enumerate(raw)]
         ours = [(field[0], getattr(struct, field[0]).offset) for field in struct._fields_]
         if theirs != ours or int(offsets[count]) != ctypes.sizeof(struct):
-            return f"the compiled loop's {struct.__name__[1:]} is not this rtcli's"
+            differ = next((f"{a} against {b}" for a, b in zip(theirs, ours) if a != b), "")
+            return f"the compiled loop's {c_name} is not this rtcli's ({differ or 'its size'})"
     return ""
 
 

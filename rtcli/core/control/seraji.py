@@ -124,6 +124,38 @@ PAYLOAD_LIMIT = 1.2
 """The payload's projection bound, × the arm's rated load."""
 
 
+def physical_bounds(max_load: float) -> tuple[Vector, Vector]:
+    """(lower, upper) (P,): what a parameter may physically be, the bounds the law projects
+    onto: the magnitudes of `NON_NEGATIVE` and the feedback gains ≥ 0 (the paper's "restricts
+    the feedback gains to become negative"), the payload up to `PAYLOAD_LIMIT` × the arm's
+    rated load (kg); ±inf elsewhere. (The law also caps the gains at `gain_limit` × the
+    PD's, a bound of its own, not of physics.)"""
+    lower = np.full(PARAMETER_COUNT, -np.inf)
+    upper = np.full(PARAMETER_COUNT, np.inf)
+    for i, name in enumerate(PARAMETER_NAMES[:MODEL_COUNT]):
+        if name in NON_NEGATIVE:
+            lower[i] = 0.0
+    upper[PAYLOAD] = PAYLOAD_LIMIT * max_load
+    lower[FEEDBACK_GAINS] = 0.0
+    return lower, upper
+
+
+def parameter_problems(theta: Vector, max_load: float) -> list[str]:
+    """Each parameter of θ (P,) outside its `physical_bounds`, one message each (a stored
+    table's parameters must be: the loops adapt inside these bounds and keep the others as
+    stored)."""
+    lower, upper = physical_bounds(max_load)
+    problems = []
+    for i, name in enumerate(PARAMETER_NAMES):
+        if not lower[i] <= theta[i] <= upper[i]:
+            unit = PARAMETER_UNITS[name]
+            problems.append(
+                f"{name} = {theta[i]:.6g} {unit} is outside its physical bounds "
+                f"[{lower[i]:g}, {upper[i]:g}] {unit}"
+            )
+    return problems
+
+
 def adapted_mask(structure: str) -> NDArray[np.bool_]:
     """(P,) True for the parameters that `structure` adapts."""
     if structure not in STRUCTURES:
@@ -525,13 +557,7 @@ def adaptation_law(
     gain[gains_index, gains_index] = np.where(adapted[FEEDBACK_GAINS], diagonal, 0.0)
     gain *= adaptation.scale if scale is None else scale
 
-    lower = np.full(PARAMETER_COUNT, -np.inf)
-    upper = np.full(PARAMETER_COUNT, np.inf)
-    for i, p in enumerate(PARAMETER_NAMES[:MODEL_COUNT]):
-        if p in NON_NEGATIVE:
-            lower[i] = 0.0
-    upper[PAYLOAD] = PAYLOAD_LIMIT * max_load
-    lower[FEEDBACK_GAINS] = 0.0
+    lower, upper = physical_bounds(max_load)
     upper[FEEDBACK_GAINS] = adaptation.gain_limit * np.maximum(reference_gains, initial_gains)
     return AdaptationLaw(
         p2=p2,
