@@ -105,7 +105,9 @@ def layout_problem(library: ctypes.CDLL) -> str:
         theirs = [(name.decode(), int(offsets[i])) for i, name in enumerate(raw)]
         ours = [(field[0], getattr(struct, field[0]).offset) for field in struct._fields_]
         if theirs != ours or int(offsets[count]) != ctypes.sizeof(struct):
-            differ = next((f"{a} against {b}" for a, b in zip(theirs, ours) if a != b), "")
+            differ = next(
+                (f"{a} against {b}" for a, b in zip(theirs, ours, strict=False) if a != b), ""
+            )
             return f"the compiled loop's {c_name} is not this rtcli's ({differ or 'its size'})"
     return ""
 

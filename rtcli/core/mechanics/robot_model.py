@@ -113,7 +113,9 @@ class MechanicalModel:
         return tuple(
             (d.tolist(), float(level), float(speed))
             for d, level, speed in zip(
-                self.friction_directions, self.friction_levels, self.friction_velocities,
+                self.friction_directions,
+                self.friction_levels,
+                self.friction_velocities,
                 strict=True,
             )
         )
