@@ -9,7 +9,11 @@ import importlib
 import importlib.metadata
 import io
 import math
+import shutil
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -166,6 +170,30 @@ def test_yourdfpy_reads_the_profiles_robot(yourdfpy: Any, load: float) -> None:
     assert_allclose(arm_com[:2], [radius * math.cos(phi), radius * math.sin(phi)], atol=1e-15)
 
 
+def _check_urdf() -> str | None:
+    """urdfdom's `check_urdf` (the parser of ROS's robot_state_publisher), which Pinocchio's
+    wheel brings along (cmeel-urdfdom), in this environment or on PATH."""
+    beside = Path(sys.executable).parent / "check_urdf"
+    return str(beside) if beside.is_file() else shutil.which("check_urdf")
+
+
+@pytest.mark.parametrize("load", [0.0, 50.0])
+def test_urdfdom_parses_the_tree(tmp_path: Path, load: float) -> None:
+    program = _check_urdf()
+    if program is None:
+        pytest.skip("urdfdom's check_urdf is not installed (it comes with Pinocchio's wheel)")
+    path = tmp_path / "rt-robot.urdf"
+    path.write_text(robot_description(default_profile(), load), encoding="utf-8")
+    result = subprocess.run(
+        [program, str(path)], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Successfully Parsed XML" in result.stdout
+    assert "root Link: base_link" in result.stdout
+    chain = ["turntable_link", "arm_link", "tip_link"] + (["payload_link"] if load else [])
+    assert [line.split()[-1] for line in result.stdout.splitlines() if "child(1):" in line] == chain
+
+
 # ---------------------------------------------------------------- Pinocchio's dynamics
 
 
@@ -215,3 +243,28 @@ def test_pinocchios_mass_matrix_is_diag_j2_and_carriage_mass(pin: Any, load: flo
         assert_allclose(mass, expected, rtol=1e-13, atol=1e-13 * expected.max())
         gravity = np.array(pin.computeGeneralizedGravity(model, data, np.array([0.4, x])))
         assert_allclose(gravity, 0.0, atol=1e-12)  # along the axis: no work on either joint
+
+
+def test_pinocchios_rnea_equals_rtclis_at_random_states_over_the_stroke(pin: Any) -> None:
+    """Beyond the path: 300 states with the arm anywhere on its stroke, speeds and
+    accelerations up to twice the design limits, each with a random payload."""
+    profile = default_profile()
+    rng = np.random.default_rng(21)
+    arm, rot = profile.arm, profile.rotation
+    worst = 0.0
+    for load in rng.uniform(0.0, arm.max_load, 6):
+        model = pin.buildModelFromXML(robot_description(profile, float(load)))
+        data = model.createData()
+        n = 50
+        q = np.column_stack(
+            [rng.uniform(rot.angle_min, rot.angle_max, n),
+             rng.uniform(arm.stroke_min, arm.stroke_max, n)]
+        )  # fmt: skip
+        dq = rng.uniform(-2.0, 2.0, (n, 2)) * [rot.velocity_limit, arm.velocity_limit]
+        ddq = rng.uniform(-2.0, 2.0, (n, 2)) * [rot.acceleration_limit, arm.acceleration_limit]
+        ours = rigid_inverse_dynamics(profile, float(load), q, dq, ddq)
+        theirs = np.array(
+            [np.array(pin.rnea(model, data, *s)) for s in zip(q, dq, ddq, strict=True)]
+        )
+        worst = max(worst, float(_relative_difference(theirs, ours).max()))
+    assert worst < 1e-9
