@@ -4,7 +4,8 @@ Criterion (`rtcli model margins` shows the figures):
 
 * robust: at every operating point — both stroke ends, empty and at the maximum load —
   every one of the six feedback gains has a gain margin of at least 2.5 (the sampled
-  loop, 7 ms, ZOH, no computation delay: `rtcli.core.control.margins`);
+  loop, 7 ms, the voltage held from the profile's computation delay on:
+  `rtcli.core.control.margins`);
 * both ways: none of them destabilises the loop when divided by 2.5 either (a loop that
   feeds back the turntable's angle across the gears is only conditionally stable: too
   little motor-angle gain under a large turntable gain lets the 18 Hz mode go);
@@ -65,6 +66,8 @@ AXES = {
     )
 }
 """The gains of each axis's loop, as indices into GAIN_NAMES."""
+GAIN_AXIS = {i: axis for axis, which in AXES.items() for i in which}
+"""The axis each gain (index into GAIN_NAMES) acts in."""
 SEARCH_RANGE = {  # gains searched within, V per unit error (log-uniform)
     "kp_rotation_motor": (1.0, 300.0),
     "kp_turntable": (10.0, 1e4),
@@ -84,15 +87,17 @@ def margins(
     lowest: float = MIN_FACTOR,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(points, len(which)) upper gain margins (inf where a gain never destabilises the
-    loop up to `highest`) and lower ones (0 where reducing it to `lowest` never does); NaN
-    everywhere when a loop is unstable as it stands."""
+    loop up to `highest`) and lower ones (0 where reducing it to `lowest` never does), each
+    of its own axis's loop (at rest the axes decouple); NaN everywhere when that loop is
+    unstable as it stands."""
     upper = np.full((len(loops), len(which)), np.nan)
     lower = upper.copy()
     for p, loop in enumerate(loops):
-        if spectral_radius(loop, gains, 0) >= 1.0:
-            return upper, lower
         for c, i in enumerate(which):
-            m = gain_margin(loop, gains, 0, i, highest, lowest)
+            axis = GAIN_AXIS[i]
+            if spectral_radius(loop, gains, axis) >= 1.0:
+                return np.full_like(upper, np.nan), np.full_like(lower, np.nan)
+            m = gain_margin(loop, gains, i, highest, lowest, axis)
             upper[p, c] = math.inf if m.upper is None else m.upper
             lower[p, c] = 0.0 if m.lower is None else m.lower
     return upper, lower
@@ -101,7 +106,7 @@ def margins(
 def slowest_pole(loops: list[SampledLoop], gains: np.ndarray, axis: str) -> float:
     """The frequency (Hz) of the axis's slowest closed-loop pole, at the worst point."""
     return min(
-        min(p.frequency for p in poles_of(loop, gains, 0) if p.axis == axis) for loop in loops
+        min(p.frequency for p in poles_of(loop, gains) if p.axis == axis) for loop in loops
     )
 
 
@@ -190,6 +195,8 @@ def main() -> None:
     args = parser.parse_args()
     start_time = time.perf_counter()
     profile = load_profile(args.profile).profile
+    delay = profile.controller.computation_delay
+    print(f"computation delay {delay * 1e3:g} ms")
     loops = [loop_at(profile, x, load) for x, load in operating_points(profile)]
     old = profile.controller.pd.as_array()
     print("the profile's PD:")

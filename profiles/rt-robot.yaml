@@ -91,24 +91,30 @@ arm:
 
 controller:
   sample_time: 0.007           # s, minimal sample time of the SBC 186/03 boards [§4.1]
+  computation_delay: 0.007     # s [CTL]: the boards compute for most of the sample (§4.1: 7 ms
+                               # is "the minimal sample-time derived from the implementation"),
+                               # so the voltage computed from the readings at t_k is written at
+                               # the next tick, t_k+1: one sample, which also bounds any shorter
+                               # delay. 0 reproduces the paper's simulations (a profile copy).
   pd:                          # eq. 8, volts per unit error [CTL], tuned by benchmarks/tune_pd.py
-                               # on the sampled loop (7 ms, ZOH, no computation delay) of the
-                               # simulation model at both stroke ends, 0 and 50 kg
-                               # (`rtcli model margins`). Criterion: every gain may grow 2.5x
-                               # and shrink 2.5x without instability at every point; each
-                               # gain's smallest margin is at most 4; within that, each axis's
-                               # slowest closed-loop pole as fast as it allows. Margins at
-                               # (-0.27 m, +0.365 m) x (0, 50 kg):
-    kp_rotation_motor: 41.0    # V/rad         3.95 3.95 3.94 3.93 (/2.55 at -0.27 m, 0 kg: unstable)
-    kp_turntable: 602.0        # V/rad         2.77 3.13 3.44 4.39
-    kp_arm: 8360.0             # V/m           2.83 3.83 2.55 2.77
-    kd_rotation_motor: 0.13    # V s/rad       2.57 2.57 2.57 2.56
-    kd_turntable: 18.1         # V s/rad       3.94 5.71 7.99 39.0
-    kd_arm: 34.8               # V s/m         7.57 6.88 3.95 4.43
-                               # A band of 2.5-4 at every point is out of reach of a fixed
-                               # PD: the turntable's inertia grows 5.6x over stroke and load
-                               # (11.2-62.4 kg m^2), and its gains' margins with it. With a
-                               # one-sample computation delay this PD would be unstable.
+                               # on the sampled loop (7 ms, the voltage acting one sample late,
+                               # as computation_delay says) of the simulation model at both
+                               # stroke ends, 0 and 50 kg (`rtcli model margins`). Criterion:
+                               # every gain may grow 2.5x and shrink 2.5x without instability
+                               # at every point; each gain's smallest margin is at most 4;
+                               # within that, each axis's slowest closed-loop pole as fast as
+                               # it allows (rotation 6.0 Hz, arm 9.2 Hz). Upper margins at
+                               # (-0.27 m, +0.365 m) x (0, 50 kg); none is unstable /2.5:
+    kp_rotation_motor: 11.1    # V/rad         4.11 4.06 4.02 3.94
+    kp_turntable: 253.0        # V/rad         2.80 2.70 2.63 2.55
+    kp_arm: 4020.0             # V/m           2.71 2.90 2.55 2.62
+    kd_rotation_motor: 0.124   # V s/rad       2.58 2.57 2.57 2.55
+    kd_turntable: 3.92         # V s/rad       2.55 3.00 3.70 23.8
+    kd_arm: 27.3               # V s/m         3.95 4.44 3.95 4.45
+                               # The smallest margin, 2.55, leaves 2 % to spare. A band of
+                               # 2.5-4 at every point is out of reach of a fixed PD: the
+                               # turntable's inertia grows 5.6x over stroke and load
+                               # (11.2-62.4 kg m^2), and its gains' margins with it.
   adaptation:                  # MRAC after Seraji [§3.2-3.3, CTL]
     reference:                 # eq. 20: e'' + 2 xi w e' + w^2 e = 0 per DOF
       rotation_motor: {damping: 1.0, frequency: 30.0}   # -, rad/s

@@ -8,19 +8,21 @@ The loop is the controller of `rtcli.core.control.closed_loop`, linearised about
   stability);
 * ė: the rotation motor's from its tacho, the turntable's and the arm's as backward
   differences (e_k − e_k−1) / Ts of their encoder errors;
-* u = Kp e + Kd ė with the structure of eqs. 8/15 (`rtcli.core.control.seraji`), held over the
-  sample (zero-order hold). The simulation computes u at t_k and applies it at once,
-  with no computation delay: `delay` 0. `delay` 1 applies the voltage computed at t_k
-  over [t_k+1, t_k+2), as a board that needs a whole sample to compute it would: what
-  such a delay would cost.
+* u = Kp e + Kd ė with the structure of eqs. 8/15 (`rtcli.core.control.seraji`), held by
+  the amplifier from t_k + τ, τ the board's computation delay (0 ≤ τ ≤ Ts, the profile's
+  `controller.computation_delay`; `rtcli.core.control.sample_hold`), the previous u over
+  [t_k, t_k + τ). τ = 0 is the paper's simulation; τ = Ts a board that writes its output
+  at the next tick.
 * The plant is the 5-DOF simulation model with its DC motors, linearised at x:
   ż = A z + B u (`rtcli.core.mechanics.plant.linear_part`), sampled exactly,
-  z⁺ = e^{A Ts} z + ∫₀^Ts e^{As} ds B u. Coulomb friction (nonlinear) is left out; the
+  as the module's next paragraph says. Coulomb friction (nonlinear) is left out; the
   Coriolis and centrifugal terms vanish at rest; a small deviation does not saturate the
   amplifiers.
 
-The closed loop is then w⁺ = Ω w, w = [z, y_φ and y_x at the previous sample (, the held
-u)]. Its eigenvalues are the closed-loop poles, each reported by its s-plane equivalent
+Over a sample, z⁺ = Φ z + Γ_prev u_k−1 + Γ_now u_k with Φ = e^{A Ts},
+Γ_now = ∫₀^{Ts−τ} e^{As} ds B and Γ_prev = e^{A (Ts−τ)} ∫₀^τ e^{As} ds B. The closed loop
+is then w⁺ = Ω w, w = [z, y_φ and y_x at the previous sample (, u_k−1 when τ > 0)]. Its
+eigenvalues are the closed-loop poles, each reported by its s-plane equivalent
 s = ln(z) / Ts (principal branch: a mode above the Nyquist frequency 1 / (2 Ts) ≈ 71 Hz
 shows aliased) as frequency |s| / 2π and damping ratio −Re s / |s|. At rest rotation and
 translation decouple, so each pole belongs to one axis.
@@ -36,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Matrix, Vector
+from rtcli.core.control.sample_hold import Hold, hold_of
 from rtcli.core.control.seraji import GAIN_ACTUATOR, GAIN_NAMES, GAIN_SIGNAL
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.mechanics.modal import lowest_flexible_frequency
@@ -43,8 +46,6 @@ from rtcli.core.mechanics.plant import Motors, Plant, exponential_functions, lin
 from rtcli.core.mechanics.simulation_model import simulation_model
 from rtcli.core.profile import Profile
 
-DELAYS = (0, 1)
-"""Computation delays the analysis knows, samples."""
 MAX_FACTOR = 1000.0
 """Gain margins are searched up to this factor; beyond it a gain has none."""
 MIN_FACTOR = 0.01
@@ -92,26 +93,34 @@ class GainMargin:
 class SampledLoop:
     """The sampled plant at one operating point, what the closed loop is built from.
 
-    A (s, s) the continuous plant's; phi (s, s) e^{A Ts}; gamma (s, 2) ∫₀^Ts e^{As} ds B;
-    outputs (3, s) the encoders [φm, φ, x]; tacho (s,) the rotation motor's speed;
-    rotational (s,) True on the rotation axis's states; ts the sample time (s);
+    A (s, s) the continuous plant's; phi (s, s) e^{A Ts}; gamma_now, gamma_previous (s, 2)
+    what u_k and u_k−1 do over the sample (the module's docstring); outputs (3, s) the
+    encoders [φm, φ, x]; tacho (s,) the rotation motor's speed; rotational (s,) True on the
+    rotation axis's states; ts the sample time (s); delay the computation delay (s);
     turntable_frequency the undamped frequency of the lowest flexible rotation mode (Hz,
     NaN if none).
     """
 
     A: Matrix
     phi: Matrix
-    gamma: Matrix
+    gamma_now: Matrix
+    gamma_previous: Matrix
     outputs: Matrix
     tacho: Vector
     rotational: NDArray[np.bool_]
     ts: float
+    delay: float
     turntable_frequency: float
 
-    def closed_loop(self, gains: Vector, delay: int) -> Matrix:
-        """Ω of w⁺ = Ω w for the six gains (order of `GAIN_NAMES`) and the delay (0 or 1).
+    @property
+    def holds_previous(self) -> bool:
+        """Whether u_k−1 acts over part of the sample (a delay): then it is a state."""
+        return hold_of(self.delay, self.ts) != Hold.NOW
 
-        w = [z, y_φ,k−1, y_x,k−1] (delay 0) or [z, y_φ,k−1, y_x,k−1, u_k−1] (delay 1).
+    def closed_loop(self, gains: Vector) -> Matrix:
+        """Ω of w⁺ = Ω w for the six gains (order of `GAIN_NAMES`).
+
+        w = [z, y_φ,k−1, y_x,k−1] (no delay) or [z, y_φ,k−1, y_x,k−1, u_k−1].
         """
         kp, kd = gain_matrices(gains)
         s = self.phi.shape[0]
@@ -121,34 +130,34 @@ class SampledLoop:
         rates_p = np.vstack([np.zeros(2), -np.eye(2) / self.ts])
         feedback_z = kp @ self.outputs + kd @ rates_z  # u = −feedback_z z − feedback_p p
         feedback_p = kd @ rates_p
-        omega = np.zeros((s + 2 + 2 * delay, s + 2 + 2 * delay))
+        size = s + 2 + (2 if self.holds_previous else 0)
+        omega = np.zeros((size, size))
         omega[s : s + 2, :s] = differenced
-        if delay == 0:
-            omega[:s, :s] = self.phi - self.gamma @ feedback_z
-            omega[:s, s : s + 2] = -self.gamma @ feedback_p
-        else:
-            omega[:s, :s] = self.phi
-            omega[:s, s + 2 :] = self.gamma
+        omega[:s, :s] = self.phi - self.gamma_now @ feedback_z
+        omega[:s, s : s + 2] = -self.gamma_now @ feedback_p
+        if self.holds_previous:
+            omega[:s, s + 2 :] = self.gamma_previous
             omega[s + 2 :, :s] = -feedback_z
             omega[s + 2 :, s : s + 2] = -feedback_p
         return omega
 
-    def state_axes(self, delay: int) -> NDArray[np.bool_]:
+    def state_axes(self) -> NDArray[np.bool_]:
         """(size of Ω,) True where a state of the closed loop belongs to the rotation axis."""
-        return np.concatenate([self.rotational, [True, False], [True, False] * delay]).astype(bool)
+        held = [True, False] if self.holds_previous else []
+        return np.concatenate([self.rotational, [True, False], held]).astype(bool)
 
 
 @dataclass(frozen=True)
 class LoopAnalysis:
     """The sampled closed loop at one operating point: arm position x (m), payload (kg),
-    computation delay (samples); its poles, slowest first; the largest |eigenvalue|
+    computation delay (s); its poles, slowest first; the largest |eigenvalue|
     (< 1: stable); the closed-loop pole of the turntable's lowest flexible mode (≈ 18 Hz
     open-loop at mid-stroke, empty; None if the plant has none) and the six gain margins
     (empty for an unstable loop: there is nothing to keep)."""
 
     x: float
     load: float
-    delay: int
+    delay: float
     poles: tuple[Pole, ...]
     spectral_radius: float
     turntable_mode: Pole | None
@@ -171,10 +180,14 @@ def gain_matrices(gains: Vector) -> tuple[Matrix, Matrix]:
     return kp, kd
 
 
-def sampled_loop(plant: Plant, x: float, ts: float) -> SampledLoop:
-    """The plant linearised at rest at arm position x (m), sampled with a ZOH every ts (s)."""
+def sampled_loop(plant: Plant, x: float, ts: float, delay: float = 0.0) -> SampledLoop:
+    """The plant linearised at rest at arm position x (m), sampled every ts (s), the voltage
+    held from the computation delay (s) on."""
     A, B = linear_part(plant, plant.model.matrices(x))
-    phi, phi1, _ = exponential_functions(A, ts)
+    phi, _, _ = exponential_functions(A, ts)
+    hold = hold_of(delay, ts)
+    tau = 0.0 if hold == Hold.NOW else (ts if hold == Hold.PREVIOUS else delay)
+    gamma_now, gamma_previous = _input_maps(A, B, ts, tau)
     n, s = plant.n, plant.state_size
     outputs = np.zeros((3, s))
     outputs[np.arange(3), list(plant.measured)] = 1.0
@@ -183,35 +196,58 @@ def sampled_loop(plant: Plant, x: float, ts: float) -> SampledLoop:
     rotational_q = plant.model.is_rotational()
     rotational = np.concatenate([rotational_q, rotational_q, [True, False]])
     frequency = lowest_flexible_frequency(plant.model, x, "rotation")
-    return SampledLoop(A, phi, phi1 @ B, outputs, tacho, rotational, ts, frequency)
+    return SampledLoop(
+        A, phi, gamma_now, gamma_previous, outputs, tacho, rotational, ts, delay, frequency
+    )
 
 
-def loop_at(profile: Profile, x: float, load: float) -> SampledLoop:
-    """The profile's simulation model with payload `load` (kg), sampled at x (m)."""
+def _input_maps(A: Matrix, B: Matrix, ts: float, tau: float) -> tuple[Matrix, Matrix]:
+    """(Γ_now, Γ_prev) (s, 2): what u_k (held from τ to Ts) and u_k−1 (held over [0, τ))
+    add to z⁺, for a delay τ (s) of 0, Ts or in between."""
+    if tau < ts:
+        phi_rest, phi1_rest, _ = exponential_functions(A, ts - tau)
+        now = phi1_rest @ B
+    else:
+        phi_rest, now = np.eye(A.shape[0]), np.zeros_like(B)
+    if tau <= 0.0:
+        return now, np.zeros_like(B)
+    _, phi1_first, _ = exponential_functions(A, tau)
+    return now, phi_rest @ phi1_first @ B
+
+
+def loop_at(profile: Profile, x: float, load: float, delay: float | None = None) -> SampledLoop:
+    """The profile's simulation model with payload `load` (kg), sampled at x (m), with the
+    computation delay (s; None: the profile's)."""
     plant = Plant(simulation_model(profile, load), Motors.of(profile))
-    return sampled_loop(plant, x, profile.controller.sample_time)
+    tau = profile.controller.computation_delay if delay is None else delay
+    return sampled_loop(plant, x, profile.controller.sample_time, tau)
 
 
-def spectral_radius(loop: SampledLoop, gains: Vector, delay: int) -> float:
-    """The largest |eigenvalue| of the closed loop (< 1: stable)."""
-    return float(np.abs(np.linalg.eigvals(loop.closed_loop(gains, delay))).max())
+def spectral_radius(loop: SampledLoop, gains: Vector, axis: str | None = None) -> float:
+    """The largest |eigenvalue| of the closed loop (< 1: stable); of one axis's loop alone
+    ("rotation" or "translation": at rest the two decouple), if given."""
+    omega = loop.closed_loop(gains)
+    if axis is not None:
+        states = loop.state_axes() == (axis == "rotation")
+        omega = omega[np.ix_(states, states)]
+    return float(np.abs(np.linalg.eigvals(omega)).max())
 
 
 def gain_margin(
     loop: SampledLoop,
     gains: Vector,
-    delay: int,
     index: int,
     highest: float = MAX_FACTOR,
     lowest: float = MIN_FACTOR,
+    axis: str | None = None,
 ) -> GainMargin:
     """The upper and lower margins (see `GainMargin`) of gain `index` of a stable loop,
-    searched over the factors [lowest, highest]."""
+    searched over the factors [lowest, highest]; of its axis's loop alone, if `axis`."""
 
     def stable(factor: float) -> bool:
         scaled = gains.copy()
         scaled[index] *= factor
-        return spectral_radius(loop, scaled, delay) < 1.0
+        return spectral_radius(loop, scaled, axis) < 1.0
 
     name, value = GAIN_NAMES[index], float(gains[index])
     if value == 0.0:
@@ -248,10 +284,10 @@ def _first_unstable(stable: Callable[[float], bool], step: float, limit: float) 
     return outside
 
 
-def poles_of(loop: SampledLoop, gains: Vector, delay: int) -> list[Pole]:
+def poles_of(loop: SampledLoop, gains: Vector) -> list[Pole]:
     """The closed-loop poles, one per conjugate pair, slowest first."""
-    eigenvalues, vectors = np.linalg.eig(loop.closed_loop(gains, delay))
-    rotation_states = loop.state_axes(delay)
+    eigenvalues, vectors = np.linalg.eig(loop.closed_loop(gains))
+    rotation_states = loop.state_axes()
     poles = []
     for k, z in enumerate(eigenvalues):
         if z.imag < 0.0:
@@ -273,7 +309,7 @@ def pole_at(z: complex, ts: float, axis: str) -> Pole:
     return Pole(z, magnitude / (2.0 * math.pi), damping, axis)
 
 
-def turntable_mode(loop: SampledLoop, gains: Vector, delay: int) -> Pole | None:
+def turntable_mode(loop: SampledLoop, gains: Vector) -> Pole | None:
     """Where the PD puts the turntable's lowest flexible mode: its sampled open-loop pole,
     followed as the gains grow from 0 to `gains` in `TRACKING_STEPS` (the nearest
     eigenvalue at each step). None if the plant has no flexible rotation mode."""
@@ -284,7 +320,7 @@ def turntable_mode(loop: SampledLoop, gains: Vector, delay: int) -> Pole | None:
     mode = open_loop[np.argmin(np.abs(open_loop - 2j * math.pi * loop.turntable_frequency))]
     z = complex(np.exp(mode * loop.ts))
     for fraction in np.linspace(0.0, 1.0, TRACKING_STEPS + 1):
-        eigenvalues = np.linalg.eigvals(loop.closed_loop(fraction * gains, delay))
+        eigenvalues = np.linalg.eigvals(loop.closed_loop(fraction * gains))
         z = complex(eigenvalues[np.argmin(np.abs(eigenvalues - z))])
     return pole_at(z.conjugate() if z.imag < 0.0 else z, loop.ts, "rotation")
 
@@ -312,29 +348,34 @@ def check_operating_point(profile: Profile, x: float, load: float) -> None:
         )
 
 
+def check_delay(profile: Profile, delay: float) -> None:
+    """Refuse a computation delay outside 0 … the sample time."""
+    ts = profile.controller.sample_time
+    if not 0.0 <= delay <= ts:
+        raise InvalidInputError(
+            f"--computation-delay {delay:g} s: expected 0 to the sample time, {ts:g} s"
+        )
+
+
 def analyse(
-    profile: Profile, x: float, load: float, delay: int = 0, gains: Vector | None = None
+    profile: Profile,
+    x: float,
+    load: float,
+    delay: float | None = None,
+    gains: Vector | None = None,
 ) -> LoopAnalysis:
     """The sampled loop of the profile's PD (or of `gains`, order of `GAIN_NAMES`) on its
-    simulation model with payload `load` (kg) at arm position x (m), `delay` samples of
-    computation delay (0 or 1)."""
+    simulation model with payload `load` (kg) at arm position x (m), with the computation
+    delay (s; None: the profile's)."""
     check_operating_point(profile, x, load)
-    if delay not in DELAYS:
-        raise InvalidInputError(f"--delay {delay}: expected 0 or 1 (samples)")
+    tau = profile.controller.computation_delay if delay is None else delay
+    check_delay(profile, tau)
     k = profile.controller.pd.as_array() if gains is None else np.asarray(gains, dtype=float)
-    loop = loop_at(profile, x, load)
-    radius = spectral_radius(loop, k, delay)
+    loop = loop_at(profile, x, load, tau)
+    radius = spectral_radius(loop, k)
     margins = (
-        tuple(gain_margin(loop, k, delay, i) for i in range(len(GAIN_NAMES)))
-        if radius < 1.0
-        else ()
+        tuple(gain_margin(loop, k, i) for i in range(len(GAIN_NAMES))) if radius < 1.0 else ()
     )
     return LoopAnalysis(
-        x,
-        load,
-        delay,
-        tuple(poles_of(loop, k, delay)),
-        radius,
-        turntable_mode(loop, k, delay),
-        margins,
+        x, load, tau, tuple(poles_of(loop, k)), radius, turntable_mode(loop, k), margins
     )
