@@ -10,6 +10,13 @@ import numpy as np
 
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
 from rtcli.core.control.computed_torque import computed_torque
+from rtcli.core.control.model_error import (
+    GROUPS,
+    ModelError,
+    ModelErrorSyntaxError,
+    model_error_of,
+    parse_model_error,
+)
 from rtcli.core.control.replay import initial_parameters
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import check_samples, max_samples
@@ -26,6 +33,7 @@ from rtcli.io.robot_files import (
     StoredControl,
     as_stored,
     attachment_text,
+    metadata_model_error,
     metadata_number,
     read_provenance,
     read_run_state,
@@ -100,14 +108,44 @@ def skew_sine(
     )
 
 
+ModelErrorLike = float | str | ModelError
+"""A control model's error: F for every group, the text form ("-0.3,back_emf=0") or a
+`ModelError` (`rtcli.core.control.model_error`)."""
+MODEL_ERROR_RANGE = (-0.9, 1.0)
+"""The range of each group's F."""
+
+
+def model_error_syntax(text: str) -> str:
+    """ "" when `text` reads as a model error (its values checked later), else why not."""
+    try:
+        parse_model_error(text)
+    except ModelErrorSyntaxError as problem:
+        return str(problem)
+    return ""
+
+
+def model_error_from(value: ModelErrorLike) -> ModelError:
+    """The ModelError of a number, a text form or a ModelError, each group's F checked
+    against `MODEL_ERROR_RANGE`."""
+    try:
+        error = model_error_of(value)
+    except ModelErrorSyntaxError as problem:
+        raise InvalidInputError(f"--model-error {problem}") from None
+    low, high = MODEL_ERROR_RANGE
+    for group, f in zip(GROUPS, error.values, strict=True):
+        if not low <= f <= high:
+            shown = f"{f:g}" if error.uniform_value is not None else f"{group}={f:g}"
+            raise InvalidInputError(f"--model-error {shown}: expected {low:.1f} to {high:.1f}")
+    return error
+
+
 def compute_voltages(
-    path: NominalPath, model_error: float = 0.0, model_load: float = 0.0
+    path: NominalPath, model_error: ModelErrorLike = 0.0, model_load: float = 0.0
 ) -> Voltages:
     """The computed-torque voltages of a path on its profile's control model (see
     `rtcli.feedforward`)."""
     p = path.profile.profile
-    if not -0.9 <= model_error <= 1.0:
-        raise InvalidInputError(f"--model-error {model_error:g}: expected -0.9 to 1.0")
+    model_error = model_error_from(model_error)
     if not 0.0 <= model_load <= p.arm.max_load:
         raise InvalidInputError(
             f"--model-load {model_load:g} kg: expected 0 to {p.arm.max_load:g} kg"
@@ -208,9 +246,7 @@ def read(
     loaded = profile_for_file(contents, profile, strict=True)
     path = _path_of(contents, loaded, allow_long)
     stored = read_stored_control(contents, path.trajectory, loaded.profile.arm.max_load)
-    model_error = metadata_number(
-        contents.metadata, contents.path, "feedforward", "model_error", float
-    )
+    model_error = metadata_model_error(contents.metadata, contents.path)
     model_load = metadata_number(
         contents.metadata, contents.path, "feedforward", "model_load", float
     )
@@ -218,7 +254,7 @@ def read(
     generation = run.generation or int(lineage or 0)
     info = read_provenance(contents)
     return Voltages(
-        path, stored, float(model_error or 0.0), float(model_load or 0.0), generation,
+        path, stored, model_error, float(model_load or 0.0), generation,
         info.command, dict(info.options),
     )  # fmt: skip
 
@@ -227,7 +263,7 @@ def voltages_of(
     source: Source,
     *,
     profile: ProfileLike = None,
-    model_error: float | None = None,
+    model_error: ModelErrorLike | None = None,
     model_load: float | None = None,
     allow_long: bool = False,
 ) -> Voltages:
@@ -257,7 +293,9 @@ def voltages_of(
     else:
         where = "the voltages given"
     if isinstance(source, NominalPath):
-        return compute_voltages(source, model_error or 0.0, model_load or 0.0)
+        return compute_voltages(
+            source, 0.0 if model_error is None else model_error, model_load or 0.0
+        )
     if model_error is not None or model_load is not None:
         raise InvalidInputError(
             "--model-error and --model-load apply when replay computes the feedforward; "

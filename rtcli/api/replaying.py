@@ -5,7 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
-from rtcli.api.inputs import ProfileLike, Source, compute_voltages, read_path, voltages_of
+from rtcli.api.inputs import (
+    ModelErrorLike,
+    ProfileLike,
+    Source,
+    compute_voltages,
+    read_path,
+    voltages_of,
+)
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
 from rtcli.core.control.replay import PLANTS, ReplaySettings, check_settings
 from rtcli.core.control.replay import replay as run_replay
@@ -19,7 +26,7 @@ Progress = Callable[[int, int], None]
 def feedforward(
     path: str | Path | NominalPath | TeachSession,
     *,
-    model_error: float = 0.0,
+    model_error: ModelErrorLike = 0.0,
     model_load: float = 0.0,
     profile: ProfileLike = None,
     allow_long: bool = False,
@@ -28,9 +35,10 @@ def feedforward(
     a replay starts from. `path`: an rtcli file with a path (a trajectory or teach file's,
     or the path of a voltages or run file), a `NominalPath` or a `TeachSession`;
     `model_error` F makes the control model's parameters (1 + F) × the robot's (-0.3: 30 %
-    low, the paper's robustness test); `model_load` is the payload (kg) it assumes;
-    `profile` replaces a file's attached one. Refused where a motor would need more than
-    its amplifier's limit.
+    low, the paper's robustness test; "-0.3,back_emf=0": every group of them but the
+    back-EMF constant, `rtcli.core.control.model_error`); `model_load` is the payload
+    (kg) it assumes; `profile` replaces a file's attached one. Refused where a motor would
+    need more than its amplifier's limit.
 
     Example: ``rtcli.feedforward(rtcli.skew_sine(), model_error=-0.3).voltage`` → (N, 2) V
     """
@@ -39,9 +47,15 @@ def feedforward(
     if not isinstance(path, NominalPath):
         path = read_path(path, profile=profile, allow_long=allow_long)
     voltages = compute_voltages(path, model_error, model_load)
-    options = {"model_error": repr(model_error), "model_load": repr(model_load)}
+    options = {"model_error": voltages.model_error.text(), "model_load": repr(model_load)}
     return Voltages(
-        voltages.path, voltages.stored, model_error, model_load, 0, "rtcli.feedforward", options
+        voltages.path,
+        voltages.stored,
+        voltages.model_error,
+        model_load,
+        0,
+        "rtcli.feedforward",
+        options,
     )
 
 
@@ -55,7 +69,7 @@ def replay(
     structure: str | None = None,
     update_every: int | None = None,
     adaptation_scale: float | None = None,
-    model_error: float | None = None,
+    model_error: ModelErrorLike | None = None,
     model_load: float | None = None,
     seed: int = 0,
     profile: ProfileLike = None,
@@ -137,7 +151,7 @@ def replays(
     structure: str | None = None,
     update_every: int | None = None,
     adaptation_scale: float | None = None,
-    model_error: float | None = None,
+    model_error: ModelErrorLike | None = None,
     model_load: float | None = None,
     seed: int = 0,
     profile: ProfileLike = None,

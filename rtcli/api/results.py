@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rtcli.core.arrays import Array
+from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.replay import ReplaySettings
 from rtcli.core.control.run_result import Divergence, RunResult
 from rtcli.core.control.schedule import Schedule
@@ -194,7 +195,7 @@ class Voltages(McapResult):
 
     path: NominalPath
     stored: StoredControl
-    model_error: float = 0.0
+    model_error: ModelError = EXACT
     model_load: float = 0.0
     generation: int = 0
     command: str = "rtcli.feedforward"
@@ -203,7 +204,7 @@ class Voltages(McapResult):
     def __repr__(self) -> str:
         return (
             f"<Voltages generation {self.generation}, {self.stored.t.shape[0]} samples, "
-            f"model error {self.model_error:g}, model load {self.model_load:g} kg>"
+            f"model error {self.model_error.text()}, model load {self.model_load:g} kg>"
         )
 
     @property
@@ -233,7 +234,7 @@ class Voltages(McapResult):
 
     def feedforward_record(self) -> dict[str, str]:
         """The ``feedforward`` metadata record: what the control model assumed."""
-        return {"model_error": repr(self.model_error), "model_load": repr(self.model_load)}
+        return {"model_error": self.model_error.text(), "model_load": repr(self.model_load)}
 
     def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
                 ) -> None:  # fmt: skip

@@ -51,6 +51,17 @@ def number(text: str) -> float:
     return value
 
 
+def model_error(text: str) -> str:
+    """Parse a --model-error value: F, GROUP=F or a comma-separated list of them
+    (`rtcli.core.control.model_error`); BadParameter (exit 2) when it does not read."""
+    from rtcli.api.inputs import model_error_syntax
+
+    problem = model_error_syntax(text)
+    if problem:
+        raise typer.BadParameter(problem)
+    return text
+
+
 def integer(text: str) -> int:
     """Parse an integer option value; BadParameter (exit 2) otherwise."""
     try:

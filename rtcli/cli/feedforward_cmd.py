@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from rtcli.cli.command_line import model_error as model_error_parser
 from rtcli.cli.command_line import number
 from rtcli.cli.common import (
     AllowLongOption,
@@ -28,13 +29,15 @@ def feedforward(
     ),
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
-    model_error: float = typer.Option(
-        0.0,
+    model_error: str = typer.Option(
+        "0",
         "--model-error",
         metavar="F",
-        parser=number,
+        parser=model_error_parser,
         help="The control model's parameters times (1 + F), -0.9 to 1; -0.3 is 30 % low, "
-        "the paper's robustness test. Default: 0.",
+        "the paper's robustness test. Groups on their own: GROUP=F (inertia, stiffness, "
+        "damping, friction, back_emf), e.g. -0.3,back_emf=0. Default: 0.",
+        show_default=False,
     ),
     model_load: float = typer.Option(
         0.0,

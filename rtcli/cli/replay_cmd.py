@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from rtcli.cli.command_line import choice, integer, number
+from rtcli.cli.command_line import model_error as model_error_parser
 from rtcli.cli.common import (
     AllowLongOption,
     ForceOption,
@@ -120,12 +121,13 @@ def replay(
         help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
         show_default=False,
     ),
-    model_error: float | None = typer.Option(
+    model_error: str | None = typer.Option(
         None,
         "--model-error",
         metavar="F",
-        parser=number,
-        help="With a path as INPUT: the control model's parameters times (1 + F). Default: 0.",
+        parser=model_error_parser,
+        help="With a path as INPUT: the control model's parameters times (1 + F), or a "
+        "group's on its own (GROUP=F, e.g. -0.3,back_emf=0). Default: 0.",
         show_default=False,
     ),
     model_load: float | None = typer.Option(

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from rtcli import __version__
 from rtcli.core.arrays import Array
+from rtcli.core.control.model_error import ModelError, ModelErrorSyntaxError, parse_model_error
 from rtcli.core.control.seraji import PARAMETER_NAMES, parameter_problems
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
@@ -140,6 +141,24 @@ def metadata_number(
             f"{source}: metadata '{record}.{key}' = {_shown(text)} is not {expected}"
         )
     return value
+
+
+def metadata_model_error(metadata: Metadata, source: Path) -> ModelError:
+    """The control model's error of a file's ``feedforward`` record (a number, or the
+    groups' text form, `rtcli.core.control.model_error`); exact when absent."""
+    text = metadata.get("feedforward", {}).get("model_error", "")
+    if text == "":
+        return ModelError()
+    try:
+        error = parse_model_error(text) if len(text) <= 200 else None
+    except ModelErrorSyntaxError:
+        error = None
+    if error is None or error.problems():
+        raise InvalidInputError(
+            f"{source}: metadata 'feedforward.model_error' = {_shown(text)} is not a model "
+            "error (F, or GROUP=F items separated by commas)"
+        )
+    return error
 
 
 def metadata_flag(metadata: Metadata, source: Path, record: str, key: str) -> bool | None:

@@ -43,6 +43,7 @@ from rtcli.io.robot_files import (
     RunRecord,
     attachment_text,
     metadata_flag,
+    metadata_model_error,
     metadata_number,
     read_provenance,
     read_run,
@@ -190,7 +191,10 @@ def settings_of(data: FileData) -> dict[str, Setting]:
         "profile_digest": data.info.profile_digest,
     }
     if "feedforward" in data.metadata:
-        out["model_error"] = _number(data, "feedforward", "model_error", float)
+        error = metadata_model_error(data.metadata, data.path)
+        out["model_error"] = (
+            error.uniform_value if error.uniform_value is not None else error.text()
+        )
         out["model_load"] = _number(data, "feedforward", "model_load", float)
     if "run" in data.metadata:
         run = data.metadata["run"]
@@ -225,6 +229,8 @@ def label_of(settings: Mapping[str, Setting]) -> str:
     error = settings.get("model_error")
     if isinstance(error, float) and error != 0.0:
         parts.append(f"model error {error * 100:+g} %")
+    elif isinstance(error, str):
+        parts.append(f"model error {error}")
     model_load = settings.get("model_load")
     if isinstance(model_load, float) and model_load != 0.0:
         parts.append(f"model load {model_load:g} kg")

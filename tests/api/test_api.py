@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 import rtcli
 from rtcli.cli.app import app
+from rtcli.core.control.model_error import ModelError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -109,7 +110,7 @@ def test_feedforward_and_teach_write_what_the_commands_write(tmp_path: Path) -> 
     from_file = rtcli.read(tmp_path / "v.mcap")
     assert isinstance(from_file, rtcli.Voltages)
     np.testing.assert_array_equal(voltages.voltage, from_file.voltage)
-    assert from_file.model_error == -0.3
+    assert from_file.model_error == ModelError.uniform(-0.3)
 
     session = rtcli.teach("operator-four-points.yaml", seed=1)
     assert not session.missed and session.path.kind == "teach"

@@ -13,9 +13,10 @@ Given the desired turntable angle φ_d(t) and arm position x_d(t):
    value stored for sample k is their mean over [t_k, t_k+1), which the zero-order
    hold of the controller then applies.
 
-The model can be made wrong on purpose: `model_error` F scales every mechanical
-parameter of the control model and the back-EMF constant by (1 + F) (so every one of
-the 11 model parameters, and the voltage, by exactly 1 + F), `model_load` is the payload
+The model can be made wrong on purpose: `model_error` (`rtcli.core.control.model_error`)
+scales each group of the control model's parameters — inertias, springs, dampers,
+Coulomb friction, the back-EMF constant — by its own 1 + F (one F for all: every one of
+the 11 model parameters, and the voltage, by exactly 1 + F); `model_load` is the payload
 the model assumes.
 """
 
@@ -23,12 +24,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Matrix, Vector
+from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import LimitViolation
 from rtcli.core.mechanics.guyan import reduce_model
@@ -52,19 +54,28 @@ CONTROL_MASTERS: tuple[str, str, str] = (ROTATION_MOTOR, TURNTABLE, ARM)
 WINDUP_ITERATIONS = 4
 
 
-def scaled_model(model: MechanicalModel, factor: float) -> MechanicalModel:
-    """The same model with every inertia, damper, spring and friction × factor."""
+def scaled_model(model: MechanicalModel, error: ModelError) -> MechanicalModel:
+    """The same model with its inertias, dampers, springs and Coulomb friction each × its
+    group's 1 + F (`ModelError`; the back-EMF is the motors', `computed_torque`'s)."""
+    inertia, damping = error.factor("inertia"), error.factor("damping")
+    stiffness = error.factor("stiffness")
 
     def matrices(x: float | Vector) -> ModelMatrices:
         m = model.matrices(x)
-        return ModelMatrices(*(factor * getattr(m, f.name) for f in fields(m)))
+        return ModelMatrices(
+            mass=inertia * m.mass,
+            mass_dx=inertia * m.mass_dx,
+            damping=damping * m.damping,
+            stiffness=stiffness * m.stiffness,
+            stiffness_dx=stiffness * m.stiffness_dx,
+        )
 
     return MechanicalModel(
         name=model.name,
         coordinates=model.coordinates,
         input_matrix=model.input_matrix,
         friction_directions=model.friction_directions,
-        friction_levels=model.friction_levels * factor,
+        friction_levels=model.friction_levels * error.factor("friction"),
         friction_velocities=model.friction_velocities,
         matrices=matrices,
     )
@@ -72,7 +83,10 @@ def scaled_model(model: MechanicalModel, factor: float) -> MechanicalModel:
 
 @functools.lru_cache(maxsize=32)
 def control_model(
-    profile: Profile, load: float = 0.0, model_error: float = 0.0, coulomb: bool = False
+    profile: Profile,
+    load: float = 0.0,
+    model_error: ModelError = EXACT,
+    coulomb: bool = False,
 ) -> MechanicalModel:
     """The 3-DOF control model [φm, φ, x]: the extended model condensed onto its masters.
 
@@ -83,7 +97,7 @@ def control_model(
     reduced = reduce_model(extended_model(profile, load), CONTROL_MASTERS, "control")
     if not coulomb:
         reduced = dataclasses.replace(reduced, friction_levels=0.0 * reduced.friction_levels)
-    return scaled_model(reduced, 1.0 + model_error) if model_error else reduced
+    return reduced if model_error.exact else scaled_model(reduced, model_error)
 
 
 @dataclass(frozen=True)
@@ -170,7 +184,7 @@ def computed_torque(
     profile: Profile,
     trajectory: Trajectory,
     model_load: float = 0.0,
-    model_error: float = 0.0,
+    model_error: ModelError = EXACT,
 ) -> Feedforward:
     """The feedforward of a path on the profile's control model; refuses voltages beyond
     the amplifier limit (LimitViolation naming when, which motor and by how much)."""
@@ -204,7 +218,7 @@ def computed_torque(
     )
     G: Matrix = model.input_matrix
     torque = needed @ np.linalg.pinv(G).T
-    emf_factor = 1.0 + model_error
+    emf_factor = model_error.factor("back_emf")
     current = torque / motors.torque_constant
     speeds = dq_d @ G
     voltage = (

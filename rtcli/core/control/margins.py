@@ -373,9 +373,7 @@ def analyse(
     k = profile.controller.pd.as_array() if gains is None else np.asarray(gains, dtype=float)
     loop = loop_at(profile, x, load, tau)
     radius = spectral_radius(loop, k)
-    margins = (
-        tuple(gain_margin(loop, k, i) for i in range(len(GAIN_NAMES))) if radius < 1.0 else ()
-    )
+    margins = tuple(gain_margin(loop, k, i) for i in range(len(GAIN_NAMES))) if radius < 1.0 else ()
     return LoopAnalysis(
         x, load, tau, tuple(poles_of(loop, k)), radius, turntable_mode(loop, k), margins
     )

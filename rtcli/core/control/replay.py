@@ -19,6 +19,7 @@ from rtcli.core.control import compiled_loop
 from rtcli.core.control.closed_loop import Progress, run
 from rtcli.core.control.computed_torque import CONTROL_MASTERS, Feedforward, control_model
 from rtcli.core.control.loop_inputs import LoopInputs
+from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.run_result import Bounds, RunResult
 from rtcli.core.control.sample_hold import exponential_sample, held_steps, reference_sample
 from rtcli.core.control.schedule import Schedule
@@ -105,7 +106,7 @@ def sensors_of(profile: Profile, ideal: bool = False) -> Sensors:
 
 
 @functools.lru_cache(maxsize=64)
-def path_constants(profile: Profile, model_error: float = 0.0) -> PathConstants:
+def path_constants(profile: Profile, model_error: ModelError = EXACT) -> PathConstants:
     """What the regressors need of the control model the stored table came from (the
     windup of a model `model_error` off is that model's)."""
     model = control_model(profile, 0.0, model_error)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rtcli.core.arrays import Array, Vector
+from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.seraji import MODEL_PARAMETERS, PAYLOAD, PathRegressors
 from rtcli.core.paths.trajectory import zero_order_hold_average
 
@@ -16,8 +17,8 @@ from rtcli.core.paths.trajectory import zero_order_hold_average
 class Schedule:
     """What the controller replays, at the sample times t (N,): desired states (N, 3) of
     [φm, φ, x], the stored voltages (N, 2), the parameters θ_stored (P,) they were
-    computed with, and the relative error of the control model they came from
-    (`--model-error`: the windup the controller expects is the model's). Compared and
+    computed with, and the error of the control model they came from (`--model-error`,
+    `ModelError`: the windup the controller expects is the model's). Compared and
     hashed by identity (its regressors are cached per schedule); never change its arrays
     in place."""
 
@@ -27,7 +28,7 @@ class Schedule:
     ddq_d: Array
     u_stored: Array
     parameters: Array
-    model_error: float = 0.0
+    model_error: ModelError = EXACT
 
     @property
     def samples(self) -> int:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtcli.core.control.computed_torque import computed_torque
+from rtcli.core.control.model_error import ModelError
 from rtcli.core.control.replay import ReplaySettings, initial_parameters, replay
 from rtcli.core.control.run_result import RunResult
 from rtcli.core.control.schedule import Schedule
@@ -103,10 +104,11 @@ PAPER = {
 def schedule_of(
     profile: Profile, path: Trajectory, model_error: float = 0.0, model_load: float = 0.0
 ) -> Schedule:
+    error = ModelError.uniform(model_error)
     """The stored table of a path: the control model's computed torque and θ0."""
-    ff = computed_torque(profile, path, model_load, model_error)
+    ff = computed_torque(profile, path, model_load, error)
     theta = initial_parameters(profile, ff)
-    return Schedule(ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, theta, model_error)
+    return Schedule(ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, theta, error)
 
 
 def errors_of(result: RunResult) -> np.ndarray:
