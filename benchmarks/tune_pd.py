@@ -105,9 +105,7 @@ def margins(
 
 def slowest_pole(loops: list[SampledLoop], gains: np.ndarray, axis: str) -> float:
     """The frequency (Hz) of the axis's slowest closed-loop pole, at the worst point."""
-    return min(
-        min(p.frequency for p in poles_of(loop, gains) if p.axis == axis) for loop in loops
-    )
+    return min(min(p.frequency for p in poles_of(loop, gains) if p.axis == axis) for loop in loops)
 
 
 def criterion(

@@ -63,11 +63,10 @@ if TYPE_CHECKING:
     from rtcli.api.sweeps import sweep as sweep
     from rtcli.api.teaching import MissedPointsError as MissedPointsError
     from rtcli.api.teaching import teach as teach
+    from rtcli.core.control.parameters import PARAMETER_NAMES, PARAMETER_UNITS
     from rtcli.core.control.replay import (
         ReplaySettings as ReplaySettings,
     )
-    from rtcli.core.control.seraji import PARAMETER_NAMES as PARAMETER_NAMES
-    from rtcli.core.control.seraji import PARAMETER_UNITS as PARAMETER_UNITS
     from rtcli.core.errors import DivergedError as DivergedError
     from rtcli.core.errors import InvalidInputError as InvalidInputError
     from rtcli.core.errors import LimitViolation as LimitViolation
@@ -116,8 +115,8 @@ _EXPORTS: dict[str, str] = {
     "ThresholdError": "rtcli.core.errors",
     "UsageError": "rtcli.core.errors",
     "ReplaySettings": "rtcli.core.control.replay",
-    "PARAMETER_NAMES": "rtcli.core.control.seraji",
-    "PARAMETER_UNITS": "rtcli.core.control.seraji",
+    "PARAMETER_NAMES": "rtcli.core.control.parameters",
+    "PARAMETER_UNITS": "rtcli.core.control.parameters",
     "LoadedProfile": "rtcli.io.profile_yaml",
     "sweep": "rtcli.api.sweeps",
     "Sweep": "rtcli.api.sweep_result",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from functools import cache
 
+from rtcli.core.control.model_error import ModelError
 from rtcli.core.control.schedule import Schedule
 from rtcli.core.mechanics.robot_model import MechanicalModel, ModelMatrices
 from rtcli.core.paths.trajectory import Trajectory
@@ -69,18 +70,18 @@ def shipped_path(name: str) -> Trajectory:
 def schedule_for(
     trajectory: Trajectory,
     profile: Profile | None = None,
-    model_error: float = 0.0,
+    model_error: float | ModelError = 0.0,
     model_load: float = 0.0,
 ) -> Schedule:
     """The controller's table for a path: computed torque and the profile's PD gains."""
     from rtcli.core.control.computed_torque import computed_torque
+    from rtcli.core.control.model_error import ModelError
     from rtcli.core.control.replay import initial_parameters
 
     p = profile or default_profile()
-    ff = computed_torque(p, trajectory, model_load, model_error)
-    return Schedule(
-        ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(p, ff), model_error
-    )
+    error = model_error if isinstance(model_error, ModelError) else ModelError.uniform(model_error)
+    ff = computed_torque(p, trajectory, model_load, error)
+    return Schedule(ff.t, ff.q_d, ff.dq_d, ff.ddq_d, ff.voltage, initial_parameters(p, ff), error)
 
 
 def with_adaptation(profile: Profile, **changes: object) -> Profile:
@@ -93,7 +94,7 @@ def with_adaptation(profile: Profile, **changes: object) -> Profile:
 
 def with_feedback_gains(schedule: Schedule, **gains: float) -> Schedule:
     """The schedule with some PD gains (names of PARAMETER_NAMES) replaced."""
-    from rtcli.core.control.seraji import PARAMETER_NAMES
+    from rtcli.core.control.parameters import PARAMETER_NAMES
 
     theta = schedule.parameters.copy()
     for name, value in gains.items():

@@ -286,7 +286,7 @@ def parameters_figure(files: Sequence[FileData]) -> Figure:
     import numpy as np
     from matplotlib.figure import Figure
 
-    from rtcli.core.control.seraji import PARAMETER_NAMES
+    from rtcli.core.control.parameters import PARAMETER_NAMES
 
     _require(files, "parameters", "control parameters", "plot a voltages or run file")
     labels = _labels(files)

@@ -22,7 +22,7 @@ from rtcli.core.control.margins import (
     check_operating_point,
     operating_points,
 )
-from rtcli.core.control.seraji import GAIN_NAMES
+from rtcli.core.control.parameters import GAIN_NAMES
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.mechanics.modal import lowest_flexible
 from rtcli.core.mechanics.modal import modes as modes_at

@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING
 
 from rtcli.core.arrays import Array
 from rtcli.core.control.model_error import EXACT, ModelError
+from rtcli.core.control.parameters import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
 from rtcli.core.control.replay import ReplaySettings
 from rtcli.core.control.run_result import Divergence, RunResult
 from rtcli.core.control.schedule import Schedule
-from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
 from rtcli.core.mechanics.plant import Motors
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, Trajectory
 from rtcli.core.study.statistics import AxisErrorStatistics, error_statistics

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from rtcli import __version__
 from rtcli.core.arrays import Array
 from rtcli.core.control.model_error import ModelError, ModelErrorSyntaxError, parse_model_error
-from rtcli.core.control.seraji import PARAMETER_NAMES, parameter_problems
+from rtcli.core.control.parameters import PARAMETER_NAMES, parameter_problems
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory

@@ -20,7 +20,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
 
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.parameters import PARAMETER_NAMES
 from rtcli.io.cdr import PRIMITIVES, Field, FixedLayout, LayoutBuilder, MsgDef
 
 _SEPARATOR = "=" * 80

@@ -102,7 +102,7 @@ def load_file(path: Path) -> FileData:
 
 def load_contents(contents: McapContents) -> FileData:
     """`load_file` of a file already read (and its CRCs checked)."""
-    from rtcli.core.control.seraji import PARAMETER_NAMES
+    from rtcli.core.control.parameters import PARAMETER_NAMES
     from rtcli.core.mechanics.plant import Motors
     from rtcli.core.paths.path_limits import path_limits
 
@@ -451,7 +451,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         }
     parameters = None
     if s.parameters is not None:
-        from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS
+        from rtcli.core.control.parameters import PARAMETER_NAMES, PARAMETER_UNITS
 
         p = s.parameters
         parameters = {

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from rtcli import __version__
 from rtcli.cli.app import app
-from rtcli.core.control.seraji import FEEDBACK_GAINS
+from rtcli.core.control.parameters import FEEDBACK_GAINS
 from rtcli.core.paths.skew_sine import sample
 from rtcli.io.mcap import read_mcap
 from rtcli.io.profile_yaml import load_profile, shipped_file

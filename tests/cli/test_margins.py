@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from rtcli.core.control.seraji import GAIN_NAMES
+from rtcli.core.control.parameters import GAIN_NAMES
 from tests.cli.test_commands import rtcli
 from tests.physics import default_profile
 

@@ -18,7 +18,7 @@ from rtcli.api.figures import (
     path_figure,
     voltages_figure,
 )
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.parameters import PARAMETER_NAMES
 from rtcli.core.errors import InvalidInputError
 from rtcli.io.run_summary import FileData, load_file
 from tests.cli.report_fixtures import Made, invoke, made

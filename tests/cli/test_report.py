@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose
 
 from rtcli.api.reports import Threshold, check_thresholds
 from rtcli.cli.report_cmd import finish_checks
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.parameters import PARAMETER_NAMES
 from rtcli.core.errors import ThresholdError
 from rtcli.io.run_summary import load_file, summarize
 from tests.cli.report_fixtures import (

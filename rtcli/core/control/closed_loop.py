@@ -31,16 +31,11 @@ import numpy as np
 
 from rtcli.core.arrays import Array
 from rtcli.core.control.loop_inputs import LoopInputs
+from rtcli.core.control.parameters import GAIN_ACTUATOR, GAIN_SIGNAL, MODEL_COUNT, PAYLOAD
 from rtcli.core.control.run_result import RUNAWAY_FACTOR, RunResult, Stop, StopCode, divergence_of
 from rtcli.core.control.sample_hold import SampleStep
 from rtcli.core.control.sensors import read_sensors
-from rtcli.core.control.seraji import (
-    GAIN_ACTUATOR,
-    GAIN_SIGNAL,
-    MODEL_COUNT,
-    PAYLOAD,
-    AdaptationLaw,
-)
+from rtcli.core.control.seraji import AdaptationLaw
 
 Progress = Callable[[int, int], None]
 """Called with (samples done, samples in all) as a replay goes."""

@@ -25,6 +25,7 @@ import numpy as np
 from rtcli.core.arrays import Array
 from rtcli.core.control import loop_build
 from rtcli.core.control.loop_inputs import LoopInputs
+from rtcli.core.control.parameters import GAIN_ACTUATOR, GAIN_SIGNAL, MODEL_COUNT, PAYLOAD
 from rtcli.core.control.run_result import (
     RUNAWAY_FACTOR,
     RunResult,
@@ -33,7 +34,6 @@ from rtcli.core.control.run_result import (
     divergence_of,
 )
 from rtcli.core.control.sample_hold import HeldSteps
-from rtcli.core.control.seraji import GAIN_ACTUATOR, GAIN_SIGNAL, MODEL_COUNT, PAYLOAD
 from rtcli.core.mechanics.plant import GRID_SPACING, Plant
 
 CHUNK = 256

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from rtcli.core.arrays import Matrix, Vector
 from rtcli.core.control.model_error import EXACT, ModelError
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.parameters import PARAMETER_NAMES
 from rtcli.core.errors import LimitViolation
 from rtcli.core.mechanics.guyan import reduce_model
 from rtcli.core.mechanics.plant import Motors

@@ -7,7 +7,7 @@ import dataclasses
 from typing import Any
 
 from rtcli.core.control.computed_torque import control_model, model_parameters
-from rtcli.core.control.seraji import MODEL_PARAMETERS, PARAMETER_NAMES
+from rtcli.core.control.parameters import MODEL_PARAMETERS, PARAMETER_NAMES
 from rtcli.core.mechanics.modal import lowest_flexible_frequency
 from rtcli.core.mechanics.plant import Motors
 from rtcli.core.mechanics.robot_model import MechanicalModel, extended_model, turntable_inertia

@@ -10,17 +10,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Array, Vector
+from rtcli.core.control.parameters import FEEDBACK_GAINS, MODEL_COUNT, PARAMETER_COUNT, PAYLOAD
+from rtcli.core.control.regressors import PathRegressors
 from rtcli.core.control.run_result import Bounds
 from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.sensors import Sensors
-from rtcli.core.control.seraji import (
-    FEEDBACK_GAINS,
-    MODEL_COUNT,
-    PARAMETER_COUNT,
-    PAYLOAD,
-    AdaptationLaw,
-    PathRegressors,
-)
+from rtcli.core.control.seraji import AdaptationLaw
 from rtcli.core.mechanics.plant import Plant
 
 Indices = NDArray[np.int64]

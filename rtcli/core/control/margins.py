@@ -38,8 +38,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Matrix, Vector
+from rtcli.core.control.parameters import GAIN_ACTUATOR, GAIN_NAMES, GAIN_SIGNAL
 from rtcli.core.control.sample_hold import Hold, hold_of
-from rtcli.core.control.seraji import GAIN_ACTUATOR, GAIN_NAMES, GAIN_SIGNAL
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.mechanics.modal import lowest_flexible_frequency
 from rtcli.core.mechanics.plant import Motors, Plant, exponential_functions, linear_part

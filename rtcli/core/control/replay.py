@@ -20,20 +20,13 @@ from rtcli.core.control.closed_loop import Progress, run
 from rtcli.core.control.computed_torque import CONTROL_MASTERS, Feedforward, control_model
 from rtcli.core.control.loop_inputs import LoopInputs
 from rtcli.core.control.model_error import EXACT, ModelError
+from rtcli.core.control.parameters import FEEDBACK_GAINS, MODEL_COUNT, PARAMETER_COUNT
+from rtcli.core.control.regressors import PathConstants, PathRegressors, path_regressors
 from rtcli.core.control.run_result import Bounds, RunResult
 from rtcli.core.control.sample_hold import exponential_sample, held_steps, reference_sample
 from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.sensors import Sensors
-from rtcli.core.control.seraji import (
-    FEEDBACK_GAINS,
-    MODEL_COUNT,
-    PARAMETER_COUNT,
-    AdaptationLaw,
-    PathConstants,
-    PathRegressors,
-    adaptation_law,
-    path_regressors,
-)
+from rtcli.core.control.seraji import AdaptationLaw, adaptation_law
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_UPDATE_EVERY
 from rtcli.core.mechanics.plant import Motors, Plant, SolveIvp

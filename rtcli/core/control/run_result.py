@@ -11,14 +11,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Array, Vector
+from rtcli.core.control.parameters import ACTUATOR_OF, PARAMETER_NAMES, PARAMETER_UNITS
+from rtcli.core.control.regressors import PathRegressors
 from rtcli.core.control.schedule import Schedule
-from rtcli.core.control.seraji import (
-    ACTUATOR_OF,
-    PARAMETER_NAMES,
-    PARAMETER_UNITS,
-    AdaptationLaw,
-    PathRegressors,
-)
+from rtcli.core.control.seraji import AdaptationLaw
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES
 
 MOTORS: tuple[str, str] = ("rotation_motor", "arm")

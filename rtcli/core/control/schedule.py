@@ -9,7 +9,8 @@ import numpy as np
 
 from rtcli.core.arrays import Array, Vector
 from rtcli.core.control.model_error import EXACT, ModelError
-from rtcli.core.control.seraji import MODEL_PARAMETERS, PAYLOAD, PathRegressors
+from rtcli.core.control.parameters import MODEL_PARAMETERS, PAYLOAD
+from rtcli.core.control.regressors import PathRegressors
 from rtcli.core.paths.trajectory import zero_order_hold_average
 
 

@@ -26,10 +26,10 @@ import numpy as np
 
 from rtcli.core.control.computed_torque import computed_torque
 from rtcli.core.control.model_error import ModelError
+from rtcli.core.control.parameters import FEEDBACK_GAINS, GAIN_NAMES, PARAMETER_NAMES, PAYLOAD
 from rtcli.core.control.replay import ReplaySettings, initial_parameters, replay
 from rtcli.core.control.run_result import RunResult
 from rtcli.core.control.schedule import Schedule
-from rtcli.core.control.seraji import FEEDBACK_GAINS, GAIN_NAMES, PARAMETER_NAMES, PAYLOAD
 from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import rms, span_rms

@@ -35,9 +35,10 @@ from numpy.typing import NDArray
 
 from rtcli.core.arrays import Array
 from rtcli.core.control.computed_torque import control_model, model_parameters
+from rtcli.core.control.parameters import FEEDBACK_GAINS
+from rtcli.core.control.regressors import paper_effort
 from rtcli.core.control.replay import plant_of, sensors_of
 from rtcli.core.control.sensors import read_sensors
-from rtcli.core.control.seraji import FEEDBACK_GAINS, paper_effort
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_SAMPLES, check_samples
 from rtcli.core.mechanics.plant import Motors, etd2_step, step_tables

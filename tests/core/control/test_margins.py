@@ -19,9 +19,9 @@ from rtcli.core.control.margins import (
     spectral_radius,
     turntable_mode,
 )
+from rtcli.core.control.parameters import FEEDBACK_GAINS, PARAMETER_COUNT
 from rtcli.core.control.replay import ReplaySettings, replay
 from rtcli.core.control.schedule import Schedule
-from rtcli.core.control.seraji import FEEDBACK_GAINS, PARAMETER_COUNT
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.mechanics.plant import exponential_functions
 from rtcli.core.mechanics.simulation_model import simulation_model

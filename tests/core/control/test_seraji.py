@@ -10,6 +10,15 @@ import pytest
 from numpy.testing import assert_allclose
 
 from rtcli.core.control.computed_torque import control_model, model_parameters
+from rtcli.core.control.parameters import (
+    FEEDBACK_GAINS,
+    MODEL_PARAMETERS,
+    PARAMETER_NAMES,
+    PAYLOAD,
+    STRUCTURES,
+    adapted_mask,
+)
+from rtcli.core.control.regressors import feedback_effort, paper_regressors
 from rtcli.core.control.replay import (
     ReplaySettings,
     law_of,
@@ -18,16 +27,8 @@ from rtcli.core.control.replay import (
     sensors_of,
 )
 from rtcli.core.control.seraji import (
-    FEEDBACK_GAINS,
-    MODEL_PARAMETERS,
-    PARAMETER_NAMES,
-    PAYLOAD,
-    STRUCTURES,
-    adapted_mask,
-    feedback_effort,
     learning_regressors,
     lyapunov_p,
-    paper_regressors,
     reference_matrix,
     static_sensitivity,
 )

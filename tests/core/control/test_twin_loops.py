@@ -17,6 +17,13 @@ from hypothesis import strategies as st
 
 from rtcli.core.control import compiled_loop, loop_build
 from rtcli.core.control.closed_loop import run
+from rtcli.core.control.parameters import (
+    FEEDBACK_GAINS,
+    MODEL_PARAMETERS,
+    PARAMETER_NAMES,
+    PAYLOAD,
+    parameter_problems,
+)
 from rtcli.core.control.replay import (
     ReplaySettings,
     check_settings,
@@ -27,13 +34,6 @@ from rtcli.core.control.replay import (
 from rtcli.core.control.run_result import RunResult, StopCode
 from rtcli.core.control.sample_hold import Hold, exponential_sample, held_steps
 from rtcli.core.control.schedule import Schedule
-from rtcli.core.control.seraji import (
-    FEEDBACK_GAINS,
-    MODEL_PARAMETERS,
-    PARAMETER_NAMES,
-    PAYLOAD,
-    parameter_problems,
-)
 from tests.physics import default_profile, schedule_for, shipped_path, with_feedback_gains
 
 SOURCE = loop_build.SOURCE.read_text(encoding="utf-8")
