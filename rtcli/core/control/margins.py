@@ -187,7 +187,7 @@ def sampled_loop(plant: Plant, x: float, ts: float, delay: float = 0.0) -> Sampl
     phi, _, _ = exponential_functions(A, ts)
     hold = hold_of(delay, ts)
     tau = 0.0 if hold == Hold.NOW else (ts if hold == Hold.PREVIOUS else delay)
-    gamma_now, gamma_previous = _input_maps(A, B, ts, tau)
+    gamma_now, gamma_previous = input_maps(A, B, ts, tau)
     n, s = plant.n, plant.state_size
     outputs = np.zeros((3, s))
     outputs[np.arange(3), list(plant.measured)] = 1.0
@@ -201,7 +201,7 @@ def sampled_loop(plant: Plant, x: float, ts: float, delay: float = 0.0) -> Sampl
     )
 
 
-def _input_maps(A: Matrix, B: Matrix, ts: float, tau: float) -> tuple[Matrix, Matrix]:
+def input_maps(A: Matrix, B: Matrix, ts: float, tau: float) -> tuple[Matrix, Matrix]:
     """(Γ_now, Γ_prev) (s, 2): what u_k (held from τ to Ts) and u_k−1 (held over [0, τ))
     add to z⁺, for a delay τ (s) of 0, Ts or in between."""
     if tau < ts:

@@ -14,6 +14,7 @@ from rtcli.core.control.margins import (
     SampledLoop,
     analyse,
     gain_margin,
+    input_maps,
     loop_at,
     operating_points,
     spectral_radius,
@@ -33,19 +34,22 @@ B = 2.0  # the toy plants' input gain: m/s per V (integrator), m/s² per V (doub
 KP_ROTATION_MOTOR, KP_TURNTABLE, KP_ARM, KD_ROTATION_MOTOR, KD_TURNTABLE, KD_ARM = range(6)
 
 
-def toy_loop(A: np.ndarray, B_: np.ndarray, measured: int, tacho: np.ndarray) -> SampledLoop:
+def toy_loop(
+    A: np.ndarray, B_: np.ndarray, measured: int, tacho: np.ndarray, delay: float = 0.0
+) -> SampledLoop:
     """A SampledLoop of a small plant whose state is read by encoder `measured` (0 φm,
-    2 x) and whose speed (tacho) is `tacho` · state."""
-    phi, phi1, _ = exponential_functions(A, TS)
+    2 x) and whose speed (tacho) is `tacho` · state, with a computation delay (s)."""
+    phi, _, _ = exponential_functions(A, TS)
+    now, previous = input_maps(A, B_, TS, delay)
     outputs = np.zeros((3, A.shape[0]))
     outputs[measured, 0] = 1.0
     rotational = np.full(A.shape[0], measured < 2)
-    return SampledLoop(A, phi, phi1 @ B_, outputs, tacho, rotational, TS, math.nan)
+    return SampledLoop(A, phi, now, previous, outputs, tacho, rotational, TS, delay, math.nan)
 
 
-def arm_integrator() -> SampledLoop:
+def arm_integrator(delay: float = 0.0) -> SampledLoop:
     """ẋ = b u on the arm motor: the arm's loop, its rate a backward difference."""
-    return toy_loop(np.zeros((1, 1)), np.array([[0.0, B]]), 2, np.zeros(1))
+    return toy_loop(np.zeros((1, 1)), np.array([[0.0, B]]), 2, np.zeros(1), delay)
 
 
 def motor_double_integrator() -> SampledLoop:
@@ -72,7 +76,7 @@ def test_integrator_under_p_control_is_stable_below_2_over_b_ts() -> None:
     """x⁺ = (1 − b Ts kp) x: |.| < 1 ⇔ kp < 2 / (b Ts); reducing kp never destabilises."""
     loop = arm_integrator()
     kp = 50.0
-    m = gain_margin(loop, gains(kp_arm=kp), 0, KP_ARM)
+    m = gain_margin(loop, gains(kp_arm=kp), KP_ARM)
     assert_margin(m.upper, 2.0 / (B * TS) / kp)
     assert m.lower is None
 
@@ -83,9 +87,9 @@ def test_integrator_with_a_backward_difference_matches_jury() -> None:
     loop = arm_integrator()
     kp, kd = 40.0, 0.1
     k = gains(kp_arm=kp, kd_arm=kd)
-    assert_margin(gain_margin(loop, k, 0, KP_ARM).upper, (2.0 - 2.0 * B * kd) / (B * TS) / kp)
+    assert_margin(gain_margin(loop, k, KP_ARM).upper, (2.0 - 2.0 * B * kd) / (B * TS) / kp)
     assert_margin(
-        gain_margin(loop, k, 0, KD_ARM).upper, min(1.0 / B, (2.0 - B * TS * kp) / (2.0 * B)) / kd
+        gain_margin(loop, k, KD_ARM).upper, min(1.0 / B, (2.0 - B * TS * kp) / (2.0 * B)) / kd
     )
 
 
@@ -93,8 +97,19 @@ def test_a_one_sample_delay_halves_the_integrators_critical_gain() -> None:
     """With the voltage of t_k applied over [t_k+1, t_k+2): λ² − λ + b Ts kp = 0, stable
     iff kp < 1 / (b Ts)."""
     kp = 20.0
-    m = gain_margin(arm_integrator(), gains(kp_arm=kp), 1, KP_ARM)
+    m = gain_margin(arm_integrator(TS), gains(kp_arm=kp), KP_ARM)
     assert_margin(m.upper, 1.0 / (B * TS) / kp)
+
+
+@pytest.mark.parametrize("fraction", [0.1, 0.3, 0.6])
+def test_a_fractional_delay_matches_jury(fraction: float) -> None:
+    """The voltage of t_k applied from t_k + τ: x⁺ = x − b kp ((Ts − τ) x + τ x⁻), so
+    λ² − (1 − b kp (Ts − τ)) λ + b kp τ = 0, stable (Jury) iff b kp τ < 1 and
+    b kp (Ts − 2τ) < 2: kp < min(1 / (b τ), 2 / (b (Ts − 2τ)))."""
+    tau, kp = fraction * TS, 20.0
+    exact = min(1.0 / (B * tau), 2.0 / (B * (TS - 2.0 * tau)) if 2.0 * tau < TS else math.inf)
+    m = gain_margin(arm_integrator(tau), gains(kp_arm=kp), KP_ARM)
+    assert_margin(m.upper, exact / kp)
 
 
 def test_mass_under_tacho_pd_has_an_upper_and_a_lower_derivative_margin() -> None:
@@ -104,9 +119,9 @@ def test_mass_under_tacho_pd_has_an_upper_and_a_lower_derivative_margin() -> Non
     loop = motor_double_integrator()
     kp, kd = 1000.0, 20.0
     k = gains(kp_rotation_motor=kp, kd_rotation_motor=kd)
-    assert spectral_radius(loop, k, 0) < 1.0
-    assert_margin(gain_margin(loop, k, 0, KP_ROTATION_MOTOR).upper, 2.0 * kd / TS / kp)
-    damping = gain_margin(loop, k, 0, KD_ROTATION_MOTOR)
+    assert spectral_radius(loop, k) < 1.0
+    assert_margin(gain_margin(loop, k, KP_ROTATION_MOTOR).upper, 2.0 * kd / TS / kp)
+    damping = gain_margin(loop, k, KD_ROTATION_MOTOR)
     assert_margin(damping.upper, 2.0 / (B * TS) / kd)
     exact_lower = kp * TS / 2.0 / kd
     assert damping.lower is not None
@@ -114,7 +129,7 @@ def test_mass_under_tacho_pd_has_an_upper_and_a_lower_derivative_margin() -> Non
 
 
 def test_a_zero_gain_has_no_margin() -> None:
-    m = gain_margin(arm_integrator(), gains(kp_arm=50.0), 0, KD_ARM)
+    m = gain_margin(arm_integrator(), gains(kp_arm=50.0), KD_ARM)
     assert m.upper is None and m.lower is None
 
 
@@ -168,14 +183,17 @@ def test_the_pd_closes_the_rigid_body_modes() -> None:
         loop = loop_at(profile, x, load)
         open_loop = np.linalg.eigvals(loop.phi)
         assert np.sum(np.abs(open_loop - 1.0) < 1e-9) == 2
-        assert spectral_radius(loop, k, 0) < 1.0
+        assert spectral_radius(loop, k) < 1.0
 
 
 def test_the_default_pd_meets_its_criterion() -> None:
-    """profiles/rt-robot.yaml, controller.pd (benchmarks/tune_pd.py): at both stroke ends,
-    0 and 50 kg, every gain may grow 2.5× and shrink 2.5× without instability, and no gain
-    is idle: its smallest margin over the four points is at most 4."""
+    """profiles/rt-robot.yaml, controller.pd (benchmarks/tune_pd.py), at the profile's
+    computation delay of one sample: at both stroke ends, 0 and 50 kg, every gain may grow
+    2.5× and shrink 2.5× without instability, and no gain is idle: its smallest margin
+    over the four points is at most 4 (measured 2.55 to 4.45; the smallest, 2.55, of
+    kp_turntable, kp_arm, kd_rotation_motor and kd_turntable, 2 % to spare)."""
     profile = default_profile()
+    assert profile.controller.computation_delay == profile.controller.sample_time
     analyses = [analyse(profile, x, load) for x, load in operating_points(profile)]
     upper = np.array([[m.upper or math.inf for m in a.margins] for a in analyses])
     lower = np.array([[m.lower or 0.0 for m in a.margins] for a in analyses])
@@ -183,6 +201,7 @@ def test_the_default_pd_meets_its_criterion() -> None:
     assert np.all(upper >= 2.5)
     assert np.all(upper.min(axis=0) <= 4.0)
     assert np.all(lower <= 1.0 / 2.5)
+    assert upper.min() == pytest.approx(2.55, abs=0.02)
 
 
 def clamped_turntable_frequency(x: float, load: float) -> float:
@@ -204,7 +223,7 @@ def test_the_turntable_mode_is_followed_from_the_open_loop() -> None:
     lightly damped rotation pole of the loop."""
     profile = default_profile()
     loop = loop_at(profile, 0.0, 0.0)
-    free = turntable_mode(loop, np.zeros(6), 0)
+    free = turntable_mode(loop, np.zeros(6))
     assert free is not None
     assert clamped_turntable_frequency(0.0, 0.0) < free.frequency < loop.turntable_frequency
     assert loop.turntable_frequency == pytest.approx(18.2, abs=0.1)
@@ -217,34 +236,48 @@ def test_the_turntable_mode_is_followed_from_the_open_loop() -> None:
     assert 0.0 < mode.damping < 0.2
 
 
-def test_a_one_sample_delay_destabilises_the_default_pd() -> None:
-    """What a board that needs a whole sample would cost: the tuned PD is unstable with a
-    one-sample computation delay at the stroke's start, empty (reported, not raised)."""
+OLD_PD = np.array([41.0, 602.0, 8360.0, 0.13, 18.1, 34.8])
+"""The PD of rtcli 0.3, tuned to the same criterion with no computation delay."""
+
+
+def test_a_pd_tuned_without_the_delay_is_unstable_with_it() -> None:
+    """The PD tuned for the paper's simulation (no delay) is unstable at the stroke's start,
+    empty, once the board's one-sample delay is modelled (largest |z| 1.0086, as an own
+    discretisation of the YAML numbers gave), and reported so, not raised; without the
+    delay it is stable."""
     profile = default_profile()
-    delayed = analyse(profile, profile.arm.stroke_min, 0.0, delay=1)
+    delayed = analyse(profile, profile.arm.stroke_min, 0.0, gains=OLD_PD)
     assert not delayed.stable and delayed.margins == ()
+    assert delayed.spectral_radius == pytest.approx(1.0086, abs=2e-4)
+    assert analyse(profile, profile.arm.stroke_min, 0.0, delay=0.0, gains=OLD_PD).stable
 
 
 @pytest.mark.parametrize(
     ("x", "load", "delay", "message"),
     [
-        (0.5, 0.0, 0, "--x 0.5 m: outside the stroke [-0.27, 0.365] m"),
-        (0.0, 60.0, 0, "--load 60 kg: expected 0 to 50 kg (the arm's maximum load)"),
-        (math.nan, 0.0, 0, "--x nan m: outside the stroke [-0.27, 0.365] m"),
-        (0.0, 0.0, 2, "--delay 2: expected 0 or 1 (samples)"),
+        (0.5, 0.0, 0.0, "--x 0.5 m: outside the stroke [-0.27, 0.365] m"),
+        (0.0, 60.0, 0.0, "--load 60 kg: expected 0 to 50 kg (the arm's maximum load)"),
+        (math.nan, 0.0, 0.0, "--x nan m: outside the stroke [-0.27, 0.365] m"),
+        (0.0, 0.0, 0.008, "--computation-delay 0.008 s: expected 0 to the sample time, 0.007 s"),
+        (0.0, 0.0, -1e-3, "--computation-delay -0.001 s: expected 0 to the sample time, 0.007 s"),
     ],
 )
-def test_bad_operating_points_are_refused(x: float, load: float, delay: int, message: str) -> None:
+def test_bad_operating_points_are_refused(
+    x: float, load: float, delay: float, message: str
+) -> None:
     with pytest.raises(InvalidInputError) as caught:
         analyse(default_profile(), x, load, delay)
     assert caught.value.message == message
 
 
-def test_the_tuned_pd_halves_the_fixed_gain_arm_error_at_50_kg() -> None:
-    """Issue 11: the four-wave path at 50 kg, fixed gains: the arm's RMS error at most half
-    of the old PD's 9.4e-5 m (2.1e-5 m measured)."""
+def test_the_delayed_loop_tracks_as_measured_at_50_kg() -> None:
+    """The four-wave path at 50 kg, fixed gains, the one-sample delay and the PD tuned for
+    it: turntable 3.4e-4 rad, arm 1.0e-4 m RMS (measured; 2.1e-5 m without the delay with
+    the old PD, whose arm gain was twice as high)."""
     result = replay(
         default_profile(), schedule_for(shipped_path("four-waves.yaml")), ReplaySettings(load=50.0)
     )
     assert result.divergence is None
-    assert rms(result.e)[2] <= 0.5 * 9.4e-5
+    turntable, arm = rms(result.e)[1:]
+    assert turntable == pytest.approx(3.40e-4, rel=0.25)
+    assert arm == pytest.approx(1.02e-4, rel=0.25)
