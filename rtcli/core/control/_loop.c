@@ -44,6 +44,7 @@ typedef struct {
     const double *x_grid;        /* (G,) m */
     double spacing;              /* m */
     int64_t hold;                /* HOLD_* */
+    double lead;                 /* τ / Ts: how far ahead the board reads its table */
     const double *phi_a, *phi1_a, *phi2_a; /* (G, s, s) over the sample's first part */
     const double *phi_b, *phi1_b, *phi2_b; /* (G, s, s) over its second (HOLD_SPLIT) */
     const double *inverse_mass;      /* (G, n, n) */
@@ -65,20 +66,23 @@ typedef struct {
     const double *q_d, *dq_d;  /* (N, 3) */
     const double *u_stored;    /* (N, 2) V */
     int64_t feedforward;
-    int64_t models, payload;   /* M, the payload's index */
+    int64_t models, paths;     /* M, W */
     const double *voltage;     /* (N, M, 2), or nothing when no model parameter moves */
-    const double *windup, *windup_rate; /* (N,) */
+    const double *windup, *windup_rate; /* (N, W): the motor path per unit of each */
+    const int64_t *path_parameters;     /* (W,) the parameters that move the motor path */
+    const int64_t *path_column_of;      /* (M,) each model parameter's column, or -1 */
     double x_min, x_max;
     const double *max_error;   /* (3,) */
     double runaway;
     int64_t gains;                 /* the feedback gains, P = M + gains */
     const int64_t *gain_actuator;  /* (gains,) the motor each acts on */
     const int64_t *gain_signal;    /* (gains,) its signal in [e (3), e' (3)] */
-    int64_t adaptive, count, n_adapted, n_moving, windup_moves;
+    int64_t adaptive, count, n_adapted, n_moving, n_path_moving;
     double windup_weight;
     const double *gain;       /* (A, A) Γ of the adapted parameters */
     const int64_t *adapted;   /* (A,) */
     const int64_t *moving;    /* the adapted model parameters */
+    const int64_t *path_moving; /* (n_path_moving,) the columns of the adapted path ones */
     const double *reference;  /* (P,) */
     int64_t normalized, projected;
     const double *lower, *upper; /* (P,) */
@@ -172,6 +176,25 @@ static void etd2(const Plant *P, const double *phi_all, const double *phi1_all,
     }
 }
 
+/* The zero-order hold's average over [t_k, t_k+1) of samples v[k * stride] of a
+ * continuous signal (as PathRegressors.held): the mean of k and k + 1, the last as is. */
+static double held(const Loop *L, const double *v, int64_t stride, int64_t k) {
+    return k == L->samples - 1 ? v[k * stride] : 0.5 * (v[k * stride] + v[(k + 1) * stride]);
+}
+
+/* What a table of held values (row k for [t_k, t_k+1)) holds for the sample the voltage
+ * computed at t_k acts in, from t_k + τ: the board knows its own delay and reads its
+ * table τ ahead (a blend of rows k and k + 1; the last row past the end). `is_held`: the
+ * table's rows are samples of a continuous signal, to be held first (`held`). */
+static double ahead(const Loop *L, const double *table, int64_t stride, int64_t k, int is_held) {
+    const int64_t next = k + 1 < L->samples ? k + 1 : L->samples - 1;
+    const double now = is_held ? held(L, table, stride, k) : table[k * stride];
+    if (L->plant->hold == HOLD_NOW) return now;
+    const double then = is_held ? held(L, table, stride, next) : table[next * stride];
+    if (L->plant->hold == HOLD_PREVIOUS) return then;
+    return (1.0 - L->plant->lead) * now + L->plant->lead * then;
+}
+
 static void stop(const Loop *L, int64_t k, int code, int64_t index, double value) {
     L->status[0] = (double)k;
     L->status[1] = (double)code;
@@ -208,7 +231,8 @@ static int adapt(const Loop *L, int64_t k, const double *e, const double *de,
         const int64_t p = L->moving[i];
         const double *v = L->voltage + (k * models + p) * 2;
         double learning = v[0];
-        if (p == L->payload) learning += L->windup_weight * L->windup[k];
+        const int64_t column = L->path_column_of[p];
+        if (column >= 0) learning += L->windup_weight * L->windup[k * L->paths + column];
         w[p] = learning * r_u[0] + v[1] * r_u[1];
         if (L->normalized) {
             const double ref = L->reference[p];
@@ -270,9 +294,10 @@ void rtcli_loop(const Loop *L, int64_t k0, int64_t k1) {
             q_d[i] = L->q_d[k * 3 + i];
             dq_d[i] = L->dq_d[k * 3 + i];
         }
-        if (L->windup_moves) {
-            q_d[0] += L->windup[k] * L->delta[L->payload];
-            dq_d[0] += L->windup_rate[k] * L->delta[L->payload];
+        for (int64_t i = 0; i < L->n_path_moving; i++) {
+            const int64_t column = L->path_moving[i], p = L->path_parameters[column];
+            q_d[0] += L->windup[k * L->paths + column] * L->delta[p];
+            dq_d[0] += L->windup_rate[k * L->paths + column] * L->delta[p];
         }
         for (int i = 0; i < 3; i++) {
             q_now[i] = z[P->measured[i]];
@@ -317,13 +342,10 @@ void rtcli_loop(const Loop *L, int64_t k0, int64_t k1) {
             u_fb[a] = 0.0;
             u_ff[a] = 0.0;
             if (!L->feedforward) continue;
-            double acc = L->u_stored[k * 2 + a];
+            double acc = ahead(L, L->u_stored + a, 2, k, 0);
             for (int64_t i = 0; i < L->n_moving; i++) {
                 const int64_t p = L->moving[i];
-                const double *v = L->voltage + (k * models + p) * 2 + a;
-                /* the zero-order hold's average, as PathRegressors.held */
-                const double held = k == N - 1 ? v[0] : 0.5 * (v[0] + v[models * 2]);
-                acc += held * L->delta[p];
+                acc += ahead(L, L->voltage + p * 2 + a, models * 2, k, 1) * L->delta[p];
             }
             u_ff[a] = acc;
         }
@@ -377,18 +399,21 @@ void rtcli_loop(const Loop *L, int64_t k0, int64_t k1) {
 #define PLANT_FIELDS(X)                                                                     \
     X(Plant, n) X(Plant, s) X(Plant, xi) X(Plant, grid) X(Plant, frictions)                 \
     X(Plant, measured) X(Plant, motor_column) X(Plant, inductance) X(Plant, voltage_limit)  \
-    X(Plant, x_grid) X(Plant, spacing) X(Plant, hold) X(Plant, phi_a) X(Plant, phi1_a)      \
+    X(Plant, x_grid) X(Plant, spacing) X(Plant, hold) X(Plant, lead) X(Plant, phi_a)        \
+    X(Plant, phi1_a)                                                                        \
     X(Plant, phi2_a) X(Plant, phi_b) X(Plant, phi1_b) X(Plant, phi2_b)                      \
     X(Plant, inverse_mass) X(Plant, drift) X(Plant, stiffness_dx) X(Plant, mass_dx)         \
     X(Plant, directions) X(Plant, levels) X(Plant, speeds)
 #define LOOP_FIELDS(X)                                                                      \
     X(Loop, plant) X(Loop, resolution) X(Loop, tacho_noise) X(Loop, samples) X(Loop, ts)    \
     X(Loop, t) X(Loop, q_d) X(Loop, dq_d) X(Loop, u_stored) X(Loop, feedforward)            \
-    X(Loop, models) X(Loop, payload) X(Loop, voltage) X(Loop, windup) X(Loop, windup_rate)  \
-    X(Loop, x_min) X(Loop, x_max) X(Loop, max_error) X(Loop, runaway) X(Loop, gains)        \
-    X(Loop, gain_actuator) X(Loop, gain_signal) X(Loop, adaptive) X(Loop, count)            \
-    X(Loop, n_adapted) X(Loop, n_moving) X(Loop, windup_moves) X(Loop, windup_weight)       \
-    X(Loop, gain) X(Loop, adapted) X(Loop, moving) X(Loop, reference) X(Loop, normalized)   \
+    X(Loop, models) X(Loop, paths) X(Loop, voltage) X(Loop, windup) X(Loop, windup_rate)    \
+    X(Loop, path_parameters) X(Loop, path_column_of) X(Loop, x_min) X(Loop, x_max)          \
+    X(Loop, max_error) X(Loop, runaway) X(Loop, gains) X(Loop, gain_actuator)               \
+    X(Loop, gain_signal) X(Loop, adaptive) X(Loop, count) X(Loop, n_adapted)                \
+    X(Loop, n_moving) X(Loop, n_path_moving) X(Loop, windup_weight) X(Loop, gain)           \
+    X(Loop, adapted) X(Loop, moving) X(Loop, path_moving) X(Loop, reference)                \
+    X(Loop, normalized)                                                                     \
     X(Loop, projected) X(Loop, lower) X(Loop, upper) X(Loop, dead_zone) X(Loop, p2)         \
     X(Loop, p3) X(Loop, actuator_map) X(Loop, sigma) X(Loop, proportional_ratio)            \
     X(Loop, update_every) X(Loop, theta_stored) X(Loop, z) X(Loop, previous_e)              \

@@ -31,9 +31,15 @@ import numpy as np
 
 from rtcli.core.arrays import Array
 from rtcli.core.control.loop_inputs import LoopInputs
-from rtcli.core.control.parameters import GAIN_ACTUATOR, GAIN_SIGNAL, MODEL_COUNT, PAYLOAD
+from rtcli.core.control.parameters import (
+    GAIN_ACTUATOR,
+    GAIN_SIGNAL,
+    MODEL_COUNT,
+    PATH_COLUMN_OF,
+    PATH_PARAMETERS,
+)
 from rtcli.core.control.run_result import RUNAWAY_FACTOR, RunResult, Stop, StopCode, divergence_of
-from rtcli.core.control.sample_hold import SampleStep
+from rtcli.core.control.sample_hold import SampleStep, lookahead
 from rtcli.core.control.sensors import read_sensors
 from rtcli.core.control.seraji import AdaptationLaw
 
@@ -76,7 +82,7 @@ class _Law:
         self.law = law
         self.adapted = inputs.adapted.tolist()
         self.moving = inputs.moving.tolist()
-        self.payload_at = self.moving.index(PAYLOAD) if PAYLOAD in self.moving else -1
+        self.path_columns = [int(PATH_COLUMN_OF[p]) for p in self.moving]  # -1: none
         self.gain = np.ascontiguousarray(law.gain[np.ix_(inputs.adapted, inputs.adapted)])
         self.stored = inputs.schedule.parameters.astype(np.float64).tolist()
         self.sigma = inputs.leakage.tolist()
@@ -122,10 +128,12 @@ class _Law:
         r_u = [_dot(row, r) for row in self.actuator_map]
         w = [0.0] * len(self.stored)
         norm = 1.0
+        windup = self.windup[k].tolist()
         for i, (v0, v1) in enumerate(self.voltage[k].tolist()):
             learning = v0
-            if i == self.payload_at:
-                learning += law.windup_weight * float(self.windup[k])
+            column = self.path_columns[i]
+            if column >= 0:
+                learning += law.windup_weight * windup[column]
             p = self.moving[i]
             w[p] = learning * r_u[0] + v1 * r_u[1]
             if law.normalized:
@@ -197,8 +205,10 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
     delta = law.delta if law is not None else [0.0] * MODEL_COUNT
     moving = inputs.moving.tolist()
     held = regressors.voltage[:, inputs.moving] if regressors is not None else None
-    windup = regressors.windup.tolist() if inputs.windup_moves and regressors else None
-    windup_rate = regressors.windup_rate.tolist() if windup is not None and regressors else None
+    path_moving = [(int(w), PATH_PARAMETERS[w]) for w in inputs.path_moving]
+    windup = regressors.windup if path_moving and regressors is not None else None
+    windup_rate = regressors.windup_rate if path_moving and regressors is not None else None
+    hold, lead = inputs.hold, inputs.lead
     record = _Record()
     rows = record.rows
     stop = Stop(N)
@@ -208,8 +218,10 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
     for k in range(N):
         q_d, dq_d = schedule.q_d[k].tolist(), schedule.dq_d[k].tolist()
         if windup is not None and windup_rate is not None:
-            q_d[0] += windup[k] * delta[PAYLOAD]
-            dq_d[0] += windup_rate[k] * delta[PAYLOAD]
+            shift, shift_rate = windup[k].tolist(), windup_rate[k].tolist()
+            for column, p in path_moving:
+                q_d[0] += shift[column] * delta[p]
+                dq_d[0] += shift_rate[column] * delta[p]
         state = z.tolist()
         q_now = [state[i] for i in measured]
         dq_now = [state[n + i] for i in measured]
@@ -224,12 +236,14 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
             break
         u_ff = [0.0, 0.0]
         if inputs.feedforward:
+            following = min(k + 1, N - 1)  # the board reads its table τ ahead
             stored = schedule.u_stored[k].tolist()
-            rates = _held(held, k, N)
+            stored_next = schedule.u_stored[following].tolist()
+            rates, rates_next = _held(held, k, N), _held(held, following, N)
             for a in range(2):
-                acc = stored[a]
+                acc = lookahead(hold, lead, stored[a], stored_next[a])
                 for i, p in enumerate(moving):
-                    acc += rates[i][a] * delta[p]
+                    acc += lookahead(hold, lead, rates[i][a], rates_next[i][a]) * delta[p]
                 u_ff[a] = acc
         signals = e + de
         u_fb = [0.0, 0.0]

@@ -10,9 +10,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Array, Vector
-from rtcli.core.control.parameters import FEEDBACK_GAINS, MODEL_COUNT, PARAMETER_COUNT, PAYLOAD
+from rtcli.core.control.parameters import (
+    FEEDBACK_GAINS,
+    MODEL_COUNT,
+    PARAMETER_COUNT,
+    PATH_PARAMETERS,
+)
 from rtcli.core.control.regressors import PathRegressors
 from rtcli.core.control.run_result import Bounds
+from rtcli.core.control.sample_hold import Hold, hold_of, lead_of
 from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.sensors import Sensors
 from rtcli.core.control.seraji import AdaptationLaw
@@ -53,15 +59,28 @@ class LoopInputs:
         """The adapted model parameters: those that move the feedforward."""
         return self.adapted[self.adapted < MODEL_COUNT]
 
-    @property
-    def windup_moves(self) -> bool:
-        """Whether the adaptation moves the desired motor path (the payload's windup)."""
-        return bool(np.any(self.moving == PAYLOAD))
+    @cached_property
+    def path_moving(self) -> Indices:
+        """The columns of `PathRegressors.windup` whose parameters the law adapts: those
+        that move the desired motor path (in `PATH_PARAMETERS` order)."""
+        moving = set(self.moving.tolist())
+        columns = [w for w, p in enumerate(PATH_PARAMETERS) if p in moving]
+        return np.array(columns, dtype=np.int64)
 
     @property
     def sample_time(self) -> float:
         """Ts, s."""
         return self.schedule.sample_time
+
+    @property
+    def hold(self) -> Hold:
+        """How the voltage computed at t_k acts, for the computation delay."""
+        return hold_of(self.delay, self.sample_time)
+
+    @property
+    def lead(self) -> float:
+        """τ / Ts: how far ahead the board reads its table."""
+        return lead_of(self.delay, self.sample_time)
 
     @cached_property
     def leakage(self) -> Vector:

@@ -24,6 +24,13 @@ MODEL_COUNT = len(MODEL_NAMES)
 MODEL_PARAMETERS = slice(0, MODEL_COUNT)
 FEEDBACK_GAINS = slice(MODEL_COUNT, PARAMETER_COUNT)
 PAYLOAD = PARAMETER_NAMES.index("payload")
+PATH_PARAMETERS: tuple[int, ...] = (PAYLOAD,)
+"""The parameters that move the desired motor path (by the gear train's windup), as
+indices into θ; their motor-path regressors are `PathRegressors.windup`'s columns."""
+PATH_COLUMN_OF = np.array(
+    [PATH_PARAMETERS.index(p) if p in PATH_PARAMETERS else -1 for p in range(len(MODEL_NAMES))]
+)
+"""(M,) each model parameter's column in `PathRegressors.windup`, or -1."""
 
 PARAMETER_UNITS: dict[str, str] = {
     "a_r": "V s²/rad", "a_t": "V s²/m", "b1_r": "V s/rad", "b2_r": "V s/rad",

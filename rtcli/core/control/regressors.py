@@ -46,9 +46,9 @@ class PathRegressors:
 
     voltage (N, M, 2), M = `MODEL_COUNT`: V per unit parameter on [rotation motor, arm motor]
     at t_k, the signals the adaptation law multiplies R with (`held` the part the
-    zero-order hold applies); windup, windup_rate, windup_acceleration (N,): how the
-    payload moves the desired motor angle φm_d (rad per kg) and its rates, the gear
-    train's windup (no other parameter moves it).
+    zero-order hold applies); windup, windup_rate, windup_acceleration (N, W): how each of
+    the `PATH_PARAMETERS` moves the desired motor angle φm_d and its rates, the gear
+    train's windup (only the payload does: rad per kg; no other parameter moves it).
     """
 
     voltage: Array
@@ -111,12 +111,14 @@ def path_regressors(
     phi = paper_regressors(q_d, dq_d, ddq_d, constants.friction_speed)
     radius = q_d[:, 2] + constants.tip_offset
     table_torque = radius**2 * ddq_d[:, 1] + 2.0 * radius * dq_d[:, 2] * dq_d[:, 1]
-    windup = constants.motor_windup * table_torque
+    windup = constants.motor_windup * table_torque[:, None]  # (N, W): the payload's
     windup_rate, windup_acceleration = _derivatives(windup, t)
     k_r, k_t = constants.volts_per_torque
     a_r, b1_r = theta[PARAMETER_NAMES.index("a_r")], theta[PARAMETER_NAMES.index("b1_r")]
     phi[:, PAYLOAD, 0] = (
-        k_r * table_torque / constants.gear_ratio + a_r * windup_acceleration + b1_r * windup_rate
+        k_r * table_torque / constants.gear_ratio
+        + a_r * windup_acceleration[:, 0]
+        + b1_r * windup_rate[:, 0]
     )
     carriage_force = ddq_d[:, 2] - radius * dq_d[:, 1] ** 2
     phi[:, PAYLOAD, 1] = k_t * carriage_force / constants.spindle_ratio

@@ -2,10 +2,12 @@
 
 The board reads its sensors at t_k and needs τ (`controller.computation_delay`, 0 ≤ τ ≤ Ts)
 to compute the voltage u_k, which the amplifier then holds from t_k + τ to t_k+1 + τ; over
-[t_k, t_k + τ) the previous u_k−1 still acts. τ = 0 is the paper's simulation (u_k over
-the whole sample), τ = Ts a board that writes its output at the next sample's tick. The
-plant is integrated across the sample in (at most) two parts, each by ETD2 with its own
-step tables.
+[t_k, t_k + τ) the previous u_k−1 still acts. The board knows its delay: it reads its
+stored voltage table τ ahead (`lookahead`), so that the feedforward acts when the path
+needs it; the feedback, which answers what the encoders read at t_k, cannot. τ = 0 is
+the paper's simulation (u_k over the whole sample), τ = Ts a board that writes its output
+at the next sample's tick. The plant is integrated across the sample in (at most) two
+parts, each by ETD2 with its own step tables.
 """
 
 from __future__ import annotations
@@ -51,11 +53,13 @@ def hold_of(delay: float, ts: float) -> Hold:
 @dataclass(frozen=True, eq=False)
 class HeldSteps:
     """The plant's step tables for one sample with the delay: `first` over [t_k, t_k + h)
-    with h = Ts (NOW, PREVIOUS) or τ (SPLIT), `second` over the rest (SPLIT only)."""
+    with h = Ts (NOW, PREVIOUS) or τ (SPLIT), `second` over the rest (SPLIT only); lead
+    τ / Ts, how far ahead the board reads its table."""
 
     hold: Hold
     first: StepTables
     second: StepTables | None
+    lead: float
 
 
 @functools.lru_cache(maxsize=64)
@@ -64,10 +68,27 @@ def held_steps(plant: Plant, x_min: float, x_max: float, ts: float, delay: float
     cached, so that the replays of one plant and path share one object (and the compiled
     loop its plant struct)."""
     hold = hold_of(delay, ts)
+    lead = lead_of(delay, ts)
     if hold != Hold.SPLIT:
-        return HeldSteps(hold, step_tables(plant, x_min, x_max, ts), None)
+        return HeldSteps(hold, step_tables(plant, x_min, x_max, ts), None, lead)
     first = step_tables(plant, x_min, x_max, delay)
-    return HeldSteps(hold, first, step_tables(plant, x_min, x_max, ts - delay))
+    return HeldSteps(hold, first, step_tables(plant, x_min, x_max, ts - delay), lead)
+
+
+def lead_of(delay: float, ts: float) -> float:
+    """τ / Ts: 0 and 1 exactly for the holds NOW and PREVIOUS."""
+    hold = hold_of(delay, ts)
+    return 0.0 if hold == Hold.NOW else (1.0 if hold == Hold.PREVIOUS else delay / ts)
+
+
+def lookahead(hold: Hold, lead: float, now: float, then: float) -> float:
+    """`_loop.c`'s `ahead`: what a table holds for the sample the voltage computed at t_k
+    acts in, from its rows k (`now`) and k + 1 (`then`, the last row past the end)."""
+    if hold == Hold.NOW:
+        return now
+    if hold == Hold.PREVIOUS:
+        return then
+    return (1.0 - lead) * now + lead * then
 
 
 SampleStep = Callable[[Vector, Vector, Vector], Vector]

@@ -9,7 +9,7 @@ import numpy as np
 
 from rtcli.core.arrays import Array, Vector
 from rtcli.core.control.model_error import EXACT, ModelError
-from rtcli.core.control.parameters import MODEL_PARAMETERS, PAYLOAD
+from rtcli.core.control.parameters import MODEL_PARAMETERS, PATH_PARAMETERS
 from rtcli.core.control.regressors import PathRegressors
 from rtcli.core.paths.trajectory import zero_order_hold_average
 
@@ -63,9 +63,10 @@ class Schedule:
         if regressors is None:
             raise ValueError("the model parameters changed: their regressors are needed")
         q_d, dq_d, ddq_d = self.q_d.copy(), self.dq_d.copy(), self.ddq_d.copy()
-        q_d[:, 0] += regressors.windup * delta[PAYLOAD]
-        dq_d[:, 0] += regressors.windup_rate * delta[PAYLOAD]
-        ddq_d[:, 0] += regressors.windup_acceleration * delta[PAYLOAD]
+        path = delta[list(PATH_PARAMETERS)]
+        q_d[:, 0] += regressors.windup @ path
+        dq_d[:, 0] += regressors.windup_rate @ path
+        ddq_d[:, 0] += regressors.windup_acceleration @ path
         moved = np.flatnonzero(delta)  # the held regressors of these only: (N, moved, 2)
         held = zero_order_hold_average(regressors.voltage[:, moved])
         u = self.u_stored + np.einsum("kpa,p->ka", held, delta[moved])

@@ -85,7 +85,7 @@ from rtcli.core.control.parameters import (
     MODEL_COUNT,
     MODEL_PARAMETERS,
     PARAMETER_COUNT,
-    PAYLOAD,
+    PATH_PARAMETERS,
     adapted_mask,
     physical_bounds,
 )
@@ -179,14 +179,15 @@ class AdaptationLaw:
         return np.asarray(self.actuator_map @ (self.p2 @ e_dz + self.p3 @ de), dtype=np.float64)
 
     def integrand(
-        self, r_u: Vector, voltage: Array, windup: float, e: Vector, de: Vector
+        self, r_u: Vector, voltage: Array, windup: Vector, e: Vector, de: Vector
     ) -> Vector:
-        """Γ w / n (P,) at one sample: voltage (M, 2) and windup (rad/kg) the regressors at
-        t_k. The model parameters share one normaliser, n = 1 + Σ_p (‖g_p‖ / ḡ_p)²; each
-        feedback gain has its own, n_g = 1 + (ε_g / ε̄_g)² (a large error makes no gain
-        faster than its design rate, and does not slow the model's learning)."""
+        """Γ w / n (P,) at one sample: voltage (M, 2) and windup (W,) the regressors at
+        t_k (the loops perform the same operations in `_loop.c`'s order). The model
+        parameters share one normaliser, n = 1 + Σ_p (‖g_p‖ / ḡ_p)²; each feedback gain
+        has its own, n_g = 1 + (ε_g / ε̄_g)² (a large error makes no gain faster than its
+        design rate, and does not slow the model's learning)."""
         learning = voltage.copy()
-        learning[PAYLOAD, 0] += self.windup_weight * windup
+        learning[list(PATH_PARAMETERS), 0] += self.windup_weight * np.asarray(windup)
         w = np.empty(PARAMETER_COUNT)
         w[MODEL_PARAMETERS] = learning @ r_u
         signals = np.concatenate([e, de])
@@ -256,7 +257,7 @@ def learning_column(regressors: PathRegressors, windup_weight: float, actuator: 
     """g[:, :, actuator] (N, M) of `learning_regressors`, on its own (a copy)."""
     g = np.array(regressors.voltage[:, :, actuator])
     if actuator == 0:
-        g[:, PAYLOAD] += windup_weight * regressors.windup
+        g[:, list(PATH_PARAMETERS)] += windup_weight * regressors.windup
     return g
 
 

@@ -271,13 +271,14 @@ def test_bad_operating_points_are_refused(
 
 
 def test_the_delayed_loop_tracks_as_measured_at_50_kg() -> None:
-    """The four-wave path at 50 kg, fixed gains, the one-sample delay and the PD tuned for
-    it: turntable 3.4e-4 rad, arm 1.0e-4 m RMS (measured; 2.1e-5 m without the delay with
+    """The four-wave path at 50 kg, fixed gains, the one-sample delay (the board reading its
+    table a sample ahead) and the PD tuned for it: turntable 2.5e-4 rad, arm 4.3e-5 m RMS
+    (measured; 1.0e-4 m when the table is not read ahead; 2.1e-5 m without the delay with
     the old PD, whose arm gain was twice as high)."""
     result = replay(
         default_profile(), schedule_for(shipped_path("four-waves.yaml")), ReplaySettings(load=50.0)
     )
     assert result.divergence is None
     turntable, arm = rms(result.e)[1:]
-    assert turntable == pytest.approx(3.40e-4, rel=0.25)
-    assert arm == pytest.approx(1.02e-4, rel=0.25)
+    assert turntable == pytest.approx(2.46e-4, rel=0.25)
+    assert arm == pytest.approx(4.25e-5, rel=0.25)

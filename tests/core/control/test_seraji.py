@@ -111,7 +111,7 @@ def test_the_payload_regressor_is_the_control_models_voltage_and_windup_per_kg()
     predicted = 50.0 * regressors.held()[:, PAYLOAD, :]
     assert np.all(rms(voltage - predicted) < 2e-3 * rms(voltage))
     windup = loaded.q_d[:, 0] - empty.q_d[:, 0]
-    assert rms(windup - 50.0 * regressors.windup) < 3e-3 * rms(windup)
+    assert rms(windup - 50.0 * regressors.windup[:, 0]) < 3e-3 * rms(windup)
     # the payload is all the model's difference: the inertias and the rest stay
     assert_allclose(loaded.parameters[PAYLOAD], 50.0)
 
@@ -159,7 +159,9 @@ def test_a_parameter_the_structure_does_not_adapt_never_moves() -> None:
 def test_parameters_change_only_every_n_samples() -> None:
     """The laws integrate every sample, the controller takes new parameters every N (the
     last block cut short so that the last set acts within the run): its model part is the
-    stored voltage plus the last update's Δθ · regressor, sample by sample."""
+    stored voltage plus the last update's Δθ · regressor, sample by sample, read a sample
+    ahead (the board's one-sample computation delay: the voltage computed at t_k acts over
+    the next sample, and the board knows it)."""
     profile = default_profile()
     schedule = schedule_for(shipped_path("four-waves.yaml"))
     ts = profile.controller.sample_time
@@ -173,8 +175,9 @@ def test_parameters_change_only_every_n_samples() -> None:
         delta = (result.parameter_history[block] - schedule.parameters)[MODEL_PARAMETERS]
         assert block == 0 or np.any(delta != 0.0)
         rows = slice(20 * block, 20 * block + 20)
-        added = np.einsum("kpa,p->ka", regressors.held()[rows], delta)
-        assert_allclose(result.u_feedforward[rows], schedule.u_stored[rows] + added, atol=1e-12)
+        ahead = np.minimum(np.arange(20 * block, 20 * block + 20) + 1, n_samples - 1)
+        added = np.einsum("kpa,p->ka", regressors.held()[ahead], delta)
+        assert_allclose(result.u_feedforward[rows], schedule.u_stored[ahead] + added, atol=1e-12)
 
 
 def test_the_payload_is_identified_on_the_control_models_own_plant() -> None:

@@ -175,7 +175,7 @@ def test_a_diverging_run_stops_alike_in_both() -> None:
         schedule_for(shipped_path("four-waves.yaml")), kd_rotation_motor=20.0
     )
     fast, slow = _both(schedule, ReplaySettings())
-    assert fast.divergence is not None and fast.divergence.axis == "rotation_motor"
+    assert fast.divergence is not None and fast.divergence.axis == "turntable"
     _assert_twins(fast, slow)
 
 
