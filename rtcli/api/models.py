@@ -19,6 +19,7 @@ from rtcli.core.control.margins import (
     LoopAnalysis,
     Pole,
     analyse,
+    check_delay,
     check_operating_point,
     operating_points,
 )
@@ -110,29 +111,32 @@ def modes(
 class Margins:
     """The sampled PD loop's stability at operating points (`analyses`, one per (x, load):
     poles, spectral radius, the turntable's mode, each gain's margins) on a profile
-    (`profile`: its name; `sample_time` s, `delay` samples, `gains` the PD's by
-    `GAIN_NAMES`)."""
+    (`profile`: its name; `sample_time` s, `computation_delay` s, `gains` the PD's by
+    `GAIN_NAMES`), and the same points without the delay (`without_delay`, the paper's
+    simulation; None when the delay is 0 already)."""
 
     profile: str
     sample_time: float
-    delay: int
+    computation_delay: float
     gains: dict[str, float]
     units: dict[str, str]
     analyses: tuple[LoopAnalysis, ...]
+    without_delay: tuple[LoopAnalysis, ...] | None
 
     @property
     def document(self) -> dict[str, Any]:
-        """The JSON document of `rtcli model margins --json` (schema rtcli.margins/1): per
-        operating point, per gain its `gain_margin` (null: none up to
-        `margin_search.highest`, or the loop is unstable as it stands) and
-        `lower_gain_margin` (null: reducing it down to `lowest` never destabilises the
-        loop), the poles and the turntable's mode."""
+        """The JSON document of `rtcli model margins --json` (schema rtcli.margins/2): the
+        computation delay (s) the `points` are at; per operating point, per gain its
+        `gain_margin` (null: none up to `margin_search.highest`, or the loop is unstable as
+        it stands) and `lower_gain_margin` (null: reducing it down to `lowest` never
+        destabilises the loop), the poles and the turntable's mode; `without_delay`: the
+        same points with no computation delay (null when the delay is 0)."""
         return {
-            "schema": "rtcli.margins/1",
+            "schema": "rtcli.margins/2",
             "profile": self.profile,
             "model": "simulation",
             "sample_time": self.sample_time,
-            "delay": self.delay,
+            "computation_delay": self.computation_delay,
             "gains": dict(self.gains),
             "units": dict(self.units),
             "margin_search": {
@@ -141,6 +145,12 @@ class Margins:
                 "tolerance": MARGIN_TOLERANCE,
             },
             "points": [_point_document(a) for a in self.analyses],
+            "without_delay": None
+            if self.without_delay is None
+            else {
+                "computation_delay": 0.0,
+                "points": [_point_document(a) for a in self.without_delay],
+            },
         }
 
 
@@ -148,13 +158,13 @@ def margins(
     *,
     load: Sequence[float] = (),
     x: Sequence[float] = (),
-    delay: int = 0,
+    computation_delay: float | None = None,
     profile: ProfileLike = None,
 ) -> Margins:
-    """The stability margins of the profile's sampled PD loop (7 ms, zero-order hold) on
-    the simulation model, linearised at rest at every arm position `x` (m; default: both
-    stroke ends) and payload `load` (kg; default: 0 and the arm's maximum), with `delay`
-    samples (0 or 1) of computation delay.
+    """The stability margins of the profile's sampled PD loop (7 ms, the voltage held from
+    the computation delay on) on the simulation model, linearised at rest at every arm
+    position `x` (m; default: both stroke ends) and payload `load` (kg; default: 0 and the
+    arm's maximum), at the computation delay (s; None: the profile's) and without one.
 
     Example: ``rtcli.margins(load=[50]).analyses[0].spectral_radius`` → below 1: stable
     """
@@ -162,6 +172,8 @@ def margins(
     points = operating_points(p, x, load)
     for xi, li in points:
         check_operating_point(p, xi, li)
+    delay = p.controller.computation_delay if computation_delay is None else computation_delay
+    check_delay(p, delay)
     pd = p.controller.pd
     return Margins(
         p.name,
@@ -170,6 +182,7 @@ def margins(
         dict(zip(GAIN_NAMES, (float(v) for v in pd.as_array()), strict=True)),
         {f.name: field_unit(f) for f in dataclasses.fields(pd)},
         tuple(analyse(p, xi, li, delay) for xi, li in points),
+        None if delay == 0.0 else tuple(analyse(p, xi, li, 0.0) for xi, li in points),
     )
 
 

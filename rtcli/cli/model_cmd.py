@@ -9,7 +9,7 @@ from typing import Any
 
 import typer
 
-from rtcli.cli.command_line import RtcliCommand, RtcliGroup, choice, integer, number
+from rtcli.cli.command_line import RtcliCommand, RtcliGroup, choice, number
 from rtcli.cli.common import ProfileOption
 from rtcli.cli.errors import user_errors
 
@@ -103,12 +103,15 @@ def margins_command(
         parser=number,
         help="Arm position x, m; repeatable. Default: both stroke ends.",
     ),
-    delay: int = typer.Option(
-        0,
-        "--delay",
-        metavar="N",
-        parser=integer,
-        help="Computation delay, samples: 0 (as simulated, the default) or 1.",
+    computation_delay: float | None = typer.Option(
+        None,
+        "--computation-delay",
+        metavar="S",
+        parser=number,
+        help="The board's computation delay, s, 0 to the sample time: the voltage computed "
+        "from the readings at t_k acts from t_k + S. Default: the profile's (7 ms); the "
+        "margins without a delay are shown beside.",
+        show_default=False,
     ),
     as_json: bool = typer.Option(
         False, "--json", help="Print one JSON document instead of tables."
@@ -117,21 +120,24 @@ def margins_command(
 ) -> None:
     """Show the stability margins of the sampled PD loop.
 
-    The loop (7 ms, zero-order hold) on the simulation model, linearised at rest at each
-    arm position and load: closed-loop poles (Hz, damping), the turntable's ≈18 Hz mode,
-    and the gain margin of each of the six feedback gains: the factor by which that gain
-    alone can grow before the loop becomes unstable (and, where reducing it destabilises
-    the loop, the factor it can shrink by). Coulomb friction and encoder quantization are
-    left out.
+    The loop (7 ms, the voltage held from the board's computation delay on) on the
+    simulation model, linearised at rest at each arm position and load: closed-loop poles
+    (Hz, damping), the turntable's lowest flexible mode (6-16 Hz with the arm's position
+    and load), and the gain margin of each of the six feedback gains: the factor by which
+    that gain alone can grow before the loop becomes unstable (and, where reducing it
+    destabilises the loop, the factor it can shrink by), at the delay and, in
+    parentheses, without it. Coulomb friction and encoder quantization are left out.
 
     \b
     Example:
-      rtcli model margins --load 50 --x -0.27 --x 0.365 --delay 1
+      rtcli model margins --load 50 --x -0.27 --x 0.365 --computation-delay 0.0035
     """
     with user_errors():
         from rtcli.api.models import margins
 
-        document = margins(load=load or (), x=x or (), delay=delay, profile=profile).document
+        document = margins(
+            load=load or (), x=x or (), computation_delay=computation_delay, profile=profile
+        ).document
         if as_json:
             typer.echo(json.dumps(document, indent=2, allow_nan=False))
         else:
@@ -147,14 +153,18 @@ def _print_margins(document: dict[str, Any]) -> None:
 
     out = console()
     points = document["points"]
+    undelayed = document["without_delay"]
+    plain = undelayed["points"] if undelayed is not None else [None] * len(points)
     headers = [f"{pt['x']:+.3f} m\n{pt['load']:g} kg" for pt in points]
+    delay_ms = document["computation_delay"] * 1e3
     out.print(
         f"{document['profile']}: the sampled PD loop on the simulation model, "
-        f"Ts {document['sample_time'] * 1e3:g} ms, computation delay {document['delay']} "
-        "sample(s); Coulomb friction and quantization left out."
+        f"Ts {document['sample_time'] * 1e3:g} ms, computation delay {delay_ms:g} ms; "
+        "Coulomb friction and quantization left out."
     )
+    beside = " (in parentheses: without the delay)" if undelayed is not None else ""
     margins = Table(
-        title="Gain margins: ×f the gain alone may grow by, ÷f it may shrink by",
+        title=f"Gain margins: ×f the gain alone may grow by, ÷f it may shrink by{beside}",
         box=box.SIMPLE_HEAD,
     )
     margins.add_column("gain", no_wrap=True)
@@ -164,9 +174,11 @@ def _print_margins(document: dict[str, Any]) -> None:
     highest = document["margin_search"]["highest"]
     for gain, value in document["gains"].items():
         unit = document["units"][gain]
-        margins.add_row(
-            gain, f"{value:g} {unit}", *(_margin_cell(pt, gain, highest) for pt in points)
+        cells = (
+            _margin_cell(pt, gain, highest, alone)
+            for pt, alone in zip(points, plain, strict=True)
         )
+        margins.add_row(gain, f"{value:g} {unit}", *cells)
     margins.add_row("largest |z|", "", *(f"{pt['spectral_radius']:.4f}" for pt in points))
     margins.add_row(
         "turntable mode", "Hz, ζ", *(_pole_cell(pt["turntable_mode"], "\n") for pt in points)
@@ -193,9 +205,20 @@ def _print_margins(document: dict[str, Any]) -> None:
         out.print(f"Unstable (a pole on or outside the unit circle): {'; '.join(unstable)}")
 
 
-def _margin_cell(point: dict[str, Any], gain: str, highest: float) -> str:
+def _margin_cell(
+    point: dict[str, Any], gain: str, highest: float, without: dict[str, Any] | None
+) -> str:
     """'×3.95' with '÷2.55' below where reducing the gain destabilises the loop; '>1000'
-    where nothing up to the search's limit does; 'unstable' for a loop that is."""
+    where nothing up to the search's limit does; 'unstable' for a loop that is; the same
+    without the delay below, in parentheses, if given."""
+    cell = _margins_of(point, gain, highest)
+    if without is None:
+        return cell
+    plain = _margins_of(without, gain, highest).replace("\n", " ")
+    return f"{cell}\n({plain})"
+
+
+def _margins_of(point: dict[str, Any], gain: str, highest: float) -> str:
     if not point["stable"]:
         return "unstable"
     loop = point["loops"][gain]

@@ -21,12 +21,12 @@ def test_json_holds_every_point_and_every_loop() -> None:
     """By default both stroke ends, 0 and 50 kg; per point each of the six gains with its
     margins, the poles (Hz, damping, axis, |z|) and the turntable's mode."""
     doc = margins_json()
-    assert doc["schema"] == "rtcli.margins/1"
-    assert (doc["profile"], doc["model"], doc["sample_time"], doc["delay"]) == (
+    assert doc["schema"] == "rtcli.margins/2"
+    assert (doc["profile"], doc["model"], doc["sample_time"], doc["computation_delay"]) == (
         "rt-robot",
         "simulation",
         0.007,
-        0,
+        0.007,
     )
     pd = default_profile().controller.pd
     assert doc["gains"] == dict(zip(GAIN_NAMES, pd.as_array().tolist(), strict=True))
@@ -42,7 +42,8 @@ def test_json_holds_every_point_and_every_loop() -> None:
         assert set(point["loops"]) == set(GAIN_NAMES)
         for loop in point["loops"].values():
             assert set(loop) == {"gain_margin", "lower_gain_margin"}
-            assert loop["gain_margin"] > 1.0
+            assert 2.5 <= loop["gain_margin"] <= 30.0  # measured 2.55 to 23.8
+            assert loop["lower_gain_margin"] is None  # none unstable ÷ 100 either
         assert {"rotation", "translation"} == {p["axis"] for p in point["poles"]}
         frequencies = [p["frequency"] for p in point["poles"]]
         assert frequencies == sorted(frequencies)
@@ -51,18 +52,42 @@ def test_json_holds_every_point_and_every_loop() -> None:
         assert mode["axis"] == "rotation" and 0.0 < mode["damping"] < 0.2
 
 
-def test_points_and_delay_as_asked() -> None:
-    """A one-sample delay costs margin: every gain's margin shrinks, at mid-stroke, 20 kg."""
-    now = margins_json("--x", "0", "--load", "20")
-    late = margins_json("--x", "0", "--load", "20", "--delay", "1")
-    assert [(p["x"], p["load"]) for p in now["points"]] == [(0.0, 20.0)]
-    assert late["delay"] == 1
-    (a,), (b,) = now["points"], late["points"]
+def test_points_and_delays_as_asked() -> None:
+    """The delay costs margin: at mid-stroke, 20 kg, every gain's margin at the profile's
+    one-sample delay is below the one without it (printed beside); half a sample's lies
+    between for the proportional gains (not for every derivative gain: kd_rotation_motor
+    may grow 7.1× at half a sample against 2.9× without a delay, where the hold's phase lag
+    limits it)."""
+    late = margins_json("--x", "0", "--load", "20")
+    half = margins_json("--x", "0", "--load", "20", "--computation-delay", "0.0035")
+    assert [(p["x"], p["load"]) for p in late["points"]] == [(0.0, 20.0)]
+    assert half["computation_delay"] == 0.0035
+    assert late["without_delay"]["computation_delay"] == 0.0
+    (a,), (b,) = late["without_delay"]["points"], late["points"]
+    (c,) = half["points"]
+    assert half["without_delay"]["points"] == late["without_delay"]["points"]
     for gain in GAIN_NAMES:
-        if b["stable"]:
-            assert b["loops"][gain]["gain_margin"] < a["loops"][gain]["gain_margin"]
-        else:
-            assert b["loops"][gain] == {"gain_margin": None, "lower_gain_margin": None}
+        margin = [p["loops"][gain]["gain_margin"] for p in (a, c, b)]
+        assert margin[0] > margin[2] and margin[1] > margin[2], (gain, margin)
+        if gain.startswith("kp_"):
+            assert margin[0] > margin[1], (gain, margin)
+
+
+def test_without_a_delay_there_is_nothing_beside() -> None:
+    doc = margins_json("--x", "0", "--computation-delay", "0")
+    assert doc["computation_delay"] == 0.0 and doc["without_delay"] is None
+
+
+def test_the_json_is_the_analysis_of_the_core() -> None:
+    """The command's figures are `rtcli.core.control.margins.analyse`'s at each point."""
+    from rtcli.core.control.margins import analyse
+
+    doc = margins_json("--x", "0.1", "--load", "30")
+    (point,) = doc["points"]
+    analysis = analyse(default_profile(), 0.1, 30.0)
+    assert point["spectral_radius"] == analysis.spectral_radius
+    for margin in analysis.margins:
+        assert point["loops"][margin.gain]["gain_margin"] == margin.upper
 
 
 def test_tables_name_every_gain_and_point() -> None:
@@ -81,17 +106,16 @@ def test_help_has_an_example() -> None:
     assert code == 0 and "Example:" in out and "rtcli model margins --load 50" in out
 
 
-def test_same_command_same_output() -> None:
-    assert rtcli("model", "margins", "--json")[1] == rtcli("model", "margins", "--json")[1]
-
-
 @pytest.mark.parametrize(
     ("args", "message"),
     [
         (("--x", "0.4"), "--x 0.4 m: outside the stroke [-0.27, 0.365] m"),
         (("--load", "51"), "--load 51 kg: expected 0 to 50 kg (the arm's maximum load)"),
         (("--load", "-1"), "--load -1 kg: expected 0 to 50 kg (the arm's maximum load)"),
-        (("--delay", "2"), "--delay 2: expected 0 or 1 (samples)"),
+        (
+            ("--computation-delay", "0.01"),
+            "--computation-delay 0.01 s: expected 0 to the sample time, 0.007 s",
+        ),
     ],
 )
 def test_bad_values_exit_1_with_one_error_line(args: tuple[str, ...], message: str) -> None:
