@@ -403,6 +403,8 @@ class Run(McapResult):
                 u_feedback=result.u_feedback,
                 u_command=result.u_command,
                 u_applied=result.u_applied,
+                e_true=result.e_true,
+                de_true=result.de_true,
             ),
         )
 

@@ -13,6 +13,7 @@ the attachment ``profile.yaml``. Topics (DESIGN.md):
 | /control/parameters | rtcli_msgs/msg/ControlParameters, at t=0 and every update | voltages, run |
 | /measured/joint_states | sensor_msgs/msg/JointState [rotation_motor, turntable, arm] | run |
 | /tracking_error | rtcli_msgs/msg/TrackingError | run |
+| /tracking_error/true | rtcli_msgs/msg/TrackingError | run (simulated: the true error) |
 | /motor/voltage | rtcli_msgs/msg/MotorVoltage | run |
 
 A run file is also a voltages file: its /stored_voltage and its last /control/parameters
@@ -44,7 +45,7 @@ from rtcli.core.control.parameters import PARAMETER_NAMES, parameter_problems
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.io.mcap import NS_PER_S, McapContents, McapOutput
+from rtcli.io.mcap import NS_PER_S, FlatSeries, McapContents, McapOutput
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text
@@ -56,6 +57,8 @@ STORED_VOLTAGE = "/stored_voltage"
 PARAMETERS = "/control/parameters"
 MEASURED = "/measured/joint_states"
 TRACKING = "/tracking_error"
+TRUE_TRACKING = "/tracking_error/true"
+"""The true tracking error q_d − q of a simulated run (what the encoders cannot show)."""
 VOLTAGE = "/motor/voltage"
 
 PROFILE_ATTACHMENT = "profile.yaml"
@@ -482,7 +485,9 @@ def read_stored_control(
 
 @dataclass(frozen=True)
 class RunRecord:
-    """The per-sample signals of a run, (K, 3) of [φm, φ, x] or (K, 2) of [rotation, arm]."""
+    """The per-sample signals of a run, (K, 3) of [φm, φ, x] or (K, 2) of [rotation, arm]:
+    e, de what the encoders (and the tacho) show; e_true, de_true the true error of a
+    simulated run (None where the file holds none: a real robot's recording)."""
 
     t: Array
     q_desired: Array
@@ -494,10 +499,19 @@ class RunRecord:
     u_feedback: Array
     u_command: Array
     u_applied: Array
+    e_true: Array | None = None
+    de_true: Array | None = None
+
+
+def _error_values(e: Array, de: Array) -> dict[str, Array]:
+    names = CONTROL_DOF_NAMES
+    return {n: e[:, i] for i, n in enumerate(names)} | {
+        f"{n}_velocity": de[:, i] for i, n in enumerate(names)
+    }
 
 
 def write_run(out: McapOutput, run: RunRecord) -> None:
-    """/measured/joint_states, /tracking_error and /motor/voltage."""
+    """/measured/joint_states, /tracking_error (/tracking_error/true) and /motor/voltage."""
     t_ns = seconds_to_ns(run.t)
     out.write_joint_states(
         MEASURED,
@@ -506,10 +520,9 @@ def write_run(out: McapOutput, run: RunRecord) -> None:
         position=run.q_measured,
         velocity=run.dq_measured,
     )
-    names = CONTROL_DOF_NAMES
-    errors = {n: run.e[:, i] for i, n in enumerate(names)}
-    errors |= {f"{n}_velocity": run.de[:, i] for i, n in enumerate(names)}
-    out.write_flat(TRACKING, TRACKING_ERROR, t_ns, errors)
+    out.write_flat(TRACKING, TRACKING_ERROR, t_ns, _error_values(run.e, run.de))
+    if run.e_true is not None and run.de_true is not None:
+        out.write_flat(TRUE_TRACKING, TRACKING_ERROR, t_ns, _error_values(run.e_true, run.de_true))
     out.write_flat(
         VOLTAGE,
         MOTOR_VOLTAGE,
@@ -530,8 +543,14 @@ def read_run(contents: McapContents) -> RunRecord:
     measured = contents.joint_states(MEASURED)
     volts_series = contents.flat(VOLTAGE, MOTOR_VOLTAGE)
     states = contents.flat(CONTROL_STATES, CONTROL_STATE)
+    truth = (
+        contents.flat(TRUE_TRACKING, TRACKING_ERROR) if contents.has_topic(TRUE_TRACKING) else None
+    )
     k = errors.t_ns.shape[0]
-    for topic, t_ns in ((MEASURED, measured.t_ns), (VOLTAGE, volts_series.t_ns)):
+    timed = [(MEASURED, measured.t_ns), (VOLTAGE, volts_series.t_ns)]
+    if truth is not None:
+        timed.append((TRUE_TRACKING, truth.t_ns))
+    for topic, t_ns in timed:
         if not np.array_equal(t_ns, errors.t_ns):
             raise InvalidInputError(
                 f"{contents.path}: {topic} and {TRACKING} are sampled differently "
@@ -553,15 +572,23 @@ def read_run(contents: McapContents) -> RunRecord:
     def pair(kind: str) -> Array:
         return np.column_stack([volts[f"rotation_{kind}"], volts[f"arm_{kind}"]])
 
+    def columns(series: FlatSeries, suffix: str) -> Array:
+        return np.column_stack([series.values[f"{n}{suffix}"] for n in names])
+
+    for series, topic in ((errors, TRACKING), (truth, TRUE_TRACKING)):
+        if series is not None:
+            _finite(contents, topic, np.hstack([columns(series, ""), columns(series, "_velocity")]))
     return RunRecord(
         t=errors.t,
         q_desired=q_desired,
         q_measured=np.asarray(measured.position),
         dq_measured=np.asarray(measured.velocity),
-        e=np.column_stack([errors.values[n] for n in names]),
-        de=np.column_stack([errors.values[f"{n}_velocity"] for n in names]),
+        e=columns(errors, ""),
+        de=columns(errors, "_velocity"),
         u_feedforward=pair("feedforward"),
         u_feedback=pair("feedback"),
         u_command=pair("command"),
         u_applied=pair("applied"),
+        e_true=None if truth is None else columns(truth, ""),
+        de_true=None if truth is None else columns(truth, "_velocity"),
     )

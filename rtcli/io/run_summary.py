@@ -9,7 +9,7 @@ run signals, measured joint states); `summarize` turns it into statistics
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,12 +18,14 @@ import numpy as np
 
 from rtcli.core.arrays import Array
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
+from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import (
     AxisErrorStatistics,
     AxisPathStatistics,
     MotorEffort,
     ParameterDrift,
     effort_statistics,
+    encoder_floor,
     error_statistics,
     parameter_drift,
     path_statistics,
@@ -55,7 +57,7 @@ from rtcli.io.strict_yaml import ProfileError, parse_yaml
 
 Setting = str | float | int | bool | None
 
-SCHEMA = "rtcli.report/1"
+SCHEMA = "rtcli.report/2"
 AXES: tuple[str, str, str] = ("turntable", "arm", "rotation_motor")
 """Axes in the order reports show them; the files' order is CONTROL_DOF_NAMES."""
 AXIS_UNITS: Mapping[str, str] = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
@@ -75,7 +77,8 @@ class FileData:
     measured: (names, t (K,), q (K, n), dq (K, n)) of /measured/joint_states outside a run;
     wrench: (force (K, 3) N, torque (K, 3) N m) of /force_sensor/wrench (teach files),
     torque None when the attached profile's sensor measures forces only (3-D);
-    voltage_limit (2,) V from the attached profile; description of the path spec.
+    voltage_limit (2,) V and resolution (3,) of the encoders of [φm, φ, x] (rad, rad, m)
+    from the attached profile; description of the path spec.
     """
 
     path: Path
@@ -91,6 +94,7 @@ class FileData:
     wrench: tuple[Array, Array | None] | None
     voltage_limit: Array | None
     description: str | None
+    resolution: Array | None = None
 
 
 def load_file(path: Path) -> FileData:
@@ -153,6 +157,18 @@ def load_contents(contents: McapContents) -> FileData:
         wrench=wrench,
         voltage_limit=None if profile is None else np.asarray(Motors.of(profile).voltage_limit),
         description=_description(contents),
+        resolution=None if profile is None else _resolution(profile),
+    )
+
+
+def _resolution(profile: Profile) -> Array:
+    """(3,) the encoders' resolutions of [φm, φ, x] (rad, rad, m)."""
+    return np.array(
+        [
+            profile.rotation.motor.encoder_resolution,
+            profile.rotation.encoder_resolution,
+            profile.arm.encoder_resolution,
+        ]
     )
 
 
@@ -267,7 +283,10 @@ def same_path(a: Trajectory, b: Trajectory) -> bool:
 class FileSummary:
     """The statistics of one file; parts the file does not hold are None.
 
-    spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES;
+    spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES
+    (what the encoders show), true_errors alike (the true error of a simulated run; None
+    for a recording), floor per axis: the RMS error a perfect tracker would show on the
+    encoders along this path (their quantization of q_d; None without a profile);
     effort per motor of MOTORS; stored_peak per motor (V); path per joint of JOINT_NAMES;
     measured per joint of /measured/joint_states (teach files); force_peak (N) and
     torque_peak (N m, None for a 3-D sensor, which measures no moments): the largest
@@ -292,6 +311,12 @@ class FileSummary:
     measured: Mapping[str, AxisPathStatistics] | None
     force_peak: float | None = None
     torque_peak: float | None = None
+    true_errors: Mapping[str, AxisErrorStatistics] | None = None
+    floor: Mapping[str, float] | None = None
+
+    def errors_of(self, error: str) -> Mapping[str, AxisErrorStatistics] | None:
+        """The statistics of the "measured" error or of the "true" one."""
+        return self.true_errors if error == "true" else self.errors
 
     @property
     def adaptive(self) -> bool:
@@ -316,11 +341,16 @@ def summarize(data: FileData) -> FileSummary:
     """The statistics of everything `data` holds."""
     settings = settings_of(data)
     spans, spans_kind = _spans(data.trajectory)
-    errors = effort = None
+    errors = effort = true_errors = floor = None
     if data.run is not None:
-        per_axis = error_statistics(data.run.t, data.run.e, spans)
-        errors = {axis: per_axis[_AXIS_COLUMN[axis]] for axis in AXES}
-        per_motor = effort_statistics(data.run.u_applied, data.run.u_command)
+        run = data.run
+        errors = _by_axis(error_statistics(run.t, run.e, spans))
+        if run.e_true is not None:
+            true_errors = _by_axis(error_statistics(run.t, run.e_true, spans))
+        if data.resolution is not None:
+            floors = encoder_floor(run.q_desired, data.resolution)
+            floor = {axis: float(floors[_AXIS_COLUMN[axis]]) for axis in AXES}
+        per_motor = effort_statistics(run.u_applied, run.u_command)
         effort = dict(zip(MOTORS, per_motor, strict=True))
     stored_peak = None
     if data.stored_voltage is not None:
@@ -369,7 +399,13 @@ def summarize(data: FileData) -> FileSummary:
         measured=measured,
         force_peak=force_peak,
         torque_peak=torque_peak,
+        true_errors=true_errors,
+        floor=floor,
     )
+
+
+def _by_axis(per_column: Sequence[AxisErrorStatistics]) -> dict[str, AxisErrorStatistics]:
+    return {axis: per_column[_AXIS_COLUMN[axis]] for axis in AXES}
 
 
 def _span(t: Array) -> float:
@@ -397,6 +433,20 @@ def _path_document(stats: Mapping[str, AxisPathStatistics]) -> dict[str, Any]:
     }
 
 
+def _axes_document(s: FileSummary) -> dict[str, Any]:
+    """Per axis: the encoders' error statistics, "true" (the true error's, or null) and
+    "floor" (the encoders' floor on this path, or null)."""
+    assert s.errors is not None
+    out = {}
+    for axis, stats in s.errors.items():
+        document = axis_document(stats, s.spans)
+        truth = None if s.true_errors is None else s.true_errors[axis]
+        document["true"] = None if truth is None else axis_document(truth, s.spans)
+        document["floor"] = None if s.floor is None else number(s.floor[axis])
+        out[axis] = document
+    return out
+
+
 def axis_document(s: AxisErrorStatistics, spans: Array) -> dict[str, Any]:
     """One axis of ``axes``: rms, max_abs, max_abs_time, mean, p95, waves, last_wave_rms."""
     return {
@@ -414,12 +464,14 @@ def axis_document(s: AxisErrorStatistics, spans: Array) -> dict[str, Any]:
 
 
 def summary_document(s: FileSummary) -> dict[str, Any]:
-    """The JSON document of `rtcli report --json` (schema ``rtcli.report/1``).
+    """The JSON document of `rtcli report --json` (schema ``rtcli.report/2``).
 
     Keys, always present: schema, file, kind, label, description, settings, units,
     samples, duration (s), spans {kind, times [[start, end] s]}, axes (one entry per axis
-    of a run: rms, max_abs, max_abs_time (s), mean, p95 (95th percentile of |e|), waves
-    [{start, end, rms}], last_wave_rms; {} for other files), effort (per motor: rms and
+    of a run: what the encoders show, rms, max_abs, max_abs_time (s), mean, p95 (95th
+    percentile of |e|), waves [{start, end, rms}], last_wave_rms; true: the same of the
+    true error q_d − q of a simulated run, or null (a recording); floor: the RMS a perfect
+    tracker would show on the encoders along this path, or null; {} for other files), effort (per motor: rms and
     peak of the applied voltage, V; saturated_share 0…1; limit V) or null, stored_voltage
     (per motor: peak, limit, V) or null, parameters ({adapted, updates,
     largest_relative_change, values: {name: {initial, final, change, relative_change}}})
@@ -480,9 +532,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         "samples": s.samples,
         "duration": float(s.duration),
         "spans": {"kind": s.spans_kind, "times": [[float(a), float(b)] for a, b in s.spans]},
-        "axes": {}
-        if s.errors is None
-        else {axis: axis_document(st, s.spans) for axis, st in s.errors.items()},
+        "axes": {} if s.errors is None else _axes_document(s),
         "effort": effort,
         "stored_voltage": stored,
         "parameters": parameters,

@@ -27,6 +27,16 @@ def rms(e: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(np.sqrt(np.mean(np.square(e), axis=0)), dtype=np.float64)
 
 
+def encoder_floor(q_d: Array, resolution: Array) -> Array:
+    """(k,) the RMS error a perfect tracker would show on the encoders along the desired
+    path q_d (K, k): the RMS of q_d − quantize(q_d), each column read to the nearest step
+    of its resolution (k,; 0: exact, no floor). About resolution / √12 on a path that
+    moves many steps."""
+    step = np.where(resolution > 0.0, resolution, 1.0)
+    read = np.where(resolution > 0.0, np.round(q_d / step) * step, q_d)
+    return rms(q_d - read)
+
+
 def _columns(x: ArrayLike, what: str) -> Array:
     array = np.asarray(x, dtype=np.float64)
     if array.ndim == 1:
