@@ -471,8 +471,8 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
     of a run: what the encoders show, rms, max_abs, max_abs_time (s), mean, p95 (95th
     percentile of |e|), waves [{start, end, rms}], last_wave_rms; true: the same of the
     true error q_d − q of a simulated run, or null (a recording); floor: the RMS a perfect
-    tracker would show on the encoders along this path, or null; {} for other files), effort (per motor: rms and
-    peak of the applied voltage, V; saturated_share 0…1; limit V) or null, stored_voltage
+    tracker would show on the encoders along this path, or null; {} for other files),
+    effort (per motor: rms and peak of the applied voltage, V; saturated_share 0…1; limit V) or null, stored_voltage
     (per motor: peak, limit, V) or null, parameters ({adapted, updates,
     largest_relative_change, values: {name: {initial, final, change, relative_change}}})
     or null, path (per joint: min, max, stroke, peak_speed, peak_acceleration) or null,
