@@ -9,8 +9,10 @@ fast)::
     print(run.rms)                               # per axis, rad or m
     run.plot().savefig("errors.png")
 
-`__all__` is the public surface: a name leaves it, or a signature in it changes, only with
-`__version__` (tests/api_surface.json records both).
+`__all__` is the public surface, listed once: the imports under ``TYPE_CHECKING`` below,
+which type checkers read and which `__getattr__` reads from this file on first use. A name
+leaves it, or a signature in it changes, only with `__version__` (tests/api_surface.json
+records both).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 if TYPE_CHECKING:
     from rtcli.api.figures import plot as plot
@@ -78,117 +80,33 @@ if TYPE_CHECKING:
         LoadedProfile as LoadedProfile,
     )
 
-_EXPORTS: dict[str, str] = {
-    "plot": "rtcli.api.figures",
-    "save_figure": "rtcli.api.figures",
-    "load_profile": "rtcli.api.inputs",
-    "read": "rtcli.api.inputs",
-    "read_path": "rtcli.api.inputs",
-    "skew_sine": "rtcli.api.inputs",
-    "Inspection": "rtcli.api.inspection",
-    "inspect": "rtcli.api.inspection",
-    "Margins": "rtcli.api.models",
-    "Modes": "rtcli.api.models",
-    "margins": "rtcli.api.models",
-    "modes": "rtcli.api.models",
-    "profile_figures": "rtcli.api.models",
-    "write": "rtcli.api.outputs",
-    "feedforward": "rtcli.api.replaying",
-    "replay": "rtcli.api.replaying",
-    "replays": "rtcli.api.replaying",
-    "Check": "rtcli.api.reports",
-    "Comparison": "rtcli.api.reports",
-    "Report": "rtcli.api.reports",
-    "Threshold": "rtcli.api.reports",
-    "compare": "rtcli.api.reports",
-    "report": "rtcli.api.reports",
-    "AXES": "rtcli.api.results",
-    "NominalPath": "rtcli.api.results",
-    "Run": "rtcli.api.results",
-    "TeachSession": "rtcli.api.results",
-    "Voltages": "rtcli.api.results",
-    "MissedPointsError": "rtcli.api.teaching",
-    "teach": "rtcli.api.teaching",
-    "DivergedError": "rtcli.core.errors",
-    "InvalidInputError": "rtcli.core.errors",
-    "LimitViolation": "rtcli.core.errors",
-    "RtcliError": "rtcli.core.errors",
-    "ThresholdError": "rtcli.core.errors",
-    "UsageError": "rtcli.core.errors",
-    "ReplaySettings": "rtcli.core.control.replay",
-    "PARAMETER_NAMES": "rtcli.core.control.seraji",
-    "PARAMETER_UNITS": "rtcli.core.control.seraji",
-    "LoadedProfile": "rtcli.io.profile_yaml",
-    "sweep": "rtcli.api.sweeps",
-    "Sweep": "rtcli.api.sweep_result",
-    "read_sweep": "rtcli.api.sweep_result",
-    "SweepComparison": "rtcli.api.sweep_reports",
-    "SweepReport": "rtcli.api.sweep_reports",
-    "compare_sweeps": "rtcli.api.sweep_reports",
-    "report_sweep": "rtcli.api.sweep_reports",
-    "Study": "rtcli.api.study",
-    "study_paper": "rtcli.api.study",
-    "write_study": "rtcli.api.study",
-}
-"""Public name → the module that defines it."""
 
-__all__ = [
-    "AXES",
-    "PARAMETER_NAMES",
-    "PARAMETER_UNITS",
-    "Check",
-    "Comparison",
-    "DivergedError",
-    "Inspection",
-    "InvalidInputError",
-    "LimitViolation",
-    "LoadedProfile",
-    "Margins",
-    "MissedPointsError",
-    "Modes",
-    "NominalPath",
-    "ReplaySettings",
-    "Report",
-    "RtcliError",
-    "Run",
-    "Study",
-    "Sweep",
-    "SweepComparison",
-    "SweepReport",
-    "TeachSession",
-    "Threshold",
-    "ThresholdError",
-    "UsageError",
-    "Voltages",
-    "compare",
-    "compare_sweeps",
-    "feedforward",
-    "inspect",
-    "load_profile",
-    "margins",
-    "modes",
-    "plot",
-    "profile_figures",
-    "read",
-    "read_path",
-    "read_sweep",
-    "replay",
-    "replays",
-    "report",
-    "report_sweep",
-    "save_figure",
-    "skew_sine",
-    "study_paper",
-    "sweep",
-    "teach",
-    "write",
-    "write_study",
-]
+def _exports() -> dict[str, str]:
+    """Public name → the module that defines it: the imports above, read from this file
+    (so that the names are listed once, where type checkers see them)."""
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse(Path(__file__).read_text(encoding="utf-8"))
+    block = next(
+        n for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING"
+    )
+    return {
+        alias.name: node.module
+        for node in block.body
+        if isinstance(node, ast.ImportFrom) and node.module
+        for alias in node.names
+    }
 
 
 def __getattr__(name: str) -> Any:
-    """A public name, imported from its module on first use."""
-    module = _EXPORTS.get(name)
+    """A public name, imported from its module on first use (and `__all__`, `_EXPORTS`:
+    the names, from the imports above)."""
+    if name in ("_EXPORTS", "__all__"):
+        exports = _exports()
+        globals().update(_EXPORTS=exports, __all__=sorted(exports))
+        return globals()[name]
+    module = __getattr__("_EXPORTS").get(name)
     if module is None:
         raise AttributeError(f"module 'rtcli' has no attribute {name!r}")
     value = getattr(importlib.import_module(module), name)
@@ -197,4 +115,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+    return sorted({*globals(), *__getattr__("__all__")})

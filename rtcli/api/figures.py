@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -455,13 +456,14 @@ def render(fig: Figure, fmt: str) -> bytes:
 def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
     """A figure of files or results, overlaid: `what` is errors, path, voltages or
     parameters. The figure is not shown or saved (`save_figure` writes it)."""
-    if what not in WHATS:
-        raise InvalidInputError(f"--what {what!r}: expected one of {', '.join(WHATS)}")
+    from rtcli.api import arguments
+
+    what = arguments.choice("what", what, WHATS)
     if what == "heatmap":
         return _heatmap(items)
-    from rtcli.api.reports import data_of
+    from rtcli.api.reports import datas_of
 
-    return FIGURES[what]([data_of(item, k) for k, item in enumerate(items, 1)])
+    return FIGURES[what](datas_of(items))
 
 
 def _heatmap(items: Sequence[Input]) -> Figure:
@@ -499,15 +501,20 @@ def plot(*items: Input, what: str = "errors") -> Figure:
     return figure_of(items, what)
 
 
-def save_figure(figure: Figure, output: str | Path, *, force: bool = False) -> Path:
+def save_figure(figure: Figure, output: str | PathLike[str], *, force: bool = False) -> Path:
     """Write a figure as .png, .svg or .pdf (by `output`'s suffix), the same bytes for the
     same figure; an existing file is refused unless `force`.
 
     Example: ``rtcli.save_figure(rtcli.plot(run, what="parameters"), "theta.svg")``
     """
+    from rtcli.api import arguments
     from rtcli.io.atomic import check_target, write_atomically
 
-    target = Path(output)
+    if not callable(getattr(figure, "savefig", None)):
+        raise arguments.ArgumentTypeError(
+            "figure", f"<{type(figure).__name__}>", "expected a matplotlib Figure"
+        )
+    target, force = arguments.path("output", output), arguments.flag("force", force)
     fmt = output_format(target)
     check_target(target, force)
     write_atomically(target, render(figure, fmt), force)

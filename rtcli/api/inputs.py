@@ -3,15 +3,17 @@ earlier steps; which profile goes with a file; what a replay's input resolves to
 
 from __future__ import annotations
 
+from os import PathLike
 from pathlib import Path
 from typing import TypeAlias
 
 import numpy as np
 
+from rtcli.api import arguments
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
 from rtcli.core.control.computed_torque import computed_torque
 from rtcli.core.control.replay import initial_parameters
-from rtcli.core.errors import InvalidInputError
+from rtcli.core.errors import ArgumentError, InvalidInputError, Option
 from rtcli.core.limits import check_samples, max_samples
 from rtcli.core.paths.path_limits import path_limits
 from rtcli.core.paths.skew_sine import off_sample_boundaries, sample
@@ -39,12 +41,14 @@ from rtcli.io.shipped import (
     shipped_documents,
     shipped_file,
 )
+from rtcli.io.strict_yaml import ProfileError
 from rtcli.io.trajectory_spec import load_skew_sine
 
 __all__ = [
     "DEFAULT_PATH",
     "SHIPPED_KINDS",
     "TAKEN_BY",
+    "ProfileError",
     "ProfileLike",
     "Source",
     "compute_voltages",
@@ -60,10 +64,12 @@ __all__ = [
 DEFAULT_PATH = "four-waves.yaml"
 """The paper's four-wave path (§4.3), replayed when `replay` gets no input."""
 
-ProfileLike: TypeAlias = str | Path | LoadedProfile | None
+FileLike: TypeAlias = str | PathLike[str]
+"""A file's name: a str or an os.PathLike (a `pathlib.Path`)."""
+ProfileLike: TypeAlias = FileLike | LoadedProfile | None
 """A profile: a file (a shipped one by its name), one already loaded, or None (the paper's
 robot, profiles/rt-robot.yaml)."""
-Source: TypeAlias = str | Path | NominalPath | TeachSession | Voltages | Run | None
+Source: TypeAlias = FileLike | NominalPath | TeachSession | Voltages | Run | None
 """What a replay starts from (see `voltages_of`)."""
 
 
@@ -73,13 +79,14 @@ def load_profile(path: ProfileLike = None) -> LoadedProfile:
 
     Example: ``rtcli.load_profile("rt-robot.yaml").profile.controller.pd``
     """
-    if isinstance(path, LoadedProfile):
-        return path
-    return _load_profile_file(None if path is None else Path(path))
+    checked = arguments.profile_like(path, "path")
+    if isinstance(checked, LoadedProfile):
+        return checked
+    return _load_profile_file(checked)
 
 
 def skew_sine(
-    spec: str | Path = DEFAULT_PATH, *, profile: ProfileLike = None, allow_long: bool = False
+    spec: FileLike = DEFAULT_PATH, *, profile: ProfileLike = None, allow_long: bool = False
 ) -> NominalPath:
     """A skew-sine path from a spec (a shipped one by its name, e.g. ``four-waves.yaml``),
     sampled at the profile's 7 ms; refused with every violation if it breaks a design limit,
@@ -87,8 +94,10 @@ def skew_sine(
 
     Example: ``rtcli.skew_sine("skew-sine.yaml").t[-1]`` → 7.0 (s)
     """
+    given = arguments.path("spec", spec)
+    allow_long = arguments.flag("allow_long", allow_long)
     loaded = load_profile(profile)
-    file = resolve(Path(spec), "trajectories")
+    file = resolve(given, "trajectories")
     spec_file = load_skew_sine(file, loaded.profile, max_samples(allow_long))
     warning = off_sample_boundaries(spec_file.path)
     return NominalPath(
@@ -96,7 +105,7 @@ def skew_sine(
         loaded,
         spec_file.text,
         () if warning is None else (warning,),
-        options={"spec": str(spec), "allow_long": str(allow_long)},
+        options={"spec": str(given), "allow_long": str(allow_long)},
     )
 
 
@@ -107,11 +116,8 @@ def compute_voltages(
     `rtcli.feedforward`)."""
     p = path.profile.profile
     if not -0.9 <= model_error <= 1.0:
-        raise InvalidInputError(f"--model-error {model_error:g}: expected -0.9 to 1.0")
-    if not 0.0 <= model_load <= p.arm.max_load:
-        raise InvalidInputError(
-            f"--model-load {model_load:g} kg: expected 0 to {p.arm.max_load:g} kg"
-        )
+        raise ArgumentError("model_error", model_error, "expected -0.9 to 1.0")
+    arguments.check_load(p, model_load, "model_load")
     ts = p.controller.sample_time
     if not np.allclose(np.diff(path.t), ts, rtol=1e-6, atol=1e-9):
         raise InvalidInputError(
@@ -138,12 +144,13 @@ def profile_for_file(contents: McapContents, option: ProfileLike, strict: bool) 
     given = load_profile(option)
     if strict and given.digest != info.profile_digest:
         raise InvalidInputError(
-            f"{contents.path} was made with profile '{info.profile_name}' "
-            f"({info.profile_digest[:19]}…), but --profile {given.source} is another "
-            f"({given.digest[:19]}…)",
-            hint="omit --profile to use the profile stored in the file, or recompute the "
-            "feedforward with `rtcli feedforward`",
-        )
+            (f"{contents.path} was made with profile '{info.profile_name}' "
+             f"({info.profile_digest[:19]}…), but ", Option("profile", given.source),
+             f" is another ({given.digest[:19]}…)"),
+            hint=("omit ", Option("profile"), " to use the profile stored in the file, or "
+                  "recompute the feedforward with `rtcli feedforward`"),
+            argument="profile",
+        )  # fmt: skip
     return given
 
 
@@ -165,7 +172,7 @@ def _path_of(contents: McapContents, profile: LoadedProfile, allow_long: bool) -
 
 
 def read_path(
-    file: str | Path, *, profile: ProfileLike = None, allow_long: bool = False
+    file: FileLike, *, profile: ProfileLike = None, allow_long: bool = False
 ) -> NominalPath:
     """The nominal path of any rtcli file that holds one (/trajectory): a trajectory or
     teach file's, or the path a voltages or run file's table follows, on the file's profile
@@ -173,49 +180,68 @@ def read_path(
 
     Example: ``rtcli.read_path("run.mcap").t[-1]`` → the path's end, s
     """
-    contents = read_mcap(Path(file))
-    return _path_of(contents, profile_for_file(contents, profile, strict=False), allow_long)
+    contents = read_mcap(arguments.path("file", file))
+    loaded = profile_for_file(contents, arguments.profile_like(profile), strict=False)
+    return _path_of(contents, loaded, arguments.flag("allow_long", allow_long))
+
+
+def path_of(
+    path: Path | NominalPath | TeachSession, *, profile: ProfileLike, allow_long: bool
+) -> NominalPath:
+    """The nominal path of a file, a spec (.yaml; a shipped one by its name), a teach
+    session or a path itself."""
+    if isinstance(path, TeachSession):
+        return path.path
+    if isinstance(path, NominalPath):
+        return path
+    if path.suffix.lower() in (".yaml", ".yml"):
+        return skew_sine(path, profile=profile, allow_long=allow_long)
+    return read_path(path, profile=profile, allow_long=allow_long)
 
 
 def read(
-    file: str | Path, *, profile: ProfileLike = None, allow_long: bool = False
-) -> NominalPath | Voltages:
-    """What an rtcli file gives the next step: the nominal path of a trajectory or teach
-    file, the voltages of a voltages file, and of a run file the voltages its adaptation
-    ended with (replaying it continues from there; `rtcli.report` gives its statistics).
-    Every CRC is checked and every content validated; a foreign, damaged or altered file
-    is an `InvalidInputError` naming it.
+    file: FileLike, *, profile: ProfileLike = None, allow_long: bool = False
+) -> NominalPath | Voltages | Run:
+    """What an rtcli file holds, as the result that made it: the nominal path of a
+    trajectory or teach file, the voltages of a voltages file, the `Run` of a run file
+    (its statistics, figures and report; replaying it continues from the voltages and
+    parameters its adaptation ended with, `Run.next`). Every CRC is checked and every
+    content validated; a foreign, damaged or altered file is an `InvalidInputError`
+    naming it.
 
     Example: ``rtcli.read("run.mcap").parameters["payload"]`` → the identified payload, kg
     """
-    contents = read_mcap(Path(file))
+    name = arguments.path("file", file)
+    profile = arguments.profile_like(profile)
+    allow_long = arguments.flag("allow_long", allow_long)
+    contents = read_mcap(name)
     if not contents.has_topic(STORED_VOLTAGE):
         if not contents.has_topic(TRAJECTORY):
             raise InvalidInputError(
-                f"{file}: holds neither /stored_voltage nor /trajectory",
+                f"{name}: holds neither /stored_voltage nor /trajectory",
                 hint="rtcli reads voltages, run, trajectory and teach files",
             )
         loaded = profile_for_file(contents, profile, strict=False)
         return _path_of(contents, loaded, allow_long)
-    run = read_run_state(contents)
-    if run.diverged:
-        when = "" if run.diverged_time is None else f" at t = {run.diverged_time:.3f} s"
-        raise InvalidInputError(
-            f"{file} diverged{when}; its stored voltages and parameters are no state to "
-            "continue from",
-            hint="replay the voltages or run file it was replayed from",
-        )
+    voltages = _voltages_of_file(contents, profile, allow_long)
+    if read_provenance(contents).kind != "run":
+        return voltages
+    from rtcli.api.run_files import run_of_file
+
+    return run_of_file(contents, voltages)
+
+
+def _voltages_of_file(contents: McapContents, profile: ProfileLike, allow_long: bool
+                      ) -> Voltages:  # fmt: skip
+    """The stored voltages of a voltages or run file (a run's: those it ended with)."""
     loaded = profile_for_file(contents, profile, strict=True)
     path = _path_of(contents, loaded, allow_long)
     stored = read_stored_control(contents, path.trajectory)
-    model_error = metadata_number(
-        contents.metadata, contents.path, "feedforward", "model_error", float
-    )
-    model_load = metadata_number(
-        contents.metadata, contents.path, "feedforward", "model_load", float
-    )
-    lineage = metadata_number(contents.metadata, contents.path, "lineage", "generation", int)
-    generation = run.generation or int(lineage or 0)
+    meta = contents.metadata
+    model_error = metadata_number(meta, contents.path, "feedforward", "model_error", float)
+    model_load = metadata_number(meta, contents.path, "feedforward", "model_load", float)
+    lineage = metadata_number(meta, contents.path, "lineage", "generation", int)
+    generation = read_run_state(contents).generation or int(lineage or 0)
     info = read_provenance(contents)
     return Voltages(
         path, stored, float(model_error or 0.0), float(model_load or 0.0), generation,
@@ -236,32 +262,35 @@ def voltages_of(
     (a shipped one by its name), a `NominalPath` or a `TeachSession` (their feedforward is
     computed with `model_error` and `model_load`); None: the paper's four-wave path.
     `model_error` and `model_load` apply only where the feedforward is computed."""
-    if isinstance(source, Run):
-        if source.diverged:
-            raise InvalidInputError(
-                "the run diverged; its stored voltages and parameters are no state to "
-                "continue from",
-                hint="replay the voltages it was replayed from",
-            )
-        source = source.next
-    if isinstance(source, TeachSession):
-        source = source.path
-    if source is None or isinstance(source, str | Path):
-        file = Path(shipped_file("trajectories", DEFAULT_PATH) if source is None else source)
-        file = resolve(file, "trajectories")
+    where = "the voltages given"
+    if source is None:
+        source = skew_sine(shipped_file("trajectories", DEFAULT_PATH), profile=profile,
+                           allow_long=allow_long)  # fmt: skip
+    elif isinstance(source, str | PathLike):
+        file = resolve(arguments.path("source", source), "trajectories")
+        where = str(file)
         if file.suffix.lower() in (".yaml", ".yml"):
             source = skew_sine(file, profile=profile, allow_long=allow_long)
         else:
             source = read(file, profile=profile, allow_long=allow_long)
-            where = str(file)
-    else:
-        where = "the voltages given"
+    if isinstance(source, Run):
+        if source.diverged:
+            when = "" if source.divergence is None else f" at t = {source.divergence.time:.3f} s"
+            raise InvalidInputError(
+                f"{'the run' if where == 'the voltages given' else where} diverged{when}; "
+                "its stored voltages and parameters are no state to continue from",
+                hint="replay the voltages or run file it was replayed from",
+            )
+        source = source.next
+    if isinstance(source, TeachSession):
+        source = source.path
     if isinstance(source, NominalPath):
         return compute_voltages(source, model_error or 0.0, model_load or 0.0)
     if model_error is not None or model_load is not None:
         raise InvalidInputError(
-            "--model-error and --model-load apply when replay computes the feedforward; "
-            f"{where} already holds one",
+            (Option("model_error"), " and ", Option("model_load"), " apply when replay "
+             f"computes the feedforward; {where} already holds one"),
             hint="recompute it with `rtcli feedforward … --model-error F`",
-        )
+            argument="model_error" if model_error is not None else "model_load",
+        )  # fmt: skip
     return source

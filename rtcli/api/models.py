@@ -10,6 +10,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from rtcli.api import arguments
+from rtcli.api.display import Shown
 from rtcli.api.inputs import ProfileLike, load_profile
 from rtcli.core.control.derived import MODEL_NAMES, derived_figures, model_of, stroke_points
 from rtcli.core.control.margins import (
@@ -19,13 +21,13 @@ from rtcli.core.control.margins import (
     LoopAnalysis,
     Pole,
     analyse,
-    check_operating_point,
     operating_points,
 )
 from rtcli.core.control.seraji import GAIN_NAMES
-from rtcli.core.errors import InvalidInputError
+from rtcli.core.errors import ArgumentError
 from rtcli.core.mechanics.modal import lowest_flexible
 from rtcli.core.mechanics.modal import modes as modes_at
+from rtcli.core.profile import Profile
 from rtcli.core.quantity import field_unit
 
 
@@ -40,8 +42,29 @@ def profile_figures(profile: ProfileLike = None) -> dict[str, Any]:
     return {"source": loaded.source, "digest": loaded.digest, **derived_figures(loaded.profile)}
 
 
-@dataclass(frozen=True)
-class Modes:
+def _span(values: Sequence[float | None], unit: str = "Hz") -> str:
+    """'6.3–15.9 Hz' of several figures, '18.2 Hz' of one; '-' of none."""
+    found = [v for v in values if v is not None]
+    if not found:
+        return "-"
+    lo, hi = min(found), max(found)
+    return f"{lo:.3g} {unit}" if f"{lo:.3g}" == f"{hi:.3g}" else f"{lo:.3g}–{hi:.3g} {unit}"
+
+
+def check_points(profile: Profile, x: Sequence[float], loads: Sequence[float]) -> None:
+    """Every arm position within the stroke, every load within the arm's rating."""
+    arm = profile.arm
+    for load in loads:
+        arguments.check_load(profile, load)
+    for xi in x:
+        if not arm.stroke_min <= xi <= arm.stroke_max:
+            raise ArgumentError(
+                "x", xi, f"outside the stroke [{arm.stroke_min:g}, {arm.stroke_max:g}] m", unit="m"
+            )
+
+
+@dataclass(frozen=True, repr=False)
+class Modes(Shown):
     """The undamped modes of a model at arm positions: `model` (its name), `dof`,
     `coordinates`, `load` (kg) and per position (`positions`) its x (m), the lowest
     flexible frequency per axis (Hz, None where the model has none) and every mode's
@@ -52,6 +75,24 @@ class Modes:
     coordinates: tuple[str, ...]
     load: float
     positions: tuple[dict[str, Any], ...]
+
+    def headline(self) -> str:
+        xs = ", ".join(f"{p['x']:g}" for p in self.positions)
+        rot = _span([p["lowest_rotation_hz"] for p in self.positions])
+        lin = _span([p["lowest_translation_hz"] for p in self.positions])
+        return (
+            f"{self.model}, {self.dof} DOF, {self.load:g} kg, x = {xs} m: lowest rotation "
+            f"{rot}, translation {lin}"
+        )
+
+    def summary(self) -> str:
+        lines = [repr(self)]
+        for p in self.positions:
+            flexible = [m for m in p["modes"] if not m["rigid"]]
+            shown = ", ".join(f"{m['frequency']:.4g} Hz ({m['axis']})" for m in flexible[:6])
+            more = f", … {len(flexible) - 6} more" if len(flexible) > 6 else ""
+            lines.append(f"x = {p['x']:g} m: {shown}{more}")
+        return "\n".join(lines)
 
     @property
     def document(self) -> dict[str, Any]:
@@ -67,7 +108,7 @@ class Modes:
 def modes(
     model: str = "extended",
     *,
-    x: Sequence[float] = (),
+    x: float | Sequence[float] = (),
     load: float = 0.0,
     profile: ProfileLike = None,
 ) -> Modes:
@@ -77,12 +118,11 @@ def modes(
 
     Example: ``rtcli.modes("simulation", load=50).positions[0]["lowest_rotation_hz"]``
     """
-    if model not in MODEL_NAMES:
-        raise InvalidInputError(f"--model {model!r}: expected one of {', '.join(MODEL_NAMES)}")
+    model = arguments.choice("model", model, MODEL_NAMES)
+    given, load = arguments.reals("x", x, "m"), arguments.real("load", load, "kg")
     p = load_profile(profile).profile
-    positions = tuple(x) or stroke_points(p)
-    for xi in positions:
-        check_operating_point(p, xi, load)
+    positions = given or stroke_points(p)
+    check_points(p, positions, (load,))
     m = model_of(p, model, load)
     rows = []
     for xi in positions:
@@ -106,8 +146,8 @@ def modes(
     return Modes(m.name, m.dof, m.coordinates, load, tuple(rows))
 
 
-@dataclass(frozen=True)
-class Margins:
+@dataclass(frozen=True, repr=False)
+class Margins(Shown):
     """The sampled PD loop's stability at operating points (`analyses`, one per (x, load):
     poles, spectral radius, the turntable's mode, each gain's margins) on a profile
     (`profile`: its name; `sample_time` s, `delay` samples, `gains` the PD's by
@@ -119,6 +159,29 @@ class Margins:
     gains: dict[str, float]
     units: dict[str, str]
     analyses: tuple[LoopAnalysis, ...]
+
+    def headline(self) -> str:
+        points = len(self.analyses)
+        stable = sum(a.stable for a in self.analyses)
+        found = [(m.upper, m.gain) for a in self.analyses for m in a.margins if m.upper]
+        smallest = f", smallest gain margin ×{min(found)[0]:.2g} ({min(found)[1]})" if found else ""
+        mode = _span([a.turntable_mode.frequency for a in self.analyses
+                      if a.turntable_mode is not None])  # fmt: skip
+        return (
+            f"{self.profile}, {points} operating points, {stable} stable, turntable mode "
+            f"{mode}{smallest}"
+        )
+
+    def summary(self) -> str:
+        lines = [repr(self)]
+        for a in self.analyses:
+            gains = ", ".join(
+                f"{m.gain} ×{m.upper:.2g}" if m.upper else f"{m.gain} ∞" for m in a.margins
+            )
+            state = "stable" if a.stable else "UNSTABLE"
+            lines.append(f"x = {a.x:g} m, {a.load:g} kg: {state} (ρ = {a.spectral_radius:.4f})"
+                         f"; {gains}")  # fmt: skip
+        return "\n".join(lines)
 
     @property
     def document(self) -> dict[str, Any]:
@@ -146,22 +209,25 @@ class Margins:
 
 def margins(
     *,
-    load: Sequence[float] = (),
-    x: Sequence[float] = (),
+    load: float | Sequence[float] = (),
+    x: float | Sequence[float] = (),
     delay: int = 0,
     profile: ProfileLike = None,
 ) -> Margins:
     """The stability margins of the profile's sampled PD loop (7 ms, zero-order hold) on
     the simulation model, linearised at rest at every arm position `x` (m; default: both
-    stroke ends) and payload `load` (kg; default: 0 and the arm's maximum), with `delay`
-    samples (0 or 1) of computation delay.
+    stroke ends) and payload `load` (kg; default: 0 and the arm's maximum), each one
+    value or several, with `delay` samples (0 or 1) of computation delay.
 
     Example: ``rtcli.margins(load=[50]).analyses[0].spectral_radius`` → below 1: stable
     """
+    loads, xs = arguments.reals("load", load, "kg"), arguments.reals("x", x, "m")
+    delay = arguments.integer("delay", delay)
+    if delay not in (0, 1):
+        raise ArgumentError("delay", delay, "expected 0 or 1 (samples)")
     p = load_profile(profile).profile
-    points = operating_points(p, x, load)
-    for xi, li in points:
-        check_operating_point(p, xi, li)
+    check_points(p, xs, loads)
+    points = operating_points(p, xs, loads)
     pd = p.controller.pd
     return Margins(
         p.name,

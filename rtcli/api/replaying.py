@@ -3,21 +3,21 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from pathlib import Path
+from os import PathLike
+from typing import Any
 
-from rtcli.api.inputs import ProfileLike, Source, compute_voltages, read_path, voltages_of
+from rtcli.api import arguments
+from rtcli.api.inputs import ProfileLike, Source, compute_voltages, path_of, voltages_of
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
-from rtcli.core.control.replay import PLANTS, ReplaySettings, check_settings
+from rtcli.core.control.replay import ReplaySettings, check_settings
 from rtcli.core.control.replay import replay as run_replay
-from rtcli.core.errors import InvalidInputError
-from rtcli.core.limits import MAX_GENERATIONS
 
 Progress = Callable[[int, int], None]
 """Called with (samples done, samples in all) as a replay goes."""
 
 
 def feedforward(
-    path: str | Path | NominalPath | TeachSession,
+    path: str | PathLike[str] | NominalPath | TeachSession,
     *,
     model_error: float = 0.0,
     model_load: float = 0.0,
@@ -27,17 +27,21 @@ def feedforward(
     """The computed torque of the 3-DOF control model along a path, as the motor voltages
     a replay starts from. `path`: an rtcli file with a path (a trajectory or teach file's,
     or the path of a voltages or run file), a `NominalPath` or a `TeachSession`;
+    or a trajectory spec (.yaml; a shipped one by its name, e.g. ``four-waves.yaml``);
     `model_error` F makes the control model's parameters (1 + F) × the robot's (-0.3: 30 %
     low, the paper's robustness test); `model_load` is the payload (kg) it assumes;
     `profile` replaces a file's attached one. Refused where a motor would need more than
     its amplifier's limit.
 
-    Example: ``rtcli.feedforward(rtcli.skew_sine(), model_error=-0.3).voltage`` → (N, 2) V
+    Example: ``rtcli.feedforward("four-waves.yaml", model_error=-0.3).voltage`` → (N, 2) V
     """
-    if isinstance(path, TeachSession):
-        path = path.path
-    if not isinstance(path, NominalPath):
-        path = read_path(path, profile=profile, allow_long=allow_long)
+    path = path_of(
+        arguments.result_or_path("path", path, (NominalPath, TeachSession), "a path file"),
+        profile=arguments.profile_like(profile),
+        allow_long=arguments.flag("allow_long", allow_long),
+    )
+    model_error = arguments.real("model_error", model_error)
+    model_load = arguments.real("model_load", model_load, "kg")
     voltages = compute_voltages(path, model_error, model_load)
     options = {"model_error": repr(model_error), "model_load": repr(model_load)}
     return Voltages(
@@ -53,6 +57,7 @@ def replay(
     plant: str = "simulation",
     no_feedforward: bool = False,
     structure: str | None = None,
+    generations: int = 1,
     update_every: int | None = None,
     adaptation_scale: float | None = None,
     model_error: float | None = None,
@@ -69,51 +74,50 @@ def replay(
     `rtcli.api.inputs.voltages_of`; None: the paper's four-wave path). load: the real
     payload at the arm's tip, kg; plant: "simulation" (5 DOF) or "extended" (11 DOF);
     no_feedforward: PD control alone; structure ("payload" or "paper"), update_every (N
-    samples) and adaptation_scale override the profile's adaptation; model_error and
-    model_load: the control model's, where the feedforward is computed here; seed: the
-    tachogenerators' noise. A run that diverges is returned (`Run.diverged`), not raised.
+    samples) and adaptation_scale override the profile's adaptation; generations: replay
+    N times in succession, each from the last one's voltages and parameters, and return
+    the last run (`replays` returns every one); model_error and model_load: the control
+    model's, where the feedforward is computed here; seed: the tachogenerators' noise. A
+    run that diverges is returned (`Run.diverged`), not raised. The options are those of
+    `rtcli replay`, named as there (``--update-every`` is `update_every`).
 
     Example: ``rtcli.replay(load=50, adaptive=True).rms["arm"]`` → RMS arm error, m
     """
-    voltages = voltages_of(
-        source, profile=profile, model_error=model_error, model_load=model_load,
-        allow_long=allow_long,
-    )  # fmt: skip
     settings = settings_of(
         load=load, adaptive=adaptive, plant=plant, no_feedforward=no_feedforward,
         structure=structure, update_every=update_every, adaptation_scale=adaptation_scale,
         seed=seed,
     )  # fmt: skip
-    return replay_voltages(voltages, settings, progress)
+    count = arguments.check_generations(generations)
+    progress = arguments.progress("progress", progress)
+    voltages = _start(source, profile, model_error, model_load, allow_long)
+    return _series(voltages, settings, count, progress)[-1]
 
 
 def settings_of(
     *,
-    load: float = 0.0,
-    adaptive: bool = False,
-    plant: str = "simulation",
-    no_feedforward: bool = False,
-    structure: str | None = None,
-    update_every: int | None = None,
-    adaptation_scale: float | None = None,
-    seed: int = 0,
+    load: Any = 0.0,
+    adaptive: Any = False,
+    plant: Any = "simulation",
+    no_feedforward: Any = False,
+    structure: Any = None,
+    update_every: Any = None,
+    adaptation_scale: Any = None,
+    seed: Any = 0,
 ) -> ReplaySettings:
-    """The replay settings of `replay`'s options (the plant and the seed checked here,
-    the rest against the profile by `replay_voltages`)."""
-    if plant not in PLANTS:
-        raise InvalidInputError(f"--plant {plant!r}: expected one of {', '.join(PLANTS)}")
-    if seed < 0:
-        raise InvalidInputError(f"--seed {seed}: expected an integer >= 0")
-    return ReplaySettings(
-        load=float(load),
-        plant=plant,
-        feedforward=not no_feedforward,
-        adaptive=adaptive,
-        structure=structure,
-        update_every=update_every,
-        adaptation_scale=adaptation_scale,
+    """The replay settings of `replay`'s options, each checked (`rtcli.api.arguments`);
+    the load against the robot by `replay_voltages`."""
+    return arguments.replay_settings(
+        load=load, adaptive=adaptive, plant=plant, no_feedforward=no_feedforward,
+        structure=structure, update_every=update_every, adaptation_scale=adaptation_scale,
         seed=seed,
-    )
+    )  # fmt: skip
+
+
+def check_replay(voltages: Voltages, settings: ReplaySettings) -> None:
+    """Refuse settings the robot of `voltages` cannot run (a load beyond the arm's
+    rating), before anything runs (a progress bar included)."""
+    arguments.check_replay_settings(voltages.profile.profile, settings)
 
 
 def replay_voltages(
@@ -121,6 +125,7 @@ def replay_voltages(
 ) -> Run:
     """One replay of `voltages` with `settings`: the next generation of its lineage."""
     profile = voltages.profile.profile
+    arguments.check_replay_settings(profile, settings)
     check_settings(profile, settings)
     result = run_replay(profile, voltages.schedule(), settings, progress)
     return Run(voltages, settings, voltages.generation + 1, result, options=_options(settings))
@@ -150,19 +155,37 @@ def replays(
     Example: ``[r.rms["turntable"] for r in rtcli.replays(generations=5, load=50,
     adaptive=True)]`` → falling to the encoder's floor
     """
-    check_generations(generations)
-    voltages = voltages_of(
-        source, profile=profile, model_error=model_error, model_load=model_load,
-        allow_long=allow_long,
-    )  # fmt: skip
     settings = settings_of(
         load=load, adaptive=adaptive, plant=plant, no_feedforward=no_feedforward,
         structure=structure, update_every=update_every, adaptation_scale=adaptation_scale,
         seed=seed,
     )  # fmt: skip
+    count = arguments.check_generations(generations)
+    voltages = _start(source, profile, model_error, model_load, allow_long)
+    return _series(voltages, settings, count, None)
+
+
+def _start(source: Any, profile: Any, model_error: Any, model_load: Any, allow_long: Any
+           ) -> Voltages:  # fmt: skip
+    """What a replay starts from, its arguments checked."""
+    return voltages_of(
+        arguments.result_or_path(
+            "source", source, (NominalPath, TeachSession, Voltages, Run), "a file or a spec"
+        ) if source is not None else None,
+        profile=arguments.profile_like(profile),
+        model_error=arguments.optional(arguments.real, "model_error", model_error),
+        model_load=arguments.optional(arguments.real, "model_load", model_load),
+        allow_long=arguments.flag("allow_long", allow_long),
+    )  # fmt: skip
+
+
+def _series(voltages: Voltages, settings: ReplaySettings, generations: int,
+            progress: Progress | None) -> tuple[Run, ...]:  # fmt: skip
+    """`generations` replays in succession; a diverged one ends the series."""
+    check_replay(voltages, settings)
     runs: list[Run] = []
     for _ in range(generations):
-        run = replay_voltages(voltages, settings)
+        run = replay_voltages(voltages, settings, progress)
         runs.append(run)
         if run.diverged:
             break
@@ -186,12 +209,9 @@ def slow_loop_warning() -> str | None:
 
 
 def check_generations(generations: int) -> None:
-    """A series of replays has at least one, at most `MAX_GENERATIONS`."""
-    if not 1 <= generations <= MAX_GENERATIONS:
-        raise InvalidInputError(
-            f"--generations {generations}: expected an integer from 1 to MAX_GENERATIONS = "
-            f"{MAX_GENERATIONS:,} (rtcli/core/limits.py)"
-        )
+    """A series of replays has at least one, at most `MAX_GENERATIONS`
+    (`rtcli.api.arguments.check_generations`)."""
+    arguments.check_generations(generations)
 
 
 def _options(settings: ReplaySettings) -> Mapping[str, str]:

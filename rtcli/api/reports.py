@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from os import PathLike
 from pathlib import Path
 from typing import Any, Protocol
 
-from rtcli.core.errors import InvalidInputError
+from rtcli.api import arguments
+from rtcli.api.display import Shown, figure, figures
+from rtcli.core.errors import ArgumentError, ArgumentTypeError, InvalidInputError, Option
 from rtcli.core.study.statistics import percent_worse, ratio
 from rtcli.io.mcap import parse_mcap
 from rtcli.io.run_summary import (
@@ -22,10 +25,12 @@ from rtcli.io.run_summary import (
     FileData,
     FileSummary,
     Setting,
+    label_of,
     load_contents,
     load_file,
     number,
     same_path,
+    settings_of,
     summarize,
     summary_document,
 )
@@ -49,8 +54,10 @@ class InMemory(Protocol):
         ...
 
 
-Input = str | Path | InMemory
+Input = str | PathLike[str] | InMemory
 """A run file (or any rtcli file, for `report`) or a result in memory."""
+OPTIONS = {"--max-rms": "max_rms", "--max-abs": "max_abs"}
+"""The gates' options → their API keywords."""
 
 
 @dataclass(frozen=True)
@@ -99,10 +106,10 @@ def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[
         return []
     if summary.errors is None:
         raise InvalidInputError(
-            f"{summary.file}: a {summary.kind} file holds no tracking error; "
-            "--max-rms and --max-abs need a run file",
+            (f"{summary.file}: a {summary.kind} file holds no tracking error; ",
+             Option("max_rms"), " and ", Option("max_abs"), " need a run file"),
             hint="make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
-        )
+        )  # fmt: skip
     checks = []
     for th in thresholds:
         key, name = FIGURES[th.option]
@@ -166,18 +173,18 @@ def _axis_words(axis: str) -> str:
 def sentence(s: FileSummary, base: FileSummary, axis: str, r: float) -> str:
     """'run.mcap (adaptive, 50 kg, simulation) is 6.3× better on the arm than base.mcap
     (RMS 6.57e-06 m vs 4.12e-05 m)'."""
-    who = f"{s.file.name} ({s.label})"
+    who = named(s, labelled=True)
     figures = (
         f"(RMS {_figure(s, axis, 'rms'):.2e} {UNITS[axis]} vs "
         f"{_figure(base, axis, 'rms'):.2e} {UNITS[axis]})"
     )
-    where = f"on {_axis_words(axis)} than {base.file.name}"
+    where = f"on {_axis_words(axis)} than {named(base)}"
     if math.isnan(r):
         return f"{who} cannot be compared {where}: no figure"
     if math.isinf(r):
         return f"{who} is worse {where}, whose error is zero {figures}"
     if abs(r - 1.0) <= SAME:
-        return f"{who} is about the same on {_axis_words(axis)} as {base.file.name} {figures}"
+        return f"{who} is about the same on {_axis_words(axis)} as {named(base)} {figures}"
     if r < 1.0:
         factor = 1.0 / r if r > 0.0 else math.inf
         amount = f"{(1.0 - r) * 100:.0f} %" if factor < 1.1 else f"{times(factor, 2)}×"
@@ -275,21 +282,102 @@ def comparison_document(
 
 def data_of(item: Input, position: int = 1) -> FileData:
     """What a file (CRCs checked, contents validated) or a result in memory holds, read
-    as the command line reads the file; a result is named by its kind and `position`
-    among those given ('<Run 2>')."""
-    if isinstance(item, str | Path):
-        return load_file(Path(item))
-    return load_contents(parse_mcap(item.to_bytes(), Path(f"<{type(item).__name__} {position}>")))
+    as the command line reads the file; a result is named by what it is (its label:
+    'adaptive, 50 kg, simulation, replay 5')."""
+    if isinstance(item, str | PathLike):
+        return load_file(arguments.path("file", item))
+    if not callable(getattr(item, "to_bytes", None)):
+        raise ArgumentTypeError(
+            "item", f"<{type(item).__name__}>",
+            "expected a file (str or os.PathLike) or a result (Run, Voltages, …)",
+        )  # fmt: skip
+    kind = type(item).__name__
+    data = load_contents(parse_mcap(item.to_bytes(), Path(f"<{kind} {position}>")))
+    return replace(data, path=Path(label_of(settings_of(data)) or kind))
 
 
-@dataclass(frozen=True, eq=False)
-class Report:
-    """`rtcli report` of one file or run: its statistics (`summary`: per axis RMS, max |e|
-    and when, mean, 95th percentile, RMS per wave; effort; parameters; settings), the gates
-    applied (`checks`) and whether they all held."""
+def datas_of(items: Sequence[Input]) -> list[FileData]:
+    """`data_of` of several items; results in memory named alike are told apart ('#2')."""
+    datas = [data_of(item, k) for k, item in enumerate(items, 1)]
+    seen: dict[Path, int] = {}
+    out = []
+    for item, data in zip(items, datas, strict=True):
+        named = data
+        if not isinstance(item, str | PathLike):
+            seen[data.path] = seen.get(data.path, 0) + 1
+            if seen[data.path] > 1:
+                named = replace(data, path=Path(f"{data.path} #{seen[data.path]}"))
+        out.append(named)
+    return out
 
-    summary: FileSummary
+
+def named(summary: FileSummary, labelled: bool = False) -> str:
+    """How a sentence names a run: 'run.mcap' ('run.mcap (adaptive, 50 kg, simulation)'
+    when `labelled`), or one in memory by what it is: 'the run (adaptive, 50 kg, …)'."""
+    if in_memory(summary):
+        return f"the run ({summary.file.name})"
+    return f"{summary.file.name} ({summary.label})" if labelled else summary.file.name
+
+
+def in_memory(summary: FileSummary) -> bool:
+    """Whether a summary is of a result in memory (named by its label, not a file)."""
+    name = summary.file.name
+    return name == summary.label or name.startswith(summary.label + " #")
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Report(Shown):
+    """`rtcli report` of one file or run: its statistics (`statistics`: per axis RMS, max
+    |e| and when, mean, 95th percentile, RMS per wave; effort; parameters; settings; the
+    figures per axis also as `rms`, `max_abs`, `per_wave`), the gates applied (`checks`)
+    and whether they all held. `summary()` is the report as text."""
+
+    statistics: FileSummary
     checks: tuple[Check, ...] = ()
+
+    def _figure(self, key: str) -> dict[str, float]:
+        errors = self.statistics.errors
+        return {} if errors is None else {a: float(getattr(e, key)) for a, e in errors.items()}
+
+    @property
+    def rms(self) -> dict[str, float]:
+        """RMS tracking error per axis (rad, m, rad); empty for a file without a run."""
+        return self._figure("rms")
+
+    @property
+    def max_abs(self) -> dict[str, float]:
+        """Largest |e| per axis; empty for a file without a run."""
+        return self._figure("max_abs")
+
+    @property
+    def per_wave(self) -> dict[str, tuple[float, ...]]:
+        """RMS error of each wave (or segment) per axis."""
+        errors = self.statistics.errors
+        return {} if errors is None else {a: tuple(e.span_rms) for a, e in errors.items()}
+
+    def headline(self) -> str:
+        s = self.statistics
+        what = s.file.name if in_memory(s) else f"{s.file.name}, {s.label}"
+        body = f"{s.kind} {what}"
+        if s.errors is not None:
+            body += ": RMS " + figures(self.rms)
+        if s.diverged:
+            body += ", diverged"
+        if self.checks:
+            held = sum(c.passed for c in self.checks)
+            body += f", {held} of {len(self.checks)} gates held"
+        return body
+
+    def summary(self) -> str:
+        s = self.statistics
+        lines = [repr(self), f"file: {s.file}", f"samples: {s.samples}, {s.duration:.2f} s"]
+        for axis, e in (s.errors or {}).items():
+            unit = UNITS[axis]
+            lines.append(f"{axis}: RMS {figure(e.rms, unit)}, max |e| "
+                         f"{figure(e.max_abs, unit)} at {e.max_abs_time:.3f} s, mean "
+                         f"{figure(e.mean, unit)}, p95 {figure(e.p95, unit)}")  # fmt: skip
+        lines += [f"{'passed' if c.passed else 'FAILED'}: {c.message}" for c in self.checks]
+        return "\n".join(lines)
 
     @property
     def passed(self) -> bool:
@@ -299,21 +387,23 @@ class Report:
     @property
     def document(self) -> dict[str, Any]:
         """The JSON document of `rtcli report --json` (schema rtcli.report/1)."""
-        document = summary_document(self.summary)
+        document = summary_document(self.statistics)
         document["checks"] = [c.document() for c in self.checks]
         return document
 
 
 def thresholds_of(option: str, limits: Mapping[str, float] | None) -> list[Threshold]:
-    """{axis: limit} of one gate option → thresholds; InvalidInputError for an unknown axis
-    or a limit that is not a finite number >= 0."""
+    """{axis: limit} of one gate option (--max-rms: `max_rms`) → thresholds; an
+    ArgumentError for an unknown axis or a limit that is not a finite number >= 0."""
+    name = OPTIONS[option]
     out = []
-    for axis, limit in (limits or {}).items():
+    for axis, limit in arguments.limits(name, limits).items():
         if axis not in AXES:
-            raise InvalidInputError(f"{option} {axis}: unknown axis; known axes: {', '.join(AXES)}")
-        if not (math.isfinite(limit) and limit >= 0.0):
-            raise InvalidInputError(f"{option} {axis}={limit}: expected a limit >= 0 {UNITS[axis]}")
-        out.append(Threshold(option, axis, float(limit)))
+            known = ", ".join(AXES)
+            raise ArgumentError(name, {axis: limit}, f"unknown axis {axis!r}; known axes: {known}")
+        if not limit >= 0.0:
+            raise ArgumentError(name, {axis: limit}, f"expected a limit >= 0 {UNITS[axis]}")
+        out.append(Threshold(option, axis, limit))
     return out
 
 
@@ -338,8 +428,8 @@ def report_with(item: Input, thresholds: Sequence[Threshold]) -> Report:
     return Report(summary, tuple(check_thresholds(summary, list(thresholds))))
 
 
-@dataclass(frozen=True, eq=False)
-class Comparison:
+@dataclass(frozen=True, eq=False, repr=False)
+class Comparison(Shown):
     """`rtcli compare runs`: the runs' statistics (`summaries`, the base first), per run,
     axis and metric the ratio to the base, the settings that differ, a sentence per run and
     axis, warnings (another path or profile than the base's), and the `--fail-if-worse`
@@ -359,6 +449,16 @@ class Comparison:
         """Whether no run is more than `fail_if_worse` % worse (True without the gate)."""
         return not any(failed for failed, _ in self.checks)
 
+    def headline(self) -> str:
+        base = self.summaries[0]
+        name = named(base, labelled=True)
+        gate = "" if self.fail_if_worse is None else (", passed" if self.passed else ", FAILED")
+        return f"{len(self.summaries) - 1} against {name}{gate}"
+
+    def summary(self) -> str:
+        return "\n".join([repr(self), *self.sentences, *(f"warning: {w}" for w in self.warnings),
+                          *(m for _, m in self.checks)])  # fmt: skip
+
     @property
     def document(self) -> dict[str, Any]:
         """The JSON document of `rtcli compare runs --json` (schema rtcli.compare/1)."""
@@ -368,32 +468,47 @@ class Comparison:
         )  # fmt: skip
 
 
-def check_fail_if_worse(pct: float | None) -> None:
+def check_fail_if_worse(pct: float | None) -> float | None:
     """A `fail_if_worse` (--fail-if-worse PCT) is None or a finite percentage >= 0."""
-    if pct is not None and not (math.isfinite(pct) and pct >= 0.0):
-        raise InvalidInputError(f"--fail-if-worse {pct:g}: expected a percentage >= 0")
+    pct = arguments.optional(arguments.real, "fail_if_worse", pct)
+    if pct is not None and not pct >= 0.0:
+        raise ArgumentError("fail_if_worse", pct, "expected a percentage >= 0", unit="%")
+    return pct
+
+
+def axes_of(axes: Any, axis: Any) -> tuple[str, ...]:
+    """The axes a gate checks: `axes` or `axis` (the command line's --axis), each a name or
+    several; all three when neither is given."""
+    if axes is not None and axis is not None:
+        raise ArgumentError("axis", axis, ("give either this or ", Option("axes"), ", not both"))
+    name = "axes" if axes is not None else "axis"
+    given = arguments.texts(name, axes if axes is not None else axis) if (axes or axis) else ()
+    chosen = tuple(dict.fromkeys(given)) or AXES
+    unknown = [a for a in chosen if a not in AXES]
+    if unknown:
+        raise ArgumentError(name, unknown[0],
+                            f"unknown axis; known axes: {', '.join(AXES)}")  # fmt: skip
+    return chosen
 
 
 def compare(
     base: Input,
     *others: Input,
     fail_if_worse: float | None = None,
-    axes: Sequence[str] | None = None,
+    axes: str | Sequence[str] | None = None,
+    axis: str | Sequence[str] | None = None,
 ) -> Comparison:
     """Compare runs with a base run: statistics side by side, ratios to the base ("… is
     6.3× better on the arm"), the settings that differ; `fail_if_worse` PCT checks every
-    run's RMS on `axes` (default: all three) against the base's.
+    run's RMS on `axes` (or `axis`, as `--axis` names it: one axis or several; default:
+    all three) against the base's. Runs in memory are named by what they are ('adaptive,
+    50 kg, simulation, replay 5').
 
     Example: ``rtcli.compare(fixed, adaptive).sentences``
     """
-    chosen = tuple(dict.fromkeys(axes)) if axes else AXES
-    unknown = [a for a in chosen if a not in AXES]
-    if unknown:
-        raise InvalidInputError(
-            f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}"
-        )
-    check_fail_if_worse(fail_if_worse)
-    files = [data_of(item, k) for k, item in enumerate((base, *others), 1)]
+    chosen = axes_of(axes, axis)
+    fail_if_worse = check_fail_if_worse(fail_if_worse)
+    files = datas_of((base, *others))
     for data in files:
         if data.run is None:
             raise InvalidInputError(

@@ -11,9 +11,12 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from os import PathLike
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+from rtcli.api import arguments
+from rtcli.api.display import Shown, figure, figures
 from rtcli.core.arrays import Array
 from rtcli.core.control.closed_loop import Divergence, RunResult, Schedule
 from rtcli.core.control.replay import ReplaySettings
@@ -56,7 +59,7 @@ __all__ = [
 _COLUMN = {name: i for i, name in enumerate(CONTROL_DOF_NAMES)}
 
 
-class McapResult(ABC):
+class McapResult(Shown, ABC):
     """A result that writes itself as the MCAP file the command line writes for it: its
     `compose(out, command, options)` puts the content into an `McapOutput`."""
 
@@ -68,7 +71,7 @@ class McapResult(ABC):
 
     def to_mcap(
         self,
-        path: str | Path,
+        path: str | PathLike[str],
         *,
         force: bool = False,
         command: str | None = None,
@@ -76,7 +79,8 @@ class McapResult(ABC):
     ) -> Path:
         """Write the file `path` (refused if it exists, unless `force`); `command` and
         `options` replace the provenance recorded (the command line's own)."""
-        target = Path(path)
+        target = arguments.path("path", path)
+        force = arguments.flag("force", force)
         with McapOutput(target, force=force) as out:
             self.compose(out, command, options)
         return target
@@ -88,7 +92,7 @@ class McapResult(ABC):
         return out.to_bytes()
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class NominalPath(McapResult):
     """A nominal path (a skew-sine spec's or a teach session's) on a profile.
 
@@ -106,9 +110,20 @@ class NominalPath(McapResult):
     command: str = "rtcli.skew_sine"
     options: Mapping[str, str] = field(default_factory=dict)
 
-    def __repr__(self) -> str:
+    def headline(self) -> str:
         t = self.trajectory
-        return f"<NominalPath {t.samples} samples, {t.duration:.2f} s, {self.kind}>"
+        waves = t.waves.shape[0]
+        spans = f", {waves} wave{'s' if waves != 1 else ''}" if waves else ""
+        return f"{self.kind}, {t.samples} samples, {t.duration:.2f} s{spans}"
+
+    def summary(self) -> str:
+        t = self.trajectory
+        lines = [repr(self), f"profile: {self.profile.source}", f"made by: {self.command}"]
+        for col, (name, unit) in enumerate((("turntable", "rad"), ("arm", "m"))):
+            q = t.q[:, col]
+            lines.append(f"{name}: {q.min():.4g} … {q.max():.4g} {unit}, peak velocity "
+                         f"{abs(t.dq[:, col]).max():.3g} {unit}/s")  # fmt: skip
+        return "\n".join([*lines, *(f"warning: {w}" for w in self.warnings)])
 
     @property
     def t(self) -> Array:
@@ -144,7 +159,7 @@ class NominalPath(McapResult):
         return figure_of([self], "path")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class TeachSession(McapResult):
     """A simulated teach session (`rtcli.teach`): the recording, the nominal path smoothed
     from it (`path`, which `rtcli.feedforward` takes), how close it passes each point
@@ -159,11 +174,18 @@ class TeachSession(McapResult):
     missed: tuple[int, ...]
     seed: int
 
-    def __repr__(self) -> str:
+    def headline(self) -> str:
         return (
-            f"<TeachSession {self.path.trajectory.samples} samples, "
-            f"{self.passage.shape[0]} points, {len(self.missed)} missed>"
+            f"{self.path.trajectory.samples} samples, {self.passage.shape[0]} points, "
+            f"{len(self.missed)} missed, seed {self.seed}"
         )
+
+    def summary(self) -> str:
+        lines = [repr(self)]
+        for k, (phi, x) in enumerate(self.passage, 1):
+            miss = " (missed)" if k in self.missed else ""
+            lines.append(f"point {k}: passes within {phi:.2g} rad, {x:.2g} m{miss}")
+        return "\n".join(lines)
 
     def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
                 ) -> None:  # fmt: skip
@@ -180,7 +202,7 @@ class TeachSession(McapResult):
         )  # fmt: skip
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Voltages(McapResult):
     """The stored motor voltages of a path: what a replay starts from.
 
@@ -199,11 +221,21 @@ class Voltages(McapResult):
     command: str = "rtcli.feedforward"
     options: Mapping[str, str] = field(default_factory=dict)
 
-    def __repr__(self) -> str:
+    def headline(self) -> str:
         return (
-            f"<Voltages generation {self.generation}, {self.stored.t.shape[0]} samples, "
-            f"model error {self.model_error:g}, model load {self.model_load:g} kg>"
+            f"generation {self.generation}, {self.stored.t.shape[0]} samples, "
+            f"model error {self.model_error:+g}, model load {self.model_load:g} kg"
         )
+
+    def summary(self) -> str:
+        u = self.voltage
+        return "\n".join([
+            repr(self),
+            f"path: {self.path!r}",
+            f"peak voltage: rotation motor {abs(u[:, 0]).max():.1f} V, "
+            f"arm motor {abs(u[:, 1]).max():.1f} V",
+            f"payload the table holds: {self.parameters['payload']:.3g} kg",
+        ])  # fmt: skip
 
     @property
     def profile(self) -> LoadedProfile:
@@ -246,7 +278,7 @@ class Voltages(McapResult):
         write_stored_control(out, self.stored, limit)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Run(McapResult):
     """A replay: the voltages it started from, what it ran with, and what happened.
 
@@ -266,18 +298,43 @@ class Run(McapResult):
     command: str = "rtcli.replay"
     options: Mapping[str, str] = field(default_factory=dict)
 
-    def __repr__(self) -> str:
-        mode = "adaptive" if self.settings.adaptive else "fixed gains"
-        rms = self.rms
+    def headline(self) -> str:
+        d = self.divergence
         outcome = (
-            f"diverged at {self.divergence.time:.3f} s"
-            if self.divergence is not None
-            else f"RMS turntable {rms['turntable']:.3g} rad, arm {rms['arm']:.3g} m"
+            f"diverged at {d.time:.3f} s on the {d.axis.replace('_', ' ')}"
+            if d is not None
+            else "RMS " + figures(self.rms)
         )
-        return (
-            f"<Run generation {self.generation}, {self.samples} samples, "
-            f"{self.settings.load:g} kg, {mode}, {outcome}>"
-        )
+        return f"{self.label}: {self.samples} samples, {outcome}"
+
+    @property
+    def label(self) -> str:
+        """What the run is, as comparisons and figures name it: 'adaptive, 50 kg,
+        simulation, replay 5' (the settings that differ from the defaults)."""
+        from rtcli.io.run_summary import label_of
+
+        s = self.settings
+        settings: dict[str, Any] = {
+            "adaptive": s.adaptive, "load": s.load, "plant": s.plant,
+            "model_error": self.source.model_error, "model_load": self.source.model_load,
+            "feedforward": s.feedforward, "update_every": s.update_every,
+            "adaptation_scale": s.adaptation_scale, "generation": self.generation,
+            "diverged": self.diverged,
+        }  # fmt: skip
+        return label_of(settings)
+
+    def summary(self) -> str:
+        lines = [repr(self)]
+        for axis, st in self.statistics.items():
+            unit = "m" if axis == "arm" else "rad"
+            waves = ", ".join(figure(w) for w in st.span_rms)
+            lines.append(f"{axis}: RMS {figure(st.rms, unit)}, max |e| "
+                         f"{figure(st.max_abs, unit)}; per wave {waves}")  # fmt: skip
+        if self.settings.adaptive:
+            lines.append(f"payload identified: {self.payload:.3g} kg")
+        if self.divergence is not None:
+            lines.append(f"diverged: {self.divergence.reason}")
+        return "\n".join(lines)
 
     @property
     def t(self) -> Array:

@@ -13,15 +13,18 @@ import math
 import statistics
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
+from os import PathLike
 from typing import Any
 
+from rtcli.api import arguments
+from rtcli.api.display import Shown, figure
 from rtcli.api.reports import (
     FIGURES,
     UNITS,
     Check,
     Report,
     Threshold,
+    axes_of,
     check_fail_if_worse,
     check_thresholds,
     times,
@@ -33,7 +36,7 @@ from rtcli.io.mcap import read_mcap
 from rtcli.io.robot_files import read_provenance
 from rtcli.io.run_summary import load_contents, number, summarize
 
-SweepInput = str | Path | Sweep
+SweepInput = str | PathLike[str] | Sweep
 """A sweep file or a sweep in memory."""
 
 
@@ -54,8 +57,8 @@ def varied_settings(table: SweepTable) -> dict[str, list[Any]]:
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class SweepReport:
+@dataclass(frozen=True, eq=False, repr=False)
+class SweepReport(Shown):
     """`rtcli report` of a sweep: where it is (`file`), the sweep, the gates applied."""
 
     file: str
@@ -66,6 +69,17 @@ class SweepReport:
     def passed(self) -> bool:
         """Whether every gate held (True without gates)."""
         return all(c.passed for c in self.checks)
+
+    def headline(self) -> str:
+        gates = ""
+        if self.checks:
+            gates = f", {sum(c.passed for c in self.checks)} of {len(self.checks)} gates held"
+        return f"{self.file}: {self.sweep.headline()}{gates}"
+
+    def summary(self) -> str:
+        lines = [repr(self), *self.sweep.summary().splitlines()[1:]]
+        lines += [f"{'passed' if c.passed else 'FAILED'}: {c.message}" for c in self.checks]
+        return "\n".join(lines)
 
     def worst(self, axis: str) -> Row | None:
         """The run of largest RMS error on `axis` among those that replayed."""
@@ -109,9 +123,10 @@ class SweepReport:
 
 
 def _sweep(item: SweepInput) -> tuple[str, Sweep]:
-    if isinstance(item, Sweep):
-        return "<Sweep>", item
-    return str(item), read_sweep(item)
+    checked = arguments.result_or_path("item", item, (Sweep,), "a sweep file")
+    if isinstance(checked, Sweep):
+        return "<Sweep>", checked
+    return str(checked), read_sweep(checked)
 
 
 def sweep_checks(name: str, sweep: Sweep, thresholds: Sequence[Threshold]) -> list[Check]:
@@ -138,10 +153,11 @@ def sweep_checks(name: str, sweep: Sweep, thresholds: Sequence[Threshold]) -> li
     return checks
 
 
-def report_any(file: str | Path, thresholds: Sequence[Threshold] = ()) -> Report | SweepReport:
+def report_any(file: str | PathLike[str], thresholds: Sequence[Threshold] = ()
+               ) -> Report | SweepReport:  # fmt: skip
     """`rtcli report` of any rtcli file: a sweep's report for a sweep file, a run's (or a
     path's) otherwise. The file is read once."""
-    contents = read_mcap(Path(file))
+    contents = read_mcap(arguments.path("file", file))
     if read_provenance(contents).kind == "sweep":
         sweep = sweep_of(contents)
         return SweepReport(str(file), sweep, tuple(sweep_checks(str(file), sweep, thresholds)))
@@ -181,8 +197,8 @@ class SweepFigures:
     broken: int
 
 
-@dataclass(frozen=True, eq=False)
-class SweepComparison:
+@dataclass(frozen=True, eq=False, repr=False)
+class SweepComparison(Shown):
     """`rtcli compare sweeps`: per sweep (the base first) and axis its figures, their
     ratios to the base's (below 1: better), per other sweep and axis the runs both made
     (same settings) and how many of those are better and worse, a sentence each, and the
@@ -198,6 +214,18 @@ class SweepComparison:
     def passed(self) -> bool:
         """Whether no sweep's worst case is more than the allowed % worse than the base's."""
         return not any(failed for failed, _ in self.checks)
+
+    def headline(self) -> str:
+        gate = "" if not self.checks else (", passed" if self.passed else ", FAILED")
+        worst = self.figures[0]
+        return (
+            f"{len(self.names) - 1} against {self.names[0]} (worst turntable "
+            f"{figure(worst['turntable'].worst, 'rad')}, arm {figure(worst['arm'].worst, 'm')})"
+            f"{gate}"
+        )
+
+    def summary(self) -> str:
+        return "\n".join([repr(self), *self.sentences, *(m for _, m in self.checks)])
 
     @property
     def document(self) -> dict[str, Any]:
@@ -274,43 +302,39 @@ def compare_sweeps(
     base: SweepInput,
     *others: SweepInput,
     fail_if_worse: float | None = None,
-    axes: Sequence[str] | None = None,
+    axes: str | Sequence[str] | None = None,
+    axis: str | Sequence[str] | None = None,
 ) -> SweepComparison:
     """Compare sweeps with a base sweep: the worst, median and best RMS per axis as
     ratios to the base's, and the runs both made; `fail_if_worse` PCT checks each sweep's
-    worst RMS on `axes` (default all three) against the base's (a diverged or failed run
-    fails).
+    worst RMS on `axes` (or `axis`, as `--axis` names it; default all three) against the
+    base's (a diverged or failed run fails).
 
     Example: ``rtcli.compare_sweeps("base.mcap", "new.mcap", fail_if_worse=5).passed``
     """
-    chosen = tuple(dict.fromkeys(axes)) if axes else AXES
-    unknown = [a for a in chosen if a not in AXES]
-    if unknown:
-        raise InvalidInputError(
-            f"--axis {unknown[0]!r}: unknown axis; known axes: {', '.join(AXES)}"
-        )
+    chosen = axes_of(axes, axis)
     if not others:
         raise InvalidInputError("compare sweeps needs a base and at least one other sweep")
-    check_fail_if_worse(fail_if_worse)
+    fail_if_worse = check_fail_if_worse(fail_if_worse)
     loaded = [_sweep(item) for item in (base, *others)]
     names = tuple(name for name, _ in loaded)
     figures = tuple(_figures(s) for _, s in loaded)
     matched = tuple(_matched(loaded[0][1], s) for _, s in loaded)
     sentences = []
     for name, f, m in zip(names[1:], figures[1:], matched[1:], strict=True):
-        for axis in AXES:
-            sentences.append(_sentence(name, names[0], axis, f[axis], figures[0][axis], m[axis]))
+        for ax in AXES:
+            sentences.append(_sentence(name, names[0], ax, f[ax], figures[0][ax], m[ax]))
     checks = []
     if fail_if_worse is not None:
         for name, f in zip(names[1:], figures[1:], strict=True):
-            for axis in chosen:
-                value, ref = f[axis].worst, figures[0][axis].worst
+            for ax in chosen:
+                value, ref = f[ax].worst, figures[0][ax].worst
                 worse = (value / ref - 1.0) * 100.0 if ref > 0 else math.inf
-                failed = not worse <= fail_if_worse or f[axis].broken > 0
-                unit = UNITS[axis]
+                failed = not worse <= fail_if_worse or f[ax].broken > 0
+                unit = UNITS[ax]
                 verdict = "exceeds" if failed else "within"
-                broken = f"; {f[axis].broken} run(s) diverged or failed" if f[axis].broken else ""
-                checks.append((failed, f"{name}: worst {axis} RMS {value:.3g} {unit} vs base "
+                broken = f"; {f[ax].broken} run(s) diverged or failed" if f[ax].broken else ""
+                checks.append((failed, f"{name}: worst {ax} RMS {value:.3g} {unit} vs base "
                                f"{ref:.3g} {unit} ({worse:+.1f} %){broken} {verdict} "
                                f"--fail-if-worse {fail_if_worse:g} %"))  # fmt: skip
     return SweepComparison(names, figures, matched, tuple(sentences), tuple(checks))

@@ -6,9 +6,12 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from rtcli.api import arguments
+from rtcli.api.display import figure
 from rtcli.api.results import McapResult
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.study.sweep import AXES, COLUMN_NAMES, SweepTable
@@ -30,7 +33,7 @@ if TYPE_CHECKING:
 __all__ = ["Sweep", "read_sweep", "sweep_of", "table_format"]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Sweep(McapResult):
     """A sweep's table (`table`: one row per run, `rtcli.core.study.sweep.COLUMNS`), what made
     it (the spec's text and description, the profile, the digests of its paths) and the
@@ -44,6 +47,29 @@ class Sweep(McapResult):
     path_digests: Mapping[str, str]
     command: str = "rtcli.sweep"
     options: Mapping[str, str] = field(default_factory=dict)
+
+    def headline(self) -> str:
+        counts = self.counts
+        worst = {axis: self.worst(axis) for axis in ("turntable", "arm")}
+        figures = ", ".join(
+            f"worst {axis} {figure(row[f'rms_{axis}'], UNITS[axis])}"
+            for axis, row in worst.items() if row is not None
+        )  # fmt: skip
+        return (
+            f"{len(self.table.rows)} runs, {counts['diverged']} diverged, "
+            f"{counts['failed']} failed" + (f", {figures}" if figures else "")
+        )
+
+    def summary(self) -> str:
+        lines = [repr(self)]
+        if self.description:
+            lines.append(f"description: {self.description}")
+        for axis in AXES:
+            row = self.worst(axis)
+            if row is not None:
+                lines.append(f"worst {axis}: {figure(row[f'rms_{axis}'], UNITS[axis])} "
+                             f"(run {row['index']}: {_settings_text(row)})")  # fmt: skip
+        return "\n".join(lines)
 
     @property
     def rows(self) -> tuple[dict[str, Any], ...]:
@@ -84,9 +110,10 @@ class Sweep(McapResult):
         )  # fmt: skip
         write_table(out, self.table)
 
-    def to_table(self, path: str | Path, *, force: bool = False) -> Path:
+    def to_table(self, path: str | PathLike[str], *, force: bool = False) -> Path:
         """Write the table as .csv or .parquet (by `path`'s suffix), for pandas or polars."""
-        target = Path(path)
+        target = arguments.path("path", path)
+        force = arguments.flag("force", force)
         fmt = table_format(target)
         check_target(target, force)
         write_atomically(target, table_bytes(self.table, fmt), force)
@@ -97,21 +124,30 @@ class Sweep(McapResult):
         of the turntable and the arm, or of `axis`."""
         from rtcli.api.figures import sweep_figure
 
-        return sweep_figure(self.table, axis, self.description)
+        return sweep_figure(self.table, arguments.optional(arguments.choice_of(AXES), "axis", axis),
+                            self.description)  # fmt: skip
+
+
+UNITS = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
+SHOWN_SETTINGS = ("load", "model_error", "plant", "adaptive", "seed", "generations")
+"""Settings a summary names a run by."""
+
+
+def _settings_text(row: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k} {row[k]:g}" if isinstance(row[k], float) else f"{k} {row[k]}"
+                     for k in SHOWN_SETTINGS if k in row)  # fmt: skip
 
 
 def _axis(axis: str) -> str:
-    if axis not in AXES:
-        raise InvalidInputError(f"axis {axis!r}: expected one of {', '.join(AXES)}")
-    return axis
+    return arguments.choice("axis", axis, AXES)
 
 
-def read_sweep(file: str | Path) -> Sweep:
+def read_sweep(file: str | PathLike[str]) -> Sweep:
     """A sweep file, its table validated (see `rtcli.io.sweep_file.read_table`).
 
     Example: ``rtcli.read_sweep("sweep.mcap").counts`` → {'ok': 154, 'diverged': 0, …}
     """
-    return sweep_of(read_mcap(Path(file)))
+    return sweep_of(read_mcap(arguments.path("file", file)))
 
 
 def sweep_of(contents: McapContents) -> Sweep:

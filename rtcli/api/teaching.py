@@ -3,13 +3,14 @@ motion, smoothed, is the nominal path."""
 
 from __future__ import annotations
 
-from pathlib import Path
+from os import PathLike
 
 import numpy as np
 
+from rtcli.api import arguments
 from rtcli.api.inputs import ProfileLike, load_profile
 from rtcli.api.results import NominalPath, TeachSession
-from rtcli.core.errors import InvalidInputError
+from rtcli.core.errors import InvalidInputError, Option
 from rtcli.core.limits import max_samples
 from rtcli.core.paths.path_limits import path_limits
 from rtcli.core.paths.teach_path import check_limits, nominal_path, passage_errors
@@ -23,7 +24,7 @@ class MissedPointsError(InvalidInputError):
 
 
 def teach(
-    script: str | Path,
+    script: str | PathLike[str],
     *,
     seed: int = 0,
     profile: ProfileLike = None,
@@ -38,12 +39,13 @@ def teach(
 
     Example: ``rtcli.teach("operator-four-points.yaml").path.t[-1]`` → the path's end, s
     """
-    if seed < 0:
-        raise InvalidInputError(f"--seed {seed}: expected an integer >= 0")
+    file, seed = arguments.path("script", script), arguments.check_seed(seed)
+    allow_missed_points = arguments.flag("allow_missed_points", allow_missed_points)
+    allow_long = arguments.flag("allow_long", allow_long)
     loaded = load_profile(profile)
     p = loaded.profile
     limits = path_limits(p)
-    operator = load_script(Path(script), limits, p.force_sensor)
+    operator = load_script(file, limits, p.force_sensor)
     record = simulate_session(
         p, operator.script, p.force_sensor, np.random.default_rng(seed), max_samples(allow_long)
     )
@@ -57,17 +59,19 @@ def teach(
     missed = tuple(i + 1 for i, e in enumerate(passage) if np.any(e > tolerance))
     session = TeachSession(
         NominalPath(trajectory, loaded, operator.text, (), "teach", "rtcli.teach",
-                    {"script": str(script), "seed": str(seed)}),
+                    {"script": str(file), "seed": str(seed)}),
         record, operator.text, passage, tolerance, missed, seed,
     )  # fmt: skip
     if missed and not allow_missed_points:
         raise MissedPointsError(
             f"the taught path misses point(s) {', '.join(map(str, missed))} of "
             f"{passage.shape[0]} (worst passage {passage_text(session)})",
-            hint=(f"{clamp_text(session)}; " if record.clamped.any() else "")
-            + "a lower hand.speed, more dwell or a firmer grip (hand.stiffness) help; "
-            "--allow-missed-points writes the path anyway",
-        )
+            hint=(
+                f"{clamp_text(session)}; " if record.clamped.any() else "",
+                "a lower hand.speed, more dwell or a firmer grip (hand.stiffness) help; ",
+                Option("allow_missed_points", True), " writes the path anyway",
+            ),
+        )  # fmt: skip
     return session
 
 

@@ -22,7 +22,7 @@ from types import FrameType
 import typer
 
 from rtcli.api.outputs import commit_begun
-from rtcli.core.errors import RtcliError
+from rtcli.core.errors import NO_VALUE, Option, RtcliError
 
 HANDLED_SIGNALS = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
@@ -70,11 +70,35 @@ def report_interrupt(interrupt: Interrupted, written: Sequence[Path] = ()) -> in
     return interrupt.exit_code
 
 
+SPELLINGS = {"axes": "--axis", "output": "-o"}
+"""API keywords whose option is not ``--`` and the keyword with hyphens."""
+
+
+class CommandLineDialect:
+    """Options as typed: ``--load 60 kg``, ``--force``, ``--model-error``."""
+
+    def option(self, option: Option) -> str:
+        flag = SPELLINGS.get(option.name, "--" + option.name.replace("_", "-"))
+        value = option.value
+        if value is NO_VALUE or value is True:
+            return flag
+        text = f"{flag} {value:g}" if isinstance(value, float) else f"{flag} {value}"
+        return f"{text} {option.unit}" if option.unit else text
+
+
+COMMAND_LINE = CommandLineDialect()
+"""The command line's words for the options an error names."""
+
+
 def print_error(error: RtcliError) -> None:
-    """Print `Error: message` and the hint (if any) to stderr."""
-    typer.echo(f"Error: {error.message}", err=True)
-    if error.hint:
-        typer.echo(f"Hint: {error.hint}", err=True)
+    """Print `Error: message` in the command line's words, its details indented below
+    it, and the hint (if any) to stderr: one ``Error:`` line, at most one ``Hint:``."""
+    message, hint = error.render(COMMAND_LINE)
+    typer.echo(f"Error: {message}", err=True)
+    for line in error.details:
+        typer.echo(f"  {line}", err=True)
+    if hint:
+        typer.echo(f"Hint: {hint}", err=True)
 
 
 @contextmanager

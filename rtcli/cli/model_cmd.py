@@ -118,8 +118,10 @@ def margins_command(
     """Show the stability margins of the sampled PD loop.
 
     The loop (7 ms, zero-order hold) on the simulation model, linearised at rest at each
-    arm position and load: closed-loop poles (Hz, damping), the turntable's ≈18 Hz mode,
-    and the gain margin of each of the six feedback gains: the factor by which that gain
+    arm position and load: closed-loop poles (Hz, damping), the turntable's lowest
+    flexible mode as the closed loop moves it (6-16 Hz with the arm's position and the
+    load; the extended model's 18.2 Hz is the open loop's, mid-stroke, unloaded), and the
+    gain margin of each of the six feedback gains: the factor by which that gain
     alone can grow before the loop becomes unstable (and, where reducing it destabilises
     the loop, the factor it can shrink by). Coulomb friction and encoder quantization are
     left out.

@@ -123,11 +123,11 @@ def report(
             if isinstance(result, SweepReport):
                 print_sweep_report(result, report_console())
             else:
-                print_report(result.summary, report_console())
+                print_report(result.statistics, report_console())
         if isinstance(result, SweepReport):
             finish_sweep_checks(result)
         else:
-            finish_checks(result.summary, list(result.checks))
+            finish_checks(result.statistics, list(result.checks))
 
 
 def finish_sweep_checks(result: SweepReport) -> None:

@@ -67,8 +67,9 @@ def teach(
                 allow_long=allow_long,
             )  # fmt: skip
         except MissedPointsError as error:
-            message = f"{error.message}; {output} is not written"
-            raise MissedPointsError(message, error.hint) from None
+            words = (error.words,) if isinstance(error.words, str) else tuple(error.words)
+            raise MissedPointsError((*words, f"; {output} is not written"), error.hint_words
+                                    ) from None  # fmt: skip
         session.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
         record, trajectory = session.record, session.path.trajectory
         points = session.passage.shape[0]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from rtcli.core.errors import LimitViolation
+from rtcli.core.errors import LimitViolation, Option, Words
 
 # --- time ------------------------------------------------------------------------------------
 
@@ -120,10 +120,10 @@ def check_samples(samples: float, what: str, sample_time: float, limit: int = MA
         f"{seconds:,.1f} s" if math.isfinite(seconds) and seconds < 1e9 else f"{seconds:.3g} s"
     )
     if limit < MAX_SAMPLES_LONG:
-        hint = (
-            f"use --allow-long for up to {MAX_SAMPLES_LONG:,} samples ({_hours(MAX_SAMPLES_LONG)}"
-            " at 7 ms), or shorten it"
-        )
+        hint: Words = (
+            "use ", Option("allow_long", True), f" for up to {MAX_SAMPLES_LONG:,} samples "
+            f"({_hours(MAX_SAMPLES_LONG)} at 7 ms), or shorten it",
+        )  # fmt: skip
     else:
         hint = "this is rtcli's largest (MAX_SAMPLES_LONG in rtcli/core/limits.py); shorten it"
     raise LimitViolation(

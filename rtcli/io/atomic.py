@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import errno
 import os
+import shlex
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from rtcli.core.errors import InvalidInputError
+from rtcli.core.errors import InvalidInputError, Option
 
 _TEMPORARY_EXTRA = len("..XXXXXXXX.tmp")
 """Bytes that the temporary name adds to the output's name."""
@@ -71,7 +72,7 @@ def check_target(output: Path, force: bool) -> None:
                 hint="choose a shorter -o",
             )
         if not folder_ok:
-            raise InvalidInputError(f"{output}: folder {output.parent} does not exist")
+            raise _missing_folder(output)
         if output.is_symlink():
             raise InvalidInputError(
                 f"{output}: is a symbolic link; rtcli writes regular files and does not "
@@ -85,8 +86,20 @@ def check_target(output: Path, force: bool) -> None:
         raise InvalidInputError(f"{output}: cannot write: {error.strerror or error}") from None
     if exists and not force:
         raise OutputExistsError(
-            f"{output}: exists; use --force to overwrite", hint="or choose another -o"
+            (f"{output}: exists; use ", Option("force", True), " to overwrite"),
+            hint=("or choose another ", Option("output")),
         )
+
+
+def _missing_folder(output: Path) -> InvalidInputError:
+    """The error of an output whose folder is missing, or is a file."""
+    parent = output.parent
+    if parent.exists() or parent.is_symlink():
+        return InvalidInputError(f"{output}: {parent} is not a folder")
+    return InvalidInputError(
+        f"{output}: folder {parent} does not exist",
+        hint=f"create it first: mkdir -p {shlex.quote(str(parent))}",
+    )
 
 
 def _temporary(output: Path) -> tuple[int, Path]:
@@ -138,9 +151,9 @@ def write_atomically(output: Path, data: bytes | Iterable[bytes], force: bool) -
         _commit(tmp, output, force)
     except FileExistsError:
         raise OutputExistsError(
-            f"{output}: was created by another program while rtcli worked; nothing was "
-            "written (use --force to overwrite it)"
-        ) from None
+            (f"{output}: was created by another program while rtcli worked; nothing was "
+             "written (use ", Option("force", True), " to overwrite it)"),
+        ) from None  # fmt: skip
     except OSError as error:
         raise InvalidInputError(f"{output}: cannot write: {error.strerror or error}") from None
     finally:

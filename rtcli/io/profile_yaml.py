@@ -13,13 +13,17 @@ from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, tex
 DEFAULT_PROFILE_NAME = "rt-robot.yaml"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class LoadedProfile:
     """A profile with the text it came from (to attach to outputs) and that text's digest."""
 
     profile: Profile
     source: str
     text: str
+
+    def __repr__(self) -> str:
+        source = self.source if len(self.source) <= 80 else "…" + self.source[-79:]
+        return f"LoadedProfile({self.profile.name!r} from {source}, {self.digest[:19]}…)"
 
     @property
     def digest(self) -> str:

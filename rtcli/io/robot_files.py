@@ -41,6 +41,7 @@ from rtcli import __version__
 from rtcli.core.arrays import Array
 from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import InvalidInputError, LimitViolation
+from rtcli.core.limits import MAX_PATH_SEGMENTS
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.io.mcap import NS_PER_S, McapContents, McapOutput
@@ -197,45 +198,105 @@ def read_provenance(contents: McapContents) -> FileInfo:
 @dataclass(frozen=True)
 class RunState:
     """What the ``run`` record says of a run file: its generation (0 for a file that is no
-    run), whether it diverged and when (s)."""
+    run), whether it diverged, and when (s), on which axis and why."""
 
     generation: int
     diverged: bool
     diverged_time: float | None
+    diverged_axis: str | None = None
+    diverged_reason: str | None = None
+
+
+DIVERGED_AXES = ("rotation_motor", "turntable", "arm")
+"""The axes a run's divergence is named by (of the state, or of the motor's voltage)."""
 
 
 def read_run_state(contents: McapContents) -> RunState:
-    """The generation and divergence of a file's ``run`` record, validated."""
+    """The generation and divergence of a file's ``run`` record, validated: a run that
+    diverged says when (within its path), on which axis and why, and holds fewer samples
+    than its path (it stopped there)."""
     meta, path = contents.metadata, contents.path
     generation = metadata_number(meta, path, "run", "generation", int)
     if generation is not None and generation < 0:
         raise InvalidInputError(
             f"{contents.path}: metadata 'run.generation' = {generation} is negative"
         )
+    diverged = metadata_flag(meta, path, "run", "diverged") is True
     diverged_time = metadata_number(meta, path, "run", "diverged_time", float)
-    return RunState(
+    record = meta.get("run", {})
+    state = RunState(
         generation=int(generation or 0),
-        diverged=metadata_flag(meta, path, "run", "diverged") is True,
+        diverged=diverged,
         diverged_time=None if diverged_time is None else float(diverged_time),
+        diverged_axis=record.get("diverged_axis") or None,
+        diverged_reason=record.get("diverged_reason") or None,
     )
+    if diverged:
+        _check_divergence(contents, state)
+    return state
+
+
+def _check_divergence(contents: McapContents, state: RunState) -> None:
+    """A diverged run's record is whole and agrees with its samples."""
+    missing = [
+        key
+        for key, value in (("diverged_time", state.diverged_time),
+                           ("diverged_axis", state.diverged_axis),
+                           ("diverged_reason", state.diverged_reason))
+        if value is None
+    ]  # fmt: skip
+    problem = None
+    if missing:
+        problem = f"but gives no {', '.join(missing)}"
+    elif state.diverged_axis not in DIVERGED_AXES:
+        problem = f"on an unknown axis {_shown(str(state.diverged_axis))!r}"
+    else:
+        counts = {t.topic: t.count for t in contents.topics}
+        run, path = counts.get(TRACKING), counts.get(CONTROL_STATES)
+        if run is not None and path is not None and run >= path:
+            problem = f"yet it holds every sample of its path ({run:,})"
+    if problem is not None:
+        raise InvalidInputError(
+            f"{contents.path}: metadata 'run.diverged' says the run diverged, {problem}",
+            hint="a run that rtcli wrote says where it diverged: the file was altered or damaged",
+        )
 
 
 def _spans(values: Array) -> str:
     return json.dumps([[round(float(a), 9), round(float(b), 9)] for a, b in values])
 
 
-def _read_spans(text: str, what: str, path: Path) -> Array:
-    """(S, 2) [start, end] spans of a ``path`` record: finite, each start before its end."""
+SPAN_TOLERANCE = 1e-6
+"""s: how far a span may reach beyond its path (spans are written to 1 ns)."""
+
+
+def _read_spans(text: str, what: str, path: Path, t: Array) -> Array:
+    """(S, 2) [start, end] spans of a ``path`` record: at most `MAX_PATH_SEGMENTS`, finite,
+    each start before its end, in order without overlap, within the path's times `t`."""
     try:
         data = np.array(json.loads(text), dtype=float).reshape(-1, 2)
     except (ValueError, TypeError, RecursionError) as exc:
         raise InvalidInputError(
             f"{path}: metadata 'path.{what}' is not a list of spans: {str(exc)[:80]}"
         ) from None
+    if data.shape[0] > MAX_PATH_SEGMENTS:
+        raise InvalidInputError(
+            f"{path}: metadata 'path.{what}' lists {data.shape[0]:,} spans; a path has at "
+            f"most MAX_PATH_SEGMENTS = {MAX_PATH_SEGMENTS:,}"
+        )
     if not np.all(np.isfinite(data)) or np.any(data[:, 1] < data[:, 0]):
         raise InvalidInputError(
             f"{path}: metadata 'path.{what}' holds a span that is not finite or ends before "
             "it starts"
+        )
+    if np.any(data[1:, 0] < data[:-1, 1] - SPAN_TOLERANCE):
+        raise InvalidInputError(
+            f"{path}: metadata 'path.{what}' holds spans out of order or overlapping"
+        )
+    end = float(t[-1]) if t.shape[0] else 0.0
+    if data.shape[0] and (data[0, 0] < -SPAN_TOLERANCE or data[-1, 1] > end + SPAN_TOLERANCE):
+        raise InvalidInputError(
+            f"{path}: metadata 'path.{what}' holds a span beyond the path (0 to {end:g} s)"
         )
     return data
 
@@ -321,10 +382,11 @@ def read_trajectory(contents: McapContents, limits: PathLimits | None = None) ->
             )
         _finite(contents, TRAJECTORY, values)
     spans = contents.metadata.get("path", {})
-    segments = _read_spans(spans.get("segments", "[]"), "segments", contents.path)
-    waves = _read_spans(spans.get("waves", "[]"), "waves", contents.path)
+    t = jt.time_from_start
+    segments = _read_spans(spans.get("segments", "[]"), "segments", contents.path, t)
+    waves = _read_spans(spans.get("waves", "[]"), "waves", contents.path, t)
     trajectory = Trajectory(
-        t=jt.time_from_start,
+        t=t,
         q=np.asarray(jt.positions, dtype=float),
         dq=np.asarray(jt.velocities, dtype=float),
         ddq=np.asarray(jt.accelerations, dtype=float),

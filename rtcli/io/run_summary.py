@@ -46,6 +46,7 @@ from rtcli.io.robot_files import (
     metadata_number,
     read_provenance,
     read_run,
+    read_run_state,
     read_stored_control,
     read_trajectory,
 )
@@ -114,6 +115,8 @@ def load_contents(contents: McapContents) -> FileData:
     if contents.has_topic(TRAJECTORY):
         trajectory = read_trajectory(contents, path_limits(profile) if profile else None)
     run = read_run(contents) if contents.has_topic(TRACKING) else None
+    if "run" in contents.metadata:
+        read_run_state(contents)  # a divergence it claims, whole and agreeing with its samples
     stored_t = stored_voltage = None
     if contents.has_topic(STORED_VOLTAGE):
         stored = read_stored_control(contents, trajectory)

@@ -41,10 +41,13 @@ class ProfileError(InvalidInputError):
         self.source = source
         self.problems = list(problems)
         shown = self.problems[:MAX_SHOWN_PROBLEMS]
-        lines = [f"{source}: {path or '<top>'}: {message}" for path, message in shown]
+        lines = [f"{path or '<top>'}: {message}" for path, message in shown]
         if len(self.problems) > len(shown):
-            lines.append(f"{source}: ... and {len(self.problems) - len(shown)} more problems")
-        super().__init__("\n".join(lines))
+            lines.append(f"... and {len(self.problems) - len(shown)} more problems")
+        if len(self.problems) == 1:
+            super().__init__(f"{source}: {lines[0]}")
+        else:
+            super().__init__(f"{source}: {len(self.problems)} problems", details=lines)
 
 
 MAX_SHOWN_PROBLEMS = 25
@@ -212,9 +215,16 @@ def parse_yaml(text: str, source: str) -> Any:
     failure, a limit included, is a ProfileError naming the line."""
     if len(text) > MAX_YAML_BYTES:
         yaml_text(text.encode("utf-8", "replace"), source, "YAML")
-    loader = _StrictLoader(text)
+    loader: _StrictLoader | None = None
     try:
+        loader = _StrictLoader(text)  # reads the stream: a NUL byte is refused here
         return loader.get_single_data()
+    except yaml.reader.ReaderError as exc:
+        code = exc.character
+        shown = f"{code:#06x}" if isinstance(code, int) else repr(code)
+        where = f"character {shown} at offset {exc.position}"
+        problem = f"not valid YAML: {where}; YAML text holds no control characters"
+        raise ProfileError(source, [("", problem)]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
@@ -223,7 +233,8 @@ def parse_yaml(text: str, source: str) -> Any:
     except (ValueError, OverflowError) as exc:  # e.g. a timestamp on the 30th of February
         raise ProfileError(source, [("", f"not valid YAML: {_describe(str(exc))}")]) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def text_digest(text: str) -> str:

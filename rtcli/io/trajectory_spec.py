@@ -68,7 +68,8 @@ def path_from_text(
     except PathLimitViolation as exc:
         raise PathLimitViolation(exc.violations, exc.limits, source) from None
     except LimitViolation as exc:
-        raise LimitViolation(f"{source}: {exc.message}", exc.hint) from None
+        words = (exc.words,) if isinstance(exc.words, str) else tuple(exc.words)
+        raise LimitViolation((f"{source}: ", *words), exc.hint_words) from None
     return LoadedSpec(spec, path, source, text)
 
 

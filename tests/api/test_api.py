@@ -61,13 +61,15 @@ def test_a_run_in_memory_is_the_file_the_command_writes(
     assert 40.0 < run.payload < 55.0  # identified from an empty model's start, kg
     written = run.to_mcap(tmp_path / "run.mcap")
     assert written.read_bytes() == run.to_bytes()
-    again = rtcli.read(written)  # the voltages the next replay starts from
-    assert isinstance(again, rtcli.Voltages)
-    np.testing.assert_array_equal(again.voltage, run.next.voltage)
-    assert again.parameters == run.next.parameters
-    assert again.generation == 1
+    again = rtcli.read(written)  # the run, its next voltages those the next replay takes
+    assert isinstance(again, rtcli.Run)
+    assert again.rms == run.rms and again.parameters == run.parameters
+    assert again.generation == 1 and again.settings.adaptive and again.settings.load == 50.0
+    np.testing.assert_array_equal(again.next.voltage, run.next.voltage)
+    assert again.next.parameters == run.next.parameters
+    assert again.to_bytes() == run.to_bytes()  # what the file holds, written back the same
     assert rtcli.report(written).document["axes"] == rtcli.report(run).document["axes"]
-    with pytest.raises(rtcli.InvalidInputError, match="exists"):
+    with pytest.raises(rtcli.InvalidInputError, match="exists; use force=True"):
         run.to_mcap(written)
 
 
@@ -91,9 +93,11 @@ def test_generations_continue_where_the_last_replay_ended(tmp_path: Path) -> Non
 def test_errors_are_the_command_lines(tmp_path: Path) -> None:
     with pytest.raises(rtcli.InvalidInputError) as raised:
         rtcli.replay(load=-1)
+    assert raised.value.message == "load=-1 kg: expected 0 to 50 kg (the arm's maximum load)"
     code, _, err = cli("replay", "--load", "-1", "-o", tmp_path / "run.mcap")
-    assert code == 1 and err.splitlines()[0] == f"Error: {raised.value.message}"
-    expected = "--model-error 2: expected -0.9 to 1.0"
+    assert code == 1
+    assert err.splitlines()[0] == "Error: --load -1 kg: expected 0 to 50 kg (the arm's maximum load)"
+    expected = "model_error=2: expected -0.9 to 1.0"
     with pytest.raises(rtcli.InvalidInputError, match=re.escape(expected)):
         rtcli.feedforward(rtcli.skew_sine(), model_error=2.0)
     with pytest.raises(rtcli.InvalidInputError, match=re.escape("missing.mcap: no such file")):
@@ -137,8 +141,9 @@ def test_plot_is_the_command_lines_figure(adaptive_50: rtcli.Run, tmp_path: Path
 def test_compare_in_memory_names_the_runs(adaptive_50: rtcli.Run) -> None:
     fixed = rtcli.replay(load=50)
     comparison = rtcli.compare(fixed, adaptive_50, fail_if_worse=0.0, axes=["turntable"])
-    assert comparison.sentences[0].startswith("<Run 2> (adaptive, 50 kg")
-    assert "better on the turntable than <Run 1>" in comparison.sentences[0]
+    first = comparison.sentences[0]
+    assert first.startswith("the run (adaptive, 50 kg, simulation) is "), first
+    assert "better on the turntable than the run (fixed gains, 50 kg, simulation)" in first
     assert comparison.passed  # the adaptive run is better on the turntable
     assert not rtcli.compare(adaptive_50, fixed, fail_if_worse=0.0).passed
 

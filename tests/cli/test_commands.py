@@ -230,7 +230,8 @@ def test_update_every_zero_is_out_of_range(files: dict[str, Path], tmp_path: Pat
         "replay", files["voltages"], "-o", tmp_path / "r.mcap", "--update-every", "0"
     )
     assert code == 1  # read, but out of its range
-    assert err.startswith("Error: --update-every 0: expected an integer from 1 to ")
+    assert err.startswith("Error: --update-every 0: expected 1 to 514,287 samples (")
+    assert "MAX_UPDATE_EVERY" not in err  # the number and what it is, not the constant's name
 
 
 def test_voltages_of_another_profile_are_refused(files: dict[str, Path], tmp_path: Path) -> None:

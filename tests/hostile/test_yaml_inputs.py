@@ -217,5 +217,5 @@ def test_update_every_beyond_its_limit_on_the_command_line(folder: Path) -> None
         ["replay", "-o", folder / "run.mcap", "--update-every", "1" + "0" * 30, "-q"],
         folder,
         1,
-        "--update-every 1e+30: expected an integer from 1 to MAX_UPDATE_EVERY",
+        "--update-every 1" + "0" * 30 + ": expected 1 to 514,287 samples",
     )

@@ -51,7 +51,12 @@ def default_profile() -> Profile:
 def problems_of(text: str) -> list[str]:
     with pytest.raises(ProfileError) as info:
         parse_spec(textwrap.dedent(text), "spec.yaml")
-    return str(info.value).splitlines()
+    error = info.value  # one message line, the problems as details when there are several
+    if len(error.problems) == 1:
+        assert not error.details
+        return [error.message]
+    assert error.message == f"spec.yaml: {len(error.problems)} problems"
+    return [f"spec.yaml: {line}" for line in error.details]
 
 
 def test_a_good_spec_loads() -> None:
@@ -137,7 +142,8 @@ def test_limit_violations_name_the_file(tmp_path: Path) -> None:
     )
     with pytest.raises(LimitViolation) as info:
         load_skew_sine(file, default_profile())
-    assert str(info.value).splitlines() == [
+    assert info.value.message == f"{file}: 6 design limits broken"
+    assert [f"{file}: {line}" for line in info.value.details] == [
         f"{file}: segment 1, turntable: peak velocity 2.22 rad/s exceeds 1.57 rad/s; "
         "lengthen the segment to ≥ 1.28 s",
         f"{file}: segment 1, turntable: peak acceleration 7.76 rad/s² exceeds 1.57 rad/s²; "

@@ -283,4 +283,8 @@ class PathLimitViolation(LimitViolation):
             f" rad; arm {_shown_limit(arm.velocity)} m/s, {_shown_limit(arm.acceleration)} m/s², "
             f"{arm.position_min:.3f}…{arm.position_max:.3f} m (from the profile)"
         )
-        super().__init__("\n".join(prefix + v for v in self.violations), hint)
+        if len(self.violations) == 1:
+            super().__init__(prefix + self.violations[0], hint)
+        else:
+            count = f"{prefix}{len(self.violations)} design limits broken"
+            super().__init__(count, hint, details=self.violations)

@@ -59,7 +59,7 @@ def test_existing_target_is_refused_without_force(tmp_path: Path) -> None:
     target = tmp_path / "run.mcap"
     target.write_bytes(b"precious")
     with (
-        pytest.raises(OutputExistsError, match="exists; use --force") as info,
+        pytest.raises(OutputExistsError, match="exists; use force=True") as info,
         McapOutput(target) as out,
     ):
         _write(out, 1.0)
