@@ -44,7 +44,7 @@ def test_parameters_starting_at_zero_in_one_file_only(made: Made) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no divide by zero
         fig = parameters_figure([first, second])
-    model, _, from_zero = fig.axes[:3]
+    model, from_zero = fig.axes[:2]
     name = PARAMETER_NAMES[i]
     assert any(label.startswith(f"{name} (") for label in _legend_labels(from_zero))
     assert any(label.startswith(f"{name} (") for label in _legend_labels(model))
@@ -115,3 +115,28 @@ def test_path_of_a_file_without_one_is_refused(made: Made) -> None:
     data = dataclasses.replace(load_file(made.fixed), trajectory=None)
     with pytest.raises(InvalidInputError, match="holds no path"):
         path_figure([data])
+
+
+def _parameter_lines(ax: object) -> list[object]:
+    return [line for line in ax.lines if not line.get_label().startswith("_")]  # type: ignore[attr-defined]
+
+
+def test_every_parameter_is_drawn_the_payload_on_a_kg_axis_of_its_own(made: Made) -> None:
+    data = load_file(made.adaptive)
+    assert data.parameters is not None
+    starts = data.parameters[0]
+    fig = parameters_figure([data])
+    model, from_zero, gains, payload = fig.axes[:4]
+    counts = [len(_parameter_lines(ax)) for ax in (model, from_zero, gains, payload)]
+    model_zero = sum(starts[i] == 0.0 for i in range(11))
+    assert counts == [11 - model_zero, model_zero, 6, 1]  # all 18
+    assert sum(counts) == len(PARAMETER_NAMES)
+    drawn = {label.split(" ")[0].rstrip(",") for ax in fig.axes[:4] for label in _legend_labels(ax)}
+    assert drawn == set(PARAMETER_NAMES)  # kd_arm included
+    assert payload.get_ylabel() == "payload (kg)"
+    assert [line.get_label() for line in _parameter_lines(payload)] == ["payload"]
+    assert gains.get_ylabel() == "feedback gains\nθ / θ0"
+    assert {lab.split(" ")[0].rstrip(",") for lab in _legend_labels(gains)} == {
+        n for n in PARAMETER_NAMES if n.startswith(("kp_", "kd_"))
+    }
+    assert "none moved" not in [t.get_text() for ax in fig.axes for t in ax.texts]
