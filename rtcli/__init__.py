@@ -70,6 +70,8 @@ if TYPE_CHECKING:
     )
     from rtcli.core.control.seraji import PARAMETER_NAMES as PARAMETER_NAMES
     from rtcli.core.control.seraji import PARAMETER_UNITS as PARAMETER_UNITS
+    from rtcli.core.errors import ArgumentError as ArgumentError
+    from rtcli.core.errors import ArgumentTypeError as ArgumentTypeError
     from rtcli.core.errors import DivergedError as DivergedError
     from rtcli.core.errors import InvalidInputError as InvalidInputError
     from rtcli.core.errors import LimitViolation as LimitViolation

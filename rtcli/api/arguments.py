@@ -18,14 +18,14 @@ import numbers
 import os
 from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-import numpy as np
-
-from rtcli.core.control.replay import PLANTS, ReplaySettings
-from rtcli.core.errors import ArgumentError, ArgumentTypeError
+from rtcli.core.errors import NO_VALUE, ArgumentError, ArgumentTypeError
 from rtcli.core.limits import MAX_GENERATIONS, MAX_UPDATE_EVERY
-from rtcli.core.profile import ADAPTATION_STRUCTURES, Profile
+
+if TYPE_CHECKING:  # light at run time: `rtcli study paper` checks its folder before numpy
+    from rtcli.core.control.replay import ReplaySettings
+    from rtcli.core.profile import Profile
 
 __all__ = [
     "ArgumentError",
@@ -48,6 +48,7 @@ __all__ = [
     "replay_settings",
     "result_or_path",
     "texts",
+    "wrong_type",
 ]
 
 T = TypeVar("T")
@@ -57,14 +58,26 @@ def _type_name(value: Any) -> str:
     return type(value).__name__
 
 
-def _refuse(name: str, value: Any, expected: str) -> ArgumentTypeError:
-    shown = value if len(repr(value)) <= 60 else f"<{_type_name(value)}>"
+def wrong_type(name: str, value: Any, expected: str) -> ArgumentTypeError:
+    """The error of an argument of the wrong type: ``adaptive='no': expected True or False,
+    got str`` (the value shown where it is short, else the argument alone)."""
+    text = repr(value) if isinstance(value, str | int | float | bool | type(None)) else ""
+    shown = value if text and len(text) <= 60 else NO_VALUE
     return ArgumentTypeError(name, shown, f"expected {expected}, got {_type_name(value)}")
+
+
+_refuse = wrong_type
+
+
+def _is_bool(value: Any) -> bool:
+    """A bool, Python's or numpy's (told apart without importing numpy)."""
+    kind = type(value)
+    return kind is bool or (kind.__module__ == "numpy" and kind.__name__ in ("bool_", "bool"))
 
 
 def flag(name: str, value: Any) -> bool:
     """`value` of a yes/no argument: True or False, nothing else."""
-    if isinstance(value, bool | np.bool_):
+    if _is_bool(value):
         return bool(value)
     raise _refuse(name, value, "True or False")
 
@@ -72,7 +85,7 @@ def flag(name: str, value: Any) -> bool:
 def real(name: str, value: Any, unit: str = "") -> float:
     """`value` of a numeric argument: a finite real number (int, float, numpy's), not a
     bool."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+    if _is_bool(value) or not isinstance(value, numbers.Real):
         raise _refuse(name, value, "a number" + (f" ({unit})" if unit else ""))
     number = float(value)
     if not math.isfinite(number):
@@ -82,7 +95,7 @@ def real(name: str, value: Any, unit: str = "") -> float:
 
 def integer(name: str, value: Any) -> int:
     """`value` of an integer argument: an integral number (int, numpy's), not a bool."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+    if _is_bool(value) or not isinstance(value, numbers.Integral):
         raise _refuse(name, value, "an integer")
     return int(value)
 
@@ -126,7 +139,7 @@ def choice_of(choices: Collection[str]) -> Callable[[str, Any], str]:
 
 def reals(name: str, value: Any, unit: str = "") -> tuple[float, ...]:
     """A number, or an iterable of numbers (not a str), as a tuple."""
-    if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
+    if isinstance(value, numbers.Real) and not _is_bool(value):
         return (real(name, value, unit),)
     if isinstance(value, str | bytes) or not isinstance(value, Iterable):
         raise _refuse(name, value, "a number or a sequence of numbers")
@@ -238,6 +251,9 @@ def replay_settings(
 ) -> ReplaySettings:
     """`rtcli.replay`'s options, each checked (its type, and its range where the robot
     does not matter), as the settings of a replay."""
+    from rtcli.core.control.replay import PLANTS, ReplaySettings
+    from rtcli.core.profile import ADAPTATION_STRUCTURES
+
     every = optional(integer, "update_every", update_every)
     check_update_every(every)
     scale = optional(real, "adaptation_scale", adaptation_scale)

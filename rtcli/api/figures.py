@@ -87,6 +87,9 @@ ERROR_ROWS = (
     (0, "rotation motor e_φm", "rad", 1.0),
 )
 """The error figure's rows: column of e, name, unit, scale from SI."""
+LOG_DECADES = 1e-5
+"""A log-scale error figure shows five decades below its largest |e| (a run at rest holds
+exact zeros, and a float's last digits, below that)."""
 
 
 def errors_figure(files: Sequence[FileData], *, log: bool = False,
@@ -102,12 +105,16 @@ def errors_figure(files: Sequence[FileData], *, log: bool = False,
     fig = Figure(figsize=(8.0, 8.0), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     for row, (ax, (column, name, unit, scale)) in enumerate(zip(axes, ERROR_ROWS, strict=True)):
+        top = 0.0
         for k, (d, label) in enumerate(zip(files, labels, strict=True)):
             assert d.run is not None
             e = d.run.e[:, column] * scale
+            top = max(top, float(abs(e).max(initial=0.0)))
             ax.plot(d.run.t, abs(e) if log else e, f"C{k}", linewidth=0.9, label=label)
         if log:
             ax.set_yscale("log")
+            if top > 0.0:
+                ax.set_ylim(top * LOG_DECADES, top * 2.0)
             ax.set_ylabel(f"|{name}| ({unit}, log)")
         else:
             ax.set_ylabel(f"{name} ({unit})")
@@ -264,9 +271,7 @@ def save_figure(figure: Figure, output: str | PathLike[str], *, force: bool = Fa
     from rtcli.io.atomic import check_target, write_atomically
 
     if not callable(getattr(figure, "savefig", None)):
-        raise arguments.ArgumentTypeError(
-            "figure", f"<{type(figure).__name__}>", "expected a matplotlib Figure"
-        )
+        raise arguments.wrong_type("figure", figure, "a matplotlib Figure")
     target, force = arguments.path("output", output), arguments.flag("force", force)
     fmt = output_format(target)
     check_target(target, force)

@@ -16,7 +16,7 @@ from typing import Any, Protocol
 
 from rtcli.api import arguments
 from rtcli.api.display import Shown, figure, figures
-from rtcli.core.errors import ArgumentError, ArgumentTypeError, InvalidInputError, Option
+from rtcli.core.errors import ArgumentError, InvalidInputError, Option
 from rtcli.core.study.statistics import percent_worse, ratio
 from rtcli.io.mcap import parse_mcap
 from rtcli.io.run_summary import (
@@ -287,10 +287,7 @@ def data_of(item: Input, position: int = 1) -> FileData:
     if isinstance(item, str | PathLike):
         return load_file(arguments.path("file", item))
     if not callable(getattr(item, "to_bytes", None)):
-        raise ArgumentTypeError(
-            "item", f"<{type(item).__name__}>",
-            "expected a file (str or os.PathLike) or a result (Run, Voltages, …)",
-        )  # fmt: skip
+        raise arguments.wrong_type("item", item, "a file (str or os.PathLike) or a result (Run, …)")
     kind = type(item).__name__
     data = load_contents(parse_mcap(item.to_bytes(), Path(f"<{kind} {position}>")))
     return replace(data, path=Path(label_of(settings_of(data)) or kind))

@@ -3,48 +3,59 @@
 figures drawn from them, written into one folder.
 
 The figures are first runs, as the paper's are (Figs. 7-10 on the Fig. 6 path, Fig. 11 on
-the four-wave path with the control model 30 % low, 20 kg, on the extended plant); the
-claims also measure the settled runs (see the module `rtcli.core.study.paper_study`).
+the four-wave path with the control model 30 % low, 20 kg, on the extended plant), and the
+adaptation of the 50 kg run of Fig. 10 (`rtcli.api.study_figures`); the claims also
+measure the settled runs (see the module `rtcli.core.study.paper_study`). The paths are
+the shipped specs, whatever the current folder holds.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
+from os import PathLike
 from pathlib import Path
 from typing import Any
 
-from rtcli.api.figures import figure_of, render
+from rtcli.api import arguments
+from rtcli.api.display import Shown
+from rtcli.api.figures import render
 from rtcli.api.inputs import ProfileLike, load_profile, skew_sine
 from rtcli.api.replaying import feedforward, replay
 from rtcli.api.results import Run
+from rtcli.api.study_figures import study_figures
+from rtcli.api.study_outputs import (
+    FIGURE_RUNS,
+    FIGURES,
+    RUN_NAMES,
+    check_study_targets,
+    study_folder,
+)
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.study.paper_study import FIG6, FOUR_WAVES, ClaimResult, finite, run_study
-from rtcli.io.atomic import check_target, write_atomically
+from rtcli.io.atomic import write_atomically
+from rtcli.io.shipped import shipped_file
 
-RUN_NAMES = (
-    "fixed-0kg", "fixed-0kg-pd-alone", "fixed-50kg", "adaptive-0kg", "adaptive-50kg",
-    "four-waves-fixed", "four-waves-adaptive",
-)  # fmt: skip
-"""The runs the study writes (runs/NAME.mcap)."""
+__all__ = [
+    "FIGURES",
+    "RUN_NAMES",
+    "Study",
+    "check_study_targets",
+    "study_folder",
+    "study_paper",
+    "write_study",
+]
+
+PATHS = {FIG6: "skew-sine.yaml", FOUR_WAVES: "four-waves.yaml"}
+"""The paper's two paths: the shipped specs, never a same-named file of the current folder."""
 
 Progress = Callable[[str], None]
 """Called with what the study is doing."""
 
-FIGURES: tuple[tuple[str, str, str], ...] = (
-    ("fig6", "path", "the desired trajectory (Fig. 6 path)"),
-    ("fig7", "errors", "fixed gains with and without the feedforward, 0 kg"),
-    ("fig8", "errors", "fixed gains, 0 and 50 kg"),
-    ("fig9", "errors", "adaptive against fixed gains, 0 kg"),
-    ("fig10", "errors", "adaptive, 0 and 50 kg"),
-    ("fig11", "errors", "four-wave path, model 30 % low, 20 kg, extended plant"),
-)
-"""The paper's figures the study draws: file stem, what, caption."""
 
-
-@dataclass(frozen=True, eq=False)
-class Study:
+@dataclass(frozen=True, eq=False, repr=False)
+class Study(Shown):
     """The paper study's result: the claims, the runs behind the figures (by name), the
     figures' runs by figure."""
 
@@ -56,6 +67,20 @@ class Study:
     def holds(self) -> bool:
         """Whether every claim holds."""
         return all(c.holds for c in self.claims)
+
+    def headline(self) -> str:
+        held = sum(c.holds for c in self.claims)
+        return (
+            f"paper §4: {held} of {len(self.claims)} claims hold, {len(self.runs)} runs, "
+            f"{len(self.figures)} figures"
+        )
+
+    def summary(self) -> str:
+        lines = [repr(self)]
+        for c in self.claims:
+            lines.append(f"claim {c.number} ({'holds' if c.holds else 'does not hold'}): "
+                         f"{c.title}: {c.measured}")  # fmt: skip
+        return "\n".join(lines)
 
     @property
     def document(self) -> dict[str, Any]:
@@ -108,20 +133,21 @@ def _cell(text: str) -> str:
 
 
 def study_paper(*, profile: ProfileLike = None, progress: Progress | None = None) -> Study:
-    """The paper's §4: every claim measured on both of its paths, and the runs of its
-    Figs. 7-11 (first runs). About two seconds.
+    """The paper's §4: every claim measured on both of its paths (the shipped specs,
+    whatever the current folder holds), and the runs of its Figs. 7-11 (first runs).
+    About two seconds.
 
     Example: ``[c.key for c in rtcli.study_paper().claims if not c.holds]``
     """
+    progress = arguments.progress("progress", progress)
     loaded = load_profile(profile)
-    fig6 = skew_sine("skew-sine.yaml", profile=loaded)
-    four = skew_sine("four-waves.yaml", profile=loaded)
-    claims = run_study(loaded.profile, {FIG6: fig6.trajectory, FOUR_WAVES: four.trajectory},
-                       progress)  # fmt: skip
+    paths = {key: skew_sine(shipped_file("trajectories", name), profile=loaded)
+             for key, name in PATHS.items()}  # fmt: skip
+    claims = run_study(loaded.profile, {k: p.trajectory for k, p in paths.items()}, progress)
     if progress is not None:
         progress("the runs of Figs. 7-11")
-    voltages = feedforward(fig6)
-    low = feedforward(four, model_error=-0.3)
+    voltages = feedforward(paths[FIG6])
+    low = feedforward(paths[FOUR_WAVES], model_error=-0.3)
     runs = dict(zip(RUN_NAMES, (
         replay(voltages),
         replay(voltages, no_feedforward=True),
@@ -131,34 +157,27 @@ def study_paper(*, profile: ProfileLike = None, progress: Progress | None = None
         replay(low, load=20.0, plant="extended"),
         replay(low, load=20.0, plant="extended", adaptive=True),
     ), strict=True))  # fmt: skip
-    figures = {
-        "fig6": ("fixed-0kg",),
-        "fig7": ("fixed-0kg", "fixed-0kg-pd-alone"),
-        "fig8": ("fixed-0kg", "fixed-50kg"),
-        "fig9": ("fixed-0kg", "adaptive-0kg"),
-        "fig10": ("adaptive-0kg", "adaptive-50kg"),
-        "fig11": ("four-waves-fixed", "four-waves-adaptive"),
-    }
-    return Study(claims, runs, figures)
+    return Study(claims, runs, dict(FIGURE_RUNS))
 
 
-def write_study(study: Study, folder: str | Path, *, force: bool = False) -> list[Path]:
+def write_study(study: Study, folder: str | PathLike[str], *, force: bool = False) -> list[Path]:
     """Write the study into `folder` (made if missing): claims.md, claims.json, the figures
-    (PNG) and the runs (runs/NAME.mcap); existing files refused unless `force`, all
-    checked before any is written. The files written, in order.
+    (PNG) and the runs (runs/NAME.mcap); the folder and every file checked before any is
+    written (`check_study_targets`), existing files refused unless `force`. The files
+    written, in order.
 
     Example: ``rtcli.write_study(rtcli.study_paper(), "study")``
     """
-    root = Path(folder)
+    if not isinstance(study, Study):
+        raise arguments.wrong_type("study", study, "the Study of rtcli.study_paper()")  # fmt: skip
+    root, force = study_folder(folder), arguments.flag("force", force)
     check_study_targets(root, study.runs, force)
-    (root / "runs").mkdir(parents=True, exist_ok=True)
+    _make_folder(root / "runs")
     written = []
     for name, run in study.runs.items():
         written.append(run.to_mcap(root / "runs" / f"{name}.mcap", force=force,
                                    command="rtcli study paper"))  # fmt: skip
-    for stem, what, _ in FIGURES:
-        items: Sequence[Any] = [study.runs[name] for name in study.figures[stem]]
-        figure = figure_of(items[:1] if what == "path" else items, what)
+    for stem, figure in study_figures(study.runs).items():
         target = root / f"{stem}.png"
         write_atomically(target, render(figure, "png"), force)
         written.append(target)
@@ -169,23 +188,9 @@ def write_study(study: Study, folder: str | Path, *, force: bool = False) -> lis
     return written
 
 
-def check_study_targets(
-    root: Path, runs: dict[str, Run] | Sequence[str] = RUN_NAMES, force: bool = False
-) -> None:
-    """Refuse a study folder that is a file, or any file `write_study` would write that
-    exists (unless `force`): before any work, not after it."""
-    if root.exists() and not root.is_dir():
-        raise InvalidInputError(f"-o {root}: exists and is not a folder")
-    for target in study_targets(root, runs):
-        if target.parent.is_dir():
-            check_target(target, force)
-
-
-def study_targets(root: Path, runs: dict[str, Run] | Sequence[str]) -> list[Path]:
-    """Every file `write_study` writes into `root`."""
-    names = list(runs)
-    return (
-        [root / "runs" / f"{name}.mcap" for name in names]
-        + [root / f"{stem}.png" for stem, _, _ in FIGURES]
-        + [root / "claims.json", root / "claims.md"]
-    )
+def _make_folder(folder: Path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InvalidInputError(f"{folder}: cannot make the folder: {error.strerror or error}"
+                                ) from None  # fmt: skip

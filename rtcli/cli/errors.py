@@ -12,6 +12,7 @@ between them means.
 
 from __future__ import annotations
 
+import shlex
 import signal
 import sys
 from collections.abc import Iterator, Sequence
@@ -70,7 +71,7 @@ def report_interrupt(interrupt: Interrupted, written: Sequence[Path] = ()) -> in
     return interrupt.exit_code
 
 
-SPELLINGS = {"axes": "--axis", "output": "-o"}
+SPELLINGS = {"axes": "--axis", "output": "-o", "folder": "-o"}
 """API keywords whose option is not ``--`` and the keyword with hyphens."""
 
 
@@ -82,7 +83,9 @@ class CommandLineDialect:
         value = option.value
         if value is NO_VALUE or value is True:
             return flag
-        text = f"{flag} {value:g}" if isinstance(value, float) else f"{flag} {value}"
+        text = (
+            f"{flag} {value:g}" if isinstance(value, float) else f"{flag} {shlex.quote(str(value))}"
+        )
         return f"{text} {option.unit}" if option.unit else text
 
 

@@ -96,7 +96,8 @@ def test_errors_are_the_command_lines(tmp_path: Path) -> None:
     assert raised.value.message == "load=-1 kg: expected 0 to 50 kg (the arm's maximum load)"
     code, _, err = cli("replay", "--load", "-1", "-o", tmp_path / "run.mcap")
     assert code == 1
-    assert err.splitlines()[0] == "Error: --load -1 kg: expected 0 to 50 kg (the arm's maximum load)"
+    expected = "Error: --load -1 kg: expected 0 to 50 kg (the arm's maximum load)"
+    assert err.splitlines()[0] == expected
     expected = "model_error=2: expected -0.9 to 1.0"
     with pytest.raises(rtcli.InvalidInputError, match=re.escape(expected)):
         rtcli.feedforward(rtcli.skew_sine(), model_error=2.0)

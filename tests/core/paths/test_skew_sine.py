@@ -344,7 +344,8 @@ def test_every_violation_is_refused_at_once() -> None:
         build_path(spec, DESIGN_LIMITS, TS)
     assert isinstance(info.value, PathLimitViolation)
     assert info.value.message == "3 design limits broken"  # one line; the list below it
-    assert list(info.value.details) == info.value.violations == [
+    assert list(info.value.details) == info.value.violations
+    assert info.value.violations == [
         "segment 3, arm: peak velocity 1.30 m/s exceeds 1.0 m/s; lengthen the segment to ≥ 0.78 s",
         "segment 3, arm: peak acceleration 6.81 m/s² exceeds 5.0 m/s²; "
         "lengthen the segment to ≥ 0.71 s",
