@@ -40,6 +40,8 @@ from rtcli.io.shipped import (
     resolve,
     shipped_documents,
     shipped_file,
+    shipped_kind,
+    wrong_kind_error,
 )
 from rtcli.io.strict_yaml import ProfileError
 from rtcli.io.trajectory_spec import load_skew_sine
@@ -57,8 +59,10 @@ __all__ = [
     "read",
     "read_path",
     "shipped_documents",
+    "shipped_kind",
     "skew_sine",
     "voltages_of",
+    "wrong_kind_error",
 ]
 
 DEFAULT_PATH = "four-waves.yaml"

@@ -23,7 +23,8 @@ def feedforward(
     trajectory: Path = typer.Argument(
         ...,
         metavar="TRAJECTORY.mcap",
-        help="A file with /trajectory: from 'rtcli trajectory skew-sine' or 'rtcli teach'.",
+        help="A file with /trajectory (from 'rtcli trajectory skew-sine' or 'rtcli teach'), "
+        "or a trajectory spec (.yaml; a shipped one by its name, e.g. four-waves.yaml).",
         show_default=False,
     ),
     output: Path = OutputOption,
@@ -57,13 +58,14 @@ def feedforward(
       rtcli feedforward path.mcap -o voltages.mcap --model-error -0.3
     """
     with user_errors():
-        from rtcli.api.inputs import read_path
         from rtcli.api.outputs import check_target
         from rtcli.api.replaying import feedforward as compute
 
         check_target(output, force)  # before the work, not after it
-        path = read_path(trajectory, profile=profile, allow_long=allow_long)
-        voltages = compute(path, model_error=model_error, model_load=model_load)
+        voltages = compute(
+            trajectory, model_error=model_error, model_load=model_load, profile=profile,
+            allow_long=allow_long,
+        )  # fmt: skip
         voltages.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
         u = voltages.voltage
         typer.echo(

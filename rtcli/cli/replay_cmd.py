@@ -160,6 +160,7 @@ def replay(
         from rtcli.api.outputs import check_target, forget_commits
         from rtcli.api.replaying import (
             check_generations,
+            check_replay,
             replay_voltages,
             settings_of,
             slow_loop_warning,
@@ -178,6 +179,7 @@ def replay(
             source, profile=profile, model_error=model_error, model_load=model_load,
             allow_long=allow_long,
         )  # fmt: skip
+        check_replay(voltages, settings)  # the load against the arm, before a progress bar
         for warning in (*voltages.path.warnings, slow_loop_warning()):
             if warning is not None:
                 typer.echo(f"Warning: {warning}", err=True)

@@ -10,6 +10,7 @@ a bad file, or a gate on a file without tracking error.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -36,9 +37,10 @@ def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
         axis, sep, value = text.partition("=")
         axis = axis.strip()
         if not sep or not axis or not value.strip():
+            example = f"{axis}=2e-4" if axis in AXES and not sep else "arm=2e-4"
             raise UsageError(
-                f"{option} {text!r}: expected AXIS=VALUE, e.g. {option} arm=2e-4",
-                hint=f"axes: {', '.join(AXES)}",
+                f"{option} {text!r}: expected AXIS=VALUE, e.g. {option} {example}",
+                hint=f"axes: {', '.join(AXES)}; the value is joined to the axis by '='",
             )
         if axis not in AXES:
             raise UsageError(
@@ -59,6 +61,17 @@ def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
     return out
 
 
+def _checked(option: str) -> Callable[[list[str] | None], list[str] | None]:
+    """A parse-time check of a gate's AXIS=VALUE texts: it runs as the option is read, so
+    that ``--max-rms turntable 2e-4`` is told its form, not that FILE came twice."""
+
+    def check(texts: list[str] | None) -> list[str] | None:
+        parse_thresholds(option, texts)
+        return texts
+
+    return check
+
+
 def report(
     file: Annotated[
         Path,
@@ -76,6 +89,7 @@ def report(
         typer.Option(
             "--max-rms",
             metavar="AXIS=VALUE",
+            callback=_checked("--max-rms"),
             help="Fail (exit 4) if the axis's RMS error exceeds VALUE (rad or m); "
             "repeatable. Axes: turntable, arm, rotation_motor.",
             show_default=False,
@@ -86,6 +100,7 @@ def report(
         typer.Option(
             "--max-abs",
             metavar="AXIS=VALUE",
+            callback=_checked("--max-abs"),
             help="Fail (exit 4) if the axis's largest |e| exceeds VALUE (rad or m); repeatable.",
             show_default=False,
         ),

@@ -182,12 +182,13 @@ def print_report(s: FileSummary, out: Console) -> None:
     """`rtcli report` on a terminal: every table the file has something for."""
     out.print(_title(s))
     if s.diverged:
-        reason = s.settings.get("diverged_reason") or "unknown reason"
-        when = s.settings.get("diverged_time")
+        reason = s.settings.get("diverged_reason")
+        when, axis = s.settings.get("diverged_time"), s.settings.get("diverged_axis")
         at = f" at t = {when:.3f} s" if isinstance(when, float) else ""
+        on = f" on the {escape(str(axis).replace('_', ' '))}" if axis else ""
+        why = f": {escape(str(reason))}" if reason else ""
         out.print(
-            f"[bold red]diverged{at} on the {escape(str(s.settings.get('diverged_axis')))}: "
-            f"{escape(str(reason))}[/bold red]; statistics cover the samples before"
+            f"[bold red]diverged{at}{on}{why}[/bold red]; statistics cover the samples before"
         )
     tables = [
         error_table(s),

@@ -124,3 +124,28 @@ def shipped_documents() -> list[ShippedDocument]:
             description = str(data.get("description", "")) if isinstance(data, dict) else ""
             out.append(ShippedDocument(name, kind, description, path))
     return sorted(out, key=lambda d: (SHIPPED_KINDS.index(d.kind), d.name))
+
+
+def shipped_kind(path: Path) -> str | None:
+    """The kind of the shipped document that a bare name (``four-waves.yaml``, or without
+    its suffix) names, of any folder: 'profile', 'trajectory spec', 'operator script',
+    'sweep spec'; None for a path, or a name nothing shipped has."""
+    if len(path.parts) != 1:
+        return None
+    names = {path.name, f"{path.name}.yaml"}
+    if names & set(shipped_names("profiles")):
+        return "profile"
+    return next((d.kind for d in shipped_documents() if d.name in names), None)
+
+
+def wrong_kind_error(path: Path, expected: str) -> InvalidInputError | None:
+    """For a file that does not exist: the error naming the shipped document of another
+    kind that its bare name names ('four-waves.yaml: this is a shipped trajectory spec, not
+    a sweep spec'), or None."""
+    kind = shipped_kind(path)
+    if kind is None or kind == expected:
+        return None
+    return InvalidInputError(
+        f"{path}: this is a shipped {kind}, not {_article(expected)} {expected}",
+        hint=TAKEN_BY[kind],
+    )

@@ -184,6 +184,11 @@ def read_yaml_file(path: Path, what: str, hint: Callable[[], str] | None = None)
         with path.open("rb") as handle:
             data = handle.read(MAX_YAML_BYTES + 1)
     except FileNotFoundError:
+        from rtcli.io.shipped import wrong_kind_error
+
+        other = wrong_kind_error(path, what)  # a shipped name of another kind
+        if other is not None:
+            raise other from None
         shown = None if hint is None else hint()
         raise InvalidInputError(f"{path}: no such {what} file", hint=shown) from None
     except IsADirectoryError:

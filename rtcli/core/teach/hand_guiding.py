@@ -64,6 +64,9 @@ MIN_MOVE_TIME = 0.5
 
 TARE_MARGIN = 0.1
 """s between the end of the tare and the hand's first touch."""
+TIME_TOLERANCE = 1e-9
+"""s: times that differ by less are the same time (a sum of two durations of a file is off
+by its last bits: a rest_before of 0.3 s is the tare's 0.2 s and the margin's 0.1 s)."""
 
 
 # --------------------------------------------------------------------------- the script
@@ -151,7 +154,7 @@ def script_problems(
                     (f"{key}.{axis}", f"{value:g} {unit}: expected {lo:g} to {hi:g} {unit}")
                 )
     need = sensor.tare_time + TARE_MARGIN
-    if script.rest_before < need:
+    if script.rest_before < need - TIME_TOLERANCE:  # 0.2 + 0.1 is 0.30000000000000004
         problems.append(
             (
                 "rest_before",
