@@ -58,11 +58,18 @@ def _type_name(value: Any) -> str:
     return type(value).__name__
 
 
+class _Exact(str):
+    """A value shown as Python wrote it (a wrong type's: ``2.0``, not a number's ``2``)."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
 def wrong_type(name: str, value: Any, expected: str) -> ArgumentTypeError:
     """The error of an argument of the wrong type: ``adaptive='no': expected True or False,
     got str`` (the value shown where it is short, else the argument alone)."""
-    text = repr(value) if isinstance(value, str | int | float | bool | type(None)) else ""
-    shown = value if text and len(text) <= 60 else NO_VALUE
+    text = repr(value) if isinstance(value, str | bytes | int | float | type(None)) else ""
+    shown = _Exact(text) if text and len(text) <= 60 else NO_VALUE
     return ArgumentTypeError(name, shown, f"expected {expected}, got {_type_name(value)}")
 
 

@@ -56,6 +56,7 @@ __all__ = [
     "compute_voltages",
     "load_profile",
     "profile_for_file",
+    "profile_of",
     "read",
     "read_path",
     "shipped_documents",
@@ -83,7 +84,12 @@ def load_profile(path: ProfileLike = None) -> LoadedProfile:
 
     Example: ``rtcli.load_profile("rt-robot.yaml").profile.controller.pd``
     """
-    checked = arguments.profile_like(path, "path")
+    return profile_of(path, "path")
+
+
+def profile_of(value: ProfileLike, name: str = "profile") -> LoadedProfile:
+    """`load_profile` of the argument `name` (an error names it)."""
+    checked = arguments.profile_like(value, name)
     if isinstance(checked, LoadedProfile):
         return checked
     return _load_profile_file(checked)
@@ -100,7 +106,7 @@ def skew_sine(
     """
     given = arguments.path("spec", spec)
     allow_long = arguments.flag("allow_long", allow_long)
-    loaded = load_profile(profile)
+    loaded = profile_of(profile)
     file = resolve(given, "trajectories")
     spec_file = load_skew_sine(file, loaded.profile, max_samples(allow_long))
     warning = off_sample_boundaries(spec_file.path)
@@ -145,7 +151,7 @@ def profile_for_file(contents: McapContents, option: ProfileLike, strict: bool) 
             f"{contents.path} (attached profile)",
             info.profile_text,
         )
-    given = load_profile(option)
+    given = profile_of(option)
     if strict and given.digest != info.profile_digest:
         raise InvalidInputError(
             (f"{contents.path} was made with profile '{info.profile_name}' "
@@ -198,6 +204,7 @@ def path_of(
         return path.path
     if isinstance(path, NominalPath):
         return path
+    path = resolve(path, "trajectories")
     if path.suffix.lower() in (".yaml", ".yml"):
         return skew_sine(path, profile=profile, allow_long=allow_long)
     return read_path(path, profile=profile, allow_long=allow_long)

@@ -12,7 +12,7 @@ from typing import Any
 
 from rtcli.api import arguments
 from rtcli.api.display import Shown
-from rtcli.api.inputs import ProfileLike, load_profile
+from rtcli.api.inputs import ProfileLike, profile_of
 from rtcli.core.control.derived import MODEL_NAMES, derived_figures, model_of, stroke_points
 from rtcli.core.control.margins import (
     MARGIN_TOLERANCE,
@@ -38,7 +38,7 @@ def profile_figures(profile: ProfileLike = None) -> dict[str, Any]:
 
     Example: ``rtcli.profile_figures()["digest"]`` → 'sha256:…'
     """
-    loaded = load_profile(profile)
+    loaded = profile_of(profile)
     return {"source": loaded.source, "digest": loaded.digest, **derived_figures(loaded.profile)}
 
 
@@ -120,7 +120,7 @@ def modes(
     """
     model = arguments.choice("model", model, MODEL_NAMES)
     given, load = arguments.reals("x", x, "m"), arguments.real("load", load, "kg")
-    p = load_profile(profile).profile
+    p = profile_of(profile).profile
     positions = given or stroke_points(p)
     check_points(p, positions, (load,))
     m = model_of(p, model, load)
@@ -225,7 +225,7 @@ def margins(
     delay = arguments.integer("delay", delay)
     if delay not in (0, 1):
         raise ArgumentError("delay", delay, "expected 0 or 1 (samples)")
-    p = load_profile(profile).profile
+    p = profile_of(profile).profile
     check_points(p, xs, loads)
     points = operating_points(p, xs, loads)
     pd = p.controller.pd

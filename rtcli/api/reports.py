@@ -280,22 +280,24 @@ def comparison_document(
     }
 
 
-def data_of(item: Input, position: int = 1) -> FileData:
+def data_of(item: Input, position: int = 1, name: str = "item") -> FileData:
     """What a file (CRCs checked, contents validated) or a result in memory holds, read
     as the command line reads the file; a result is named by what it is (its label:
-    'adaptive, 50 kg, simulation, replay 5')."""
+    'adaptive, 50 kg, simulation, replay 5'). `name`: the argument `item` was given as."""
     if isinstance(item, str | PathLike):
-        return load_file(arguments.path("file", item))
+        return load_file(arguments.path(name, item))
     if not callable(getattr(item, "to_bytes", None)):
-        raise arguments.wrong_type("item", item, "a file (str or os.PathLike) or a result (Run, …)")
+        raise arguments.wrong_type(name, item, "a file (str or os.PathLike) or a result (Run, …)")
     kind = type(item).__name__
     data = load_contents(parse_mcap(item.to_bytes(), Path(f"<{kind} {position}>")))
     return replace(data, path=Path(label_of(settings_of(data)) or kind))
 
 
-def datas_of(items: Sequence[Input]) -> list[FileData]:
-    """`data_of` of several items; results in memory named alike are told apart ('#2')."""
-    datas = [data_of(item, k) for k, item in enumerate(items, 1)]
+def datas_of(items: Sequence[Input], names: Sequence[str] = ()) -> list[FileData]:
+    """`data_of` of several items (given as the arguments `names`, the last one for the
+    rest); results in memory named alike are told apart ('#2')."""
+    given = [names[min(k, len(names) - 1)] if names else "items" for k in range(len(items))]
+    datas = [data_of(item, k, n) for k, (item, n) in enumerate(zip(items, given, strict=True), 1)]
     seen: dict[Path, int] = {}
     out = []
     for item, data in zip(items, datas, strict=True):
@@ -421,7 +423,7 @@ def report(
 
 def report_with(item: Input, thresholds: Sequence[Threshold]) -> Report:
     """`report` with the gates already parsed (the command line's)."""
-    summary = summarize(data_of(item))
+    summary = summarize(data_of(item, name="item"))
     return Report(summary, tuple(check_thresholds(summary, list(thresholds))))
 
 
@@ -505,7 +507,7 @@ def compare(
     """
     chosen = axes_of(axes, axis)
     fail_if_worse = check_fail_if_worse(fail_if_worse)
-    files = datas_of((base, *others))
+    files = datas_of((base, *others), ("base", "others"))
     for data in files:
         if data.run is None:
             raise InvalidInputError(

@@ -21,7 +21,7 @@ from typing import Any
 from rtcli.api import arguments
 from rtcli.api.display import Shown
 from rtcli.api.figures import render
-from rtcli.api.inputs import ProfileLike, load_profile, skew_sine
+from rtcli.api.inputs import ProfileLike, profile_of, skew_sine
 from rtcli.api.replaying import feedforward, replay
 from rtcli.api.results import Run
 from rtcli.api.study_figures import study_figures
@@ -140,7 +140,7 @@ def study_paper(*, profile: ProfileLike = None, progress: Progress | None = None
     Example: ``[c.key for c in rtcli.study_paper().claims if not c.holds]``
     """
     progress = arguments.progress("progress", progress)
-    loaded = load_profile(profile)
+    loaded = profile_of(profile)
     paths = {key: skew_sine(shipped_file("trajectories", name), profile=loaded)
              for key, name in PATHS.items()}  # fmt: skip
     claims = run_study(loaded.profile, {k: p.trajectory for k, p in paths.items()}, progress)

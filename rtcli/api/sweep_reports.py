@@ -122,8 +122,8 @@ class SweepReport(Shown):
         }
 
 
-def _sweep(item: SweepInput) -> tuple[str, Sweep]:
-    checked = arguments.result_or_path("item", item, (Sweep,), "a sweep file")
+def _sweep(item: SweepInput, name: str = "item") -> tuple[str, Sweep]:
+    checked = arguments.result_or_path(name, item, (Sweep,), "a sweep file")
     if isinstance(checked, Sweep):
         return "<Sweep>", checked
     return str(checked), read_sweep(checked)
@@ -313,10 +313,13 @@ def compare_sweeps(
     Example: ``rtcli.compare_sweeps("base.mcap", "new.mcap", fail_if_worse=5).passed``
     """
     chosen = axes_of(axes, axis)
+    fail_if_worse = check_fail_if_worse(fail_if_worse)
+    items = [("base", base)] + [("others", item) for item in others]
+    for name, item in items:
+        arguments.result_or_path(name, item, (Sweep,), "a sweep file")
     if not others:
         raise InvalidInputError("compare sweeps needs a base and at least one other sweep")
-    fail_if_worse = check_fail_if_worse(fail_if_worse)
-    loaded = [_sweep(item) for item in (base, *others)]
+    loaded = [_sweep(item, name) for name, item in items]
     names = tuple(name for name, _ in loaded)
     figures = tuple(_figures(s) for _, s in loaded)
     matched = tuple(_matched(loaded[0][1], s) for _, s in loaded)

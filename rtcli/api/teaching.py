@@ -8,7 +8,7 @@ from os import PathLike
 import numpy as np
 
 from rtcli.api import arguments
-from rtcli.api.inputs import ProfileLike, load_profile
+from rtcli.api.inputs import ProfileLike, profile_of
 from rtcli.api.results import NominalPath, TeachSession
 from rtcli.core.errors import InvalidInputError, Option
 from rtcli.core.limits import max_samples
@@ -42,7 +42,7 @@ def teach(
     file, seed = arguments.path("script", script), arguments.check_seed(seed)
     allow_missed_points = arguments.flag("allow_missed_points", allow_missed_points)
     allow_long = arguments.flag("allow_long", allow_long)
-    loaded = load_profile(profile)
+    loaded = profile_of(profile)
     p = loaded.profile
     limits = path_limits(p)
     operator = load_script(file, limits, p.force_sensor)

@@ -219,3 +219,16 @@ def test_update_every_beyond_its_limit_on_the_command_line(folder: Path) -> None
         1,
         "--update-every 1" + "0" * 30 + ": expected 1 to 514,287 samples",
     )
+
+
+def test_a_profile_that_starts_with_a_nul_byte_is_refused_without_a_traceback(
+    tmp_path: Path, folder: Path
+) -> None:
+    path = tmp_path / "p.yaml"
+    path.write_bytes(b"\0\1\2 :: [[[")  # printf '\0\1\2 :: [[[' > p.yaml
+    text = refused(["profile", "check", path], folder, 1, f"Error: {path}: not a valid profile")
+    assert text.splitlines()[0] == (
+        f"{path}: <top>: not valid YAML: character 0x0000 at offset 0; YAML text holds no "
+        "control characters"
+    )
+    refused(["replay", "-p", path, "-o", folder / "run.mcap", "-q"], folder, 1, "character 0x0000")
