@@ -471,7 +471,7 @@ def check_fail_if_worse(pct: float | None) -> float | None:
     """A `fail_if_worse` (--fail-if-worse PCT) is None or a finite percentage >= 0."""
     pct = arguments.optional(arguments.real, "fail_if_worse", pct)
     if pct is not None and not pct >= 0.0:
-        raise ArgumentError("fail_if_worse", pct, "expected a percentage >= 0", unit="%")
+        raise ArgumentError("fail_if_worse", pct, "expected a percentage >= 0")
     return pct
 
 

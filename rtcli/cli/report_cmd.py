@@ -66,7 +66,8 @@ def _checked(option: str) -> Callable[[list[str] | None], list[str] | None]:
     that ``--max-rms turntable 2e-4`` is told its form, not that FILE came twice."""
 
     def check(texts: list[str] | None) -> list[str] | None:
-        parse_thresholds(option, texts)
+        with user_errors():  # its exit code, from within the parser too
+            parse_thresholds(option, texts)
         return texts
 
     return check

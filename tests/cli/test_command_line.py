@@ -119,8 +119,8 @@ def test_rtcli_own_usage_errors_exit_2_too(voltages: Path, tmp_path: Path) -> No
     [
         (
             ["--update-every", "0"],
-            "Error: --update-every 0: expected an integer from 1 to MAX_UPDATE_EVERY = 514,287 "
-            "(the samples of the longest path; an update that never comes within a run is no "
+            "Error: --update-every 0: expected 1 to 514,287 samples (the samples of the "
+            "longest path, an hour at 7 ms: an update that never comes within a run is no "
             "adaptation)",
         ),
         (["--seed", "-1"], "Error: --seed -1: expected an integer >= 0"),

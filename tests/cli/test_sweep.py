@@ -176,7 +176,7 @@ def test_ctrl_c_stops_the_workers_and_leaves_nothing_behind(tmp_path: Path) -> N
 def test_a_series_of_replays_is_bounded_before_any_work(tmp_path: Path) -> None:
     code, _, err = rtcli("replay", "-o", tmp_path / "g.mcap", "--generations", "1001")
     assert code == 1 and err.splitlines()[0] == (
-        "Error: --generations 1001: expected an integer from 1 to MAX_GENERATIONS = 1,000 "
-        "(rtcli/core/limits.py)"
+        "Error: --generations 1001: expected 1 to 1,000 successive replays (a fixed limit, "
+        "rtcli/core/limits.py)"
     )
     assert list(tmp_path.iterdir()) == []

@@ -155,9 +155,10 @@ def test_script_problems_name_their_keys(profile: Profile) -> None:
     bad = text.replace("arm: 0.25}", "arm: 0.40}").replace("rest_before: 0.5", "rest_before: 0.2")
     with pytest.raises(ProfileError) as info:
         parse_script(bad, "op.yaml", path_limits(profile), DEFAULT_SENSOR)
-    message = str(info.value)
-    assert "op.yaml: points[1].arm: 0.4 m: expected -0.268 to 0.363 m" in message
-    assert "op.yaml: rest_before: 0.2 s: expected at least 0.3 s" in message
+    assert info.value.message == "op.yaml: 2 problems"  # each below it, by its key
+    details = info.value.details
+    assert "points[1].arm: 0.4 m: expected -0.268 to 0.363 m" in details
+    assert any(d.startswith("rest_before: 0.2 s: expected at least 0.3 s") for d in details)
     with pytest.raises(ProfileError, match=r"hand\.speed: 0 m/s: expected > 0"):
         parse_script(
             text.replace("speed: 0.25", "speed: 0"), "op.yaml", path_limits(profile), DEFAULT_SENSOR
