@@ -28,7 +28,6 @@ is an InvalidInputError (exit 1), never a traceback and never a "divergence".
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -41,10 +40,10 @@ from rtcli import __version__
 from rtcli.core.arrays import Array
 from rtcli.core.control.seraji import PARAMETER_NAMES
 from rtcli.core.errors import InvalidInputError, LimitViolation
-from rtcli.core.limits import MAX_PATH_SEGMENTS
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.io.mcap import NS_PER_S, McapContents, McapOutput
+from rtcli.io.path_spans import read_spans, spans_text
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text
@@ -262,45 +261,6 @@ def _check_divergence(contents: McapContents, state: RunState) -> None:
         )
 
 
-def _spans(values: Array) -> str:
-    return json.dumps([[round(float(a), 9), round(float(b), 9)] for a, b in values])
-
-
-SPAN_TOLERANCE = 1e-6
-"""s: how far a span may reach beyond its path (spans are written to 1 ns)."""
-
-
-def _read_spans(text: str, what: str, path: Path, t: Array) -> Array:
-    """(S, 2) [start, end] spans of a ``path`` record: at most `MAX_PATH_SEGMENTS`, finite,
-    each start before its end, in order without overlap, within the path's times `t`."""
-    try:
-        data = np.array(json.loads(text), dtype=float).reshape(-1, 2)
-    except (ValueError, TypeError, RecursionError) as exc:
-        raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' is not a list of spans: {str(exc)[:80]}"
-        ) from None
-    if data.shape[0] > MAX_PATH_SEGMENTS:
-        raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' lists {data.shape[0]:,} spans; a path has at "
-            f"most MAX_PATH_SEGMENTS = {MAX_PATH_SEGMENTS:,}"
-        )
-    if not np.all(np.isfinite(data)) or np.any(data[:, 1] < data[:, 0]):
-        raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' holds a span that is not finite or ends before "
-            "it starts"
-        )
-    if np.any(data[1:, 0] < data[:-1, 1] - SPAN_TOLERANCE):
-        raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' holds spans out of order or overlapping"
-        )
-    end = float(t[-1]) if t.shape[0] else 0.0
-    if data.shape[0] and (data[0, 0] < -SPAN_TOLERANCE or data[-1, 1] > end + SPAN_TOLERANCE):
-        raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' holds a span beyond the path (0 to {end:g} s)"
-        )
-    return data
-
-
 def write_trajectory(out: McapOutput, trajectory: Trajectory) -> None:
     """/trajectory (one JointTrajectory), /desired/joint_states, and the path's spans."""
     t_ns = seconds_to_ns(trajectory.t)
@@ -321,8 +281,8 @@ def write_trajectory(out: McapOutput, trajectory: Trajectory) -> None:
         {
             "samples": str(trajectory.samples),
             "duration": repr(trajectory.duration),
-            "segments": _spans(trajectory.segments),
-            "waves": _spans(trajectory.waves),
+            "segments": spans_text(trajectory.segments),
+            "waves": spans_text(trajectory.waves),
         },
     )
 
@@ -383,8 +343,8 @@ def read_trajectory(contents: McapContents, limits: PathLimits | None = None) ->
         _finite(contents, TRAJECTORY, values)
     spans = contents.metadata.get("path", {})
     t = jt.time_from_start
-    segments = _read_spans(spans.get("segments", "[]"), "segments", contents.path, t)
-    waves = _read_spans(spans.get("waves", "[]"), "waves", contents.path, t)
+    segments = read_spans(spans.get("segments", "[]"), "segments", contents.path, t)
+    waves = read_spans(spans.get("waves", "[]"), "waves", contents.path, t)
     trajectory = Trajectory(
         t=t,
         q=np.asarray(jt.positions, dtype=float),
