@@ -4,6 +4,7 @@ traceback, bounded memory where memory is at stake, nothing written."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -228,7 +229,25 @@ METADATA_CASES = {
     ),
     "load-inf": ("run", {"load": "inf"}, "metadata 'run.load' = 'inf' is not a finite number"),
     "spans": ("path", {"waves": "[" * 5000}, "metadata 'path.waves' is not a list of spans"),
-}
+    "spans-200000": (
+        "path",
+        {"waves": json.dumps([[0.0, 1e-3]] * 200_000)},
+        "metadata 'path.waves' lists 200,000 spans; a path has at most MAX_PATH_SEGMENTS",
+    ),
+    "spans-beyond": ("path", {"waves": "[[0, 3], [3, 70]]"}, "a span beyond the path (0 to 7 s)"),
+    "spans-backwards": ("path", {"waves": "[[3, 6], [0, 3]]"}, "out of order or overlapping"),
+    "diverged-no-why": (
+        "run",
+        {"diverged": "true"},
+        "says the run diverged, but gives no diverged_time, diverged_axis, diverged_reason",
+    ),
+    "diverged-complete": (
+        "run",
+        {"diverged": "true", "diverged_time": "1.0", "diverged_axis": "arm",
+         "diverged_reason": "it did"},
+        "says the run diverged, yet it holds every sample of its path (1,001)",
+    ),
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("case", METADATA_CASES)
