@@ -171,7 +171,7 @@ COMMAND_NAMES = {
     "teach": (rtcli.teach, {"output", "force"}),
     "model modes": (rtcli.modes, {"as_json"}),
     "model margins": (rtcli.margins, {"as_json"}),
-    "plot": (rtcli.plot, {"output", "force", "files", "axis"}),
+    "plot": (rtcli.plot, {"output", "force", "files"}),
 }
 """Command → its API function and the options it has that the function has not (files,
 output, printing): every other option is one of the function's keywords, by its name."""
