@@ -122,11 +122,13 @@ def margins_command(
 
     The loop (7 ms, the voltage held from the board's computation delay on) on the
     simulation model, linearised at rest at each arm position and load: closed-loop poles
-    (Hz, damping), the turntable's lowest flexible mode (6-16 Hz with the arm's position
-    and load), and the gain margin of each of the six feedback gains: the factor by which
-    that gain alone can grow before the loop becomes unstable (and, where reducing it
-    destabilises the loop, the factor it can shrink by), at the delay and, in
-    parentheses, without it. Coulomb friction and encoder quantization are left out.
+    (Hz, damping), the turntable's lowest flexible mode as the closed loop moves it (6-16
+    Hz with the arm's position and the load; the extended model's 18.2 Hz is the open
+    loop's, mid-stroke, unloaded), and the gain margin of each of the six feedback gains:
+    the factor by which that gain alone can grow before the loop becomes unstable (and,
+    where reducing it destabilises the loop, the factor it can shrink by), at the delay
+    and, in parentheses, without it. Coulomb friction and encoder quantization are left
+    out.
 
     \b
     Example:
@@ -175,8 +177,7 @@ def _print_margins(document: dict[str, Any]) -> None:
     for gain, value in document["gains"].items():
         unit = document["units"][gain]
         cells = (
-            _margin_cell(pt, gain, highest, alone)
-            for pt, alone in zip(points, plain, strict=True)
+            _margin_cell(pt, gain, highest, alone) for pt, alone in zip(points, plain, strict=True)
         )
         margins.add_row(gain, f"{value:g} {unit}", *cells)
     margins.add_row("largest |z|", "", *(f"{pt['spectral_radius']:.4f}" for pt in points))

@@ -49,6 +49,7 @@ from rtcli.io.robot_files import (
     metadata_number,
     read_provenance,
     read_run,
+    read_run_state,
     read_stored_control,
     read_trajectory,
 )
@@ -119,6 +120,8 @@ def load_contents(contents: McapContents) -> FileData:
     if contents.has_topic(TRAJECTORY):
         trajectory = read_trajectory(contents, path_limits(profile) if profile else None)
     run = read_run(contents) if contents.has_topic(TRACKING) else None
+    if "run" in contents.metadata:
+        read_run_state(contents)  # a divergence it claims, whole and agreeing with its samples
     stored_t = stored_voltage = None
     if contents.has_topic(STORED_VOLTAGE):
         stored = read_stored_control(contents, trajectory)
@@ -472,10 +475,11 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
     percentile of |e|), waves [{start, end, rms}], last_wave_rms; true: the same of the
     true error q_d − q of a simulated run, or null (a recording); floor: the RMS a perfect
     tracker would show on the encoders along this path, or null; {} for other files),
-    effort (per motor: rms and peak of the applied voltage, V; saturated_share 0…1; limit V) or null, stored_voltage
-    (per motor: peak, limit, V) or null, parameters ({adapted, updates,
-    largest_relative_change, values: {name: {initial, final, change, relative_change}}})
-    or null, path (per joint: min, max, stroke, peak_speed, peak_acceleration) or null,
+    effort (per motor: rms and peak of the applied voltage, V; saturated_share 0…1;
+    limit V) or null, stored_voltage (per motor: peak, limit, V) or null, parameters
+    ({adapted, updates, largest_relative_change, values: {name: {initial, final, change,
+    relative_change}}}) or null, path (per joint: min, max, stroke, peak_speed,
+    peak_acceleration) or null,
     measured (alike, teach files) or null, force_sensor ({peak_force N, peak_torque N m},
     the largest magnitudes, peak_torque null for a 3-D sensor; teach files) or null.
     Figures are floats in SI units (null where undefined); counts are integers.

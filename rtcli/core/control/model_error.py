@@ -101,6 +101,8 @@ def parse_model_error(text: str) -> ModelError:
         )
     for item in items:
         group, _, value = item.rpartition("=")
+        if group and not value.strip():
+            raise ModelErrorSyntaxError(f"{text!r}: {item!r} has no value")
         number = _number(value.strip(), text)
         if not group:
             error = ModelError.uniform(number)
@@ -118,6 +120,8 @@ def _number(value: str, text: str) -> float:
         number = float(value)
     except ValueError:
         raise ModelErrorSyntaxError(f"{text!r}: {value!r} is not a number") from None
+    if not math.isfinite(number):
+        raise ModelErrorSyntaxError(f"{text!r}: {value!r} is not a finite number")
     return number
 
 
