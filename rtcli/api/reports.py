@@ -385,7 +385,7 @@ class Report(Shown):
 
     @property
     def document(self) -> dict[str, Any]:
-        """The JSON document of `rtcli report --json` (schema rtcli.report/1)."""
+        """The JSON document of `rtcli report --json` (schema rtcli.report/2)."""
         document = summary_document(self.statistics)
         document["checks"] = [c.document() for c in self.checks]
         return document

@@ -83,7 +83,7 @@ def report(
         ),
     ],
     json_output: Annotated[
-        bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/1).")
+        bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/2).")
     ] = False,
     max_rms: Annotated[
         list[str] | None,

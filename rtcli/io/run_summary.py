@@ -3,7 +3,7 @@
 `load_file` reads whatever the file holds (path, stored voltages, parameter history,
 run signals, measured joint states); `summarize` turns it into statistics
 (`rtcli.core.study.statistics`); `summary_document` into the stable JSON document of
-`rtcli report --json` (schema ``rtcli.report/1``, see `summary_document`).
+`rtcli report --json` (schema ``rtcli.report/2``, see `summary_document`).
 """
 
 from __future__ import annotations

@@ -164,7 +164,7 @@ def test_a_diverged_run_is_a_row_not_a_crash(tmp_path: Path) -> None:
     result = sweep(write(tmp_path, text), workers=1)
     ok, diverged = result.rows
     assert ok["outcome"] == "ok" and diverged["outcome"] == "diverged"
-    assert diverged["reason"].startswith("rotation_motor: runaway adaptation")
+    assert diverged["reason"].startswith("arm: runaway adaptation")
     assert 0.0 < diverged["diverged_time"] < 7.0 and diverged["samples"] < ok["samples"]
     assert result.counts == {"ok": 1, "diverged": 1, "failed": 0}
     assert result.worst("turntable")["index"] == 0  # a diverged run is listed apart

@@ -104,7 +104,7 @@ def test_json_agrees_with_rosbags(made: Made, which: str) -> None:
 
 def test_settings_of_a_run(made: Made) -> None:
     doc = report_json(made.adaptive)
-    assert doc["schema"] == "rtcli.report/1"
+    assert doc["schema"] == "rtcli.report/2"
     assert doc["kind"] == "run"
     assert doc["label"] == "adaptive, 50 kg, simulation"
     assert doc["checks"] == []
@@ -182,7 +182,7 @@ def test_gate_max_abs_fails(made: Made) -> None:
 
 def test_figures_close_to_the_limit_get_more_digits(made: Made) -> None:
     rms = _figure(made, "arm", "rms")
-    limit = float(f"{rms:.2e}") * (1 - 1e-4)  # same 3 digits, a hair below
+    limit = rms * (1 - 1e-5)  # a hair below: the same to 3 digits
     result = invoke("report", made.fixed, "--json", "--max-rms", f"arm={limit!r}")
     assert result.exit_code == 4
     first = result.stderr.splitlines()[0]
