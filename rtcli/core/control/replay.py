@@ -22,7 +22,7 @@ from rtcli.core.control.loop_inputs import LoopInputs
 from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.parameters import FEEDBACK_GAINS, MODEL_COUNT, PARAMETER_COUNT
 from rtcli.core.control.regressors import PathConstants, PathRegressors, path_regressors
-from rtcli.core.control.run_result import Bounds, RunResult
+from rtcli.core.control.run_result import Bounds, RunResult, table_beyond_limits
 from rtcli.core.control.sample_hold import exponential_sample, held_steps, reference_sample
 from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.sensors import Sensors
@@ -267,11 +267,19 @@ def replay(
     if plant is None:
         plant = plant_of(profile, settings.plant, settings.load)
     inputs = loop_inputs(profile, schedule, settings, plant)
+    return table_beyond_limits(_run(inputs, settings, progress), plant.motors.voltage_limit)
+
+
+def _run(inputs: LoopInputs, settings: ReplaySettings, progress: Progress | None) -> RunResult:
+    """The loop of `inputs`: compiled where a compiler built it, else in Python; the
+    reference integrator where the settings ask for it."""
+    plant, schedule, ts = inputs.plant, inputs.schedule, inputs.sample_time
     reference = settings.reference_integrator
     if reference is not None:
         return run(inputs, reference_sample(plant, ts, inputs.delay, reference), progress)
-    x_lo = max(float(schedule.q_d[:, 2].min()) - 0.02, profile.arm.stroke_min - STROKE_OVERRUN)
-    x_hi = min(float(schedule.q_d[:, 2].max()) + 0.02, profile.arm.stroke_max + STROKE_OVERRUN)
+    x = schedule.q_d[:, 2]
+    x_lo = max(float(x.min()) - 0.02, float(inputs.bounds.x_min))
+    x_hi = min(float(x.max()) + 0.02, float(inputs.bounds.x_max))
     steps = held_steps(plant, x_lo, x_hi, ts, inputs.delay)
     if settings.compiled and compiled_loop.available():
         return compiled_loop.run_compiled(inputs, steps, progress)

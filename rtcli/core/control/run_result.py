@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import IntEnum
 from functools import cached_property
 
@@ -89,6 +89,27 @@ def divergence_of(
     return Divergence(time, MOTORS[int(ACTUATOR_OF[i])], parameter_beyond(i, value, law))
 
 
+def table_beyond_limits(result: RunResult, voltage_limit: Vector) -> RunResult:
+    """The run, marked diverged when the table its adaptation leaves would need more than
+    an amplifier's limit somewhere (no replay could follow it, and no robot should be
+    given it): a divergence at the run's end, the table it ran kept instead."""
+    if result.divergence is not None or result.samples == 0:
+        return result
+    peak = np.abs(result.next_schedule.u_stored).max(axis=0)
+    beyond = np.flatnonzero(peak > voltage_limit * (1.0 + 1e-9))
+    if beyond.size == 0:
+        return result
+    motor = int(beyond[0])
+    name = ("rotation motor", "arm motor")[motor]
+    why = (
+        f"the adapted stored voltages reach {peak[motor]:.1f} V on the {name}, beyond its "
+        f"±{voltage_limit[motor]:g} V amplifier limit: a table no replay could follow (the "
+        "table the run started from is kept)"
+    )
+    marked = replace(result, divergence=Divergence(float(result.t[-1]), MOTORS[motor], why))
+    return marked
+
+
 def out_of_stroke(x: float, bounds: Bounds) -> str:
     """Why a run stopped when the carriage left the stroke (x in m)."""
     return f"arm at {x:+.3f} m, outside [{bounds.x_min:+.3f}, {bounds.x_max:+.3f}] m"
@@ -163,7 +184,10 @@ class RunResult:
 
     @cached_property
     def next_schedule(self) -> Schedule:
-        """The table the next replay starts from (computed when first asked for)."""
+        """The table the next replay starts from (computed when first asked for): a run
+        that diverged leaves the table it ran, nothing its adaptation made of it."""
+        if self.divergence is not None:
+            return self.schedule
         return self.schedule.adapted(self.regressors, self.final_parameters)
 
     @property
