@@ -33,6 +33,7 @@ from rtcli.api.study_outputs import (
     study_folder,
 )
 from rtcli.core.errors import InvalidInputError
+from rtcli.core.study.gain_robustness import GainCase
 from rtcli.core.study.paper_study import FIG6, FOUR_WAVES, ClaimResult, finite, run_study
 from rtcli.io.atomic import write_atomically
 from rtcli.io.shipped import shipped_file
@@ -56,10 +57,11 @@ Progress = Callable[[str], None]
 
 @dataclass(frozen=True, eq=False, repr=False)
 class Study(Shown):
-    """The paper study's result: the claims, the runs behind the figures (by name), the
-    figures' runs by figure."""
+    """The paper study's result: the claims, claim 5's cases one by one, the runs behind
+    the figures (by name), the figures' runs by figure."""
 
     claims: tuple[ClaimResult, ...]
+    gain_cases: tuple[GainCase, ...]
     runs: dict[str, Run]
     figures: dict[str, tuple[str, ...]]
 
@@ -84,9 +86,12 @@ class Study(Shown):
 
     @property
     def document(self) -> dict[str, Any]:
-        """The claims as JSON (schema rtcli.study/1)."""
+        """The claims as JSON (schema rtcli.study/2): each claim, and claim 5's cases
+        (gain, factor, how it was chosen, load kg, path, the last wave's RMS error of the
+        gain's axis under the profile's PD, fixed and adaptive, the fixed run's saturated
+        time s, the outcome)."""
         return {
-            "schema": "rtcli.study/1",
+            "schema": "rtcli.study/2",
             "study": "paper",
             "holds": self.holds,
             "claims": [
@@ -96,6 +101,15 @@ class Study(Shown):
                     "figures": {k: finite(v) for k, v in c.figures.items()},
                 }
                 for c in self.claims
+            ],
+            "gain_cases": [
+                {
+                    "gain": c.gain, "factor": c.factor, "chosen": c.chosen, "load": c.load,
+                    "path": c.path, "nominal": finite(c.nominal), "fixed": finite(c.fixed),
+                    "adaptive": finite(c.adaptive), "saturated": c.saturated,
+                    "outcome": c.outcome, "reason": c.reason,
+                }
+                for c in self.gain_cases
             ],
             "figures": {name: list(runs) for name, runs in self.figures.items()},
         }  # fmt: skip
@@ -119,6 +133,7 @@ class Study(Shown):
         for c in self.claims:
             mark = "yes" if c.holds else "**no**"
             lines.append(f"| {c.number} | {_cell(c.title)} | {mark} | {_cell(c.measured)} |")
+        lines += ["", *gain_table(self.gain_cases)]
         lines += ["", "## The paper's words", ""]
         for number, text in sorted({c.number: c.paper for c in self.claims}.items()):
             lines.append(f"{number}. {text}")
@@ -126,6 +141,38 @@ class Study(Shown):
         for stem, _, caption in FIGURES:
             lines.append(f"- `{stem}.png`: {caption}")
         return "\n".join(lines) + "\n"
+
+
+def gain_table(cases: tuple[GainCase, ...]) -> list[str]:
+    """Claim 5's cases as a Markdown table, one row per gain, factor and load: the last
+    wave's RMS error of the gain's axis (rad, m) fixed → adaptive and the outcome, on each
+    path."""
+    lines = [
+        "## Claim 5: each feedback gain beyond its margin",
+        "",
+        "The last wave's RMS error of the gain's axis (turntable rad, arm m), fixed gains → "
+        "adaptive, and what the adaptation did (stabilised: back within 3× of the profile's "
+        "PD; calmer: at least 2× below the fixed run; worse: 2× above it; diverged); "
+        '"sat.": how long the fixed run\'s amplifiers saturated.',
+        "",
+        "| gain | factor | load | Fig. 6 path | four-wave path |",
+        "|---|---|---|---|---|",
+    ]
+    rows: dict[tuple[str, str, float], dict[str, GainCase]] = {}
+    for c in cases:
+        rows.setdefault((c.gain, c.chosen, c.load), {})[c.path] = c
+    for (gain, chosen, load), by_path in rows.items():
+        factor = next(iter(by_path.values())).factor
+        cells = [_case_cell(by_path[key]) if key in by_path else "" for key in (FIG6, FOUR_WAVES)]
+        lines.append(
+            f"| {gain} | {chosen} (×{factor:.3g}) | {load:g} kg | " + " | ".join(cells) + " |"
+        )
+    return lines
+
+
+def _case_cell(c: GainCase) -> str:
+    after = "" if c.outcome == "diverged" else f" {c.adaptive:.1e}"
+    return f"{c.fixed:.1e} ({c.saturated:.1f} s sat.) → {c.outcome}{after}"
 
 
 def _cell(text: str) -> str:
@@ -143,7 +190,7 @@ def study_paper(*, profile: ProfileLike = None, progress: Progress | None = None
     loaded = profile_of(profile)
     paths = {key: skew_sine(shipped_file("trajectories", name), profile=loaded)
              for key, name in PATHS.items()}  # fmt: skip
-    claims = run_study(loaded.profile, {k: p.trajectory for k, p in paths.items()}, progress)
+    measured = run_study(loaded.profile, {k: p.trajectory for k, p in paths.items()}, progress)
     if progress is not None:
         progress("the runs of Figs. 7-11")
     voltages = feedforward(paths[FIG6])
@@ -157,7 +204,7 @@ def study_paper(*, profile: ProfileLike = None, progress: Progress | None = None
         replay(low, load=20.0, plant="extended"),
         replay(low, load=20.0, plant="extended", adaptive=True),
     ), strict=True))  # fmt: skip
-    return Study(claims, runs, dict(FIGURE_RUNS))
+    return Study(measured.claims, measured.gain_cases, runs, dict(FIGURE_RUNS))
 
 
 def write_study(study: Study, folder: str | PathLike[str], *, force: bool = False) -> list[Path]:
