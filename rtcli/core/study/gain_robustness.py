@@ -4,8 +4,9 @@ Claim 5 (§4.2, "the adaptation mechanism is able to stabilize an initial unstab
 controller"): each of the six gains pushed past its upper margin — 1.3 × the largest
 margin over the arm positions the path visits at that load (so the fixed loop is
 unstable wherever the path goes, held only by the amplifiers' saturation) and × 5 —
-replayed with fixed gains and adaptive, at 0 and 50 kg, on both of the paper's paths. Each case's outcome compares the
-adaptive run's last wave with the fixed run's and with the profile's own PD run:
+replayed with fixed gains and adaptive, at 0 and 50 kg, on both of the paper's paths.
+Each case's outcome compares the adaptive run's last wave with the fixed run's and with
+the profile's own PD run:
 
 * stabilised — back within `BACK_TO_NORMAL` × the profile's PD's error;
 * calmer — below the fixed run's by `CALMER` or more, but not back to normal;
