@@ -40,7 +40,7 @@ def _required(f: Any, skip: str, run_file: Path) -> tuple[list[Any], dict[str, A
 
     from rtcli.api.study import Study
 
-    valid = {"study": Study((), {}, {}), "figure": Figure(), "result": None, "generations": 1,
+    valid = {"study": Study((), (), {}, {}), "figure": Figure(), "result": None, "generations": 1,
              "output": run_file.with_suffix(".png"), "folder": run_file.parent / "st"}  # fmt: skip
     args, kwargs = [], {}
     for p in inspect.signature(f).parameters.values():

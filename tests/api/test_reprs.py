@@ -73,7 +73,7 @@ def test_models_are_one_line() -> None:
 def test_a_study_is_one_line(runs: tuple[rtcli.Run, rtcli.Run]) -> None:
     from rtcli.api.study import Study
 
-    study = Study((), {"fixed-50kg": runs[0]}, {"fig8": ("fixed-50kg",)})
+    study = Study((), (), {"fixed-50kg": runs[0]}, {"fig8": ("fixed-50kg",)})
     assert _one_short_line(study) == "Study(paper §4: 0 of 0 claims hold, 1 runs, 1 figures)"
 
 

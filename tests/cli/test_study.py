@@ -25,8 +25,12 @@ from rtcli.core.study.paper_study import FIG6, FOUR_WAVES
 
 ROOT = Path(__file__).resolve().parents[2]
 
-NOT_REPRODUCED = ["2.fig6.first", "2.fig6.settled", "2.four_waves.first", "7.fig6", "7.four_waves"]
-"""The arm's 6× of claim 2 on a first run, and the 3e-6 m of claim 7: measured, not met."""
+NOT_REPRODUCED = [
+    "2.fig6.first", "2.four_waves.first", "5.kp_rotation_motor", "5.kp_turntable", "5.kp_arm",
+    "5.kd_turntable", "5.kd_arm", "7.fig6", "7.four_waves",
+]  # fmt: skip
+"""The arm's 6× of claim 2 on a first run, claim 5 but for kd_rotation_motor, and the
+2e-5 rad / 3e-6 m of claim 7: measured on the robot as built, not met."""
 
 
 def test_the_study_writes_everything_and_check_names_what_does_not_hold(tmp_path: Path) -> None:
@@ -34,19 +38,21 @@ def test_the_study_writes_everything_and_check_names_what_does_not_hold(tmp_path
     result = CliRunner().invoke(app, ["study", "paper", "-o", str(folder), "--check", "-q"])
     assert result.exit_code == 4, result.output
     assert result.stderr.splitlines() == [
-        f"Error: 5 of 23 claims do not hold: {', '.join(NOT_REPRODUCED)}",
+        f"Error: 9 of 29 claims do not hold: {', '.join(NOT_REPRODUCED)}",
         f"Hint: {folder / 'claims.md'} has the figures",
     ]
     assert result.stdout.splitlines()[-1] == (
-        f"{folder}: 18 of 23 claims hold; claims.md, claims.json, 7 figures, 7 runs"
+        f"{folder}: 20 of 29 claims hold; claims.md, claims.json, 7 figures, 7 runs"
     )
     document = json.loads((folder / "claims.json").read_text())
-    assert document["schema"] == "rtcli.study/1" and document["holds"] is False
+    assert document["schema"] == "rtcli.study/2" and document["holds"] is False
+    assert len(document["gain_cases"]) == 48
     assert [c["key"] for c in document["claims"] if not c["holds"]] == NOT_REPRODUCED
     markdown = (folder / "claims.md").read_text()
     assert (
-        "18 of 23 hold." in markdown
+        "20 of 29 hold." in markdown
         and "| 2 | 50 kg, four-wave path, first run | **no** |" in markdown
+        and "## Claim 5: each feedback gain beyond its margin" in markdown
     )
     for stem in ("fig6", "fig7", "fig8", "fig9", "fig10", "fig11", "parameters"):
         assert (folder / f"{stem}.png").read_bytes().startswith(b"\x89PNG")
