@@ -58,6 +58,9 @@ Input = str | PathLike[str] | InMemory
 """A run file (or any rtcli file, for `report`) or a result in memory."""
 OPTIONS = {"--max-rms": "max_rms", "--max-abs": "max_abs"}
 """The gates' options → their API keywords."""
+ERRORS = ("measured", "true")
+"""What a gate or a comparison judges: what the encoders show (the default: what a real
+robot can check) or the simulation's true error q_d − q."""
 
 
 @dataclass(frozen=True)
@@ -118,7 +121,8 @@ def check_thresholds(summary: FileSummary, thresholds: list[Threshold]) -> list[
         shown, limit = _pair(value, th.limit)
         unit = UNITS[th.axis]
         verb = "within" if value <= th.limit else "exceeds"
-        message = f"{th.axis}: {name} {shown} {unit} {verb} {th.option} {limit} {unit}"
+        which = "true " if summary.error == "true" else ""
+        message = f"{th.axis}: {which}{name} {shown} {unit} {verb} {th.option} {limit} {unit}"
         if summary.diverged:
             message += " but fails: the run diverged"
         checks.append(Check(th, value, passed, message))
@@ -327,21 +331,36 @@ def in_memory(summary: FileSummary) -> bool:
 @dataclass(frozen=True, eq=False, repr=False)
 class Report(Shown):
     """`rtcli report` of one file or run: its statistics (`statistics`: per axis RMS, max
-    |e| and when, mean, 95th percentile, RMS per wave; effort; parameters; settings; the
-    figures per axis also as `rms`, `max_abs`, `per_wave`), the gates applied (`checks`)
-    and whether they all held. `summary()` is the report as text."""
+    |e| and when, mean, 95th percentile, RMS per wave, as the encoders show them, the true
+    error's beside and the encoders' floor; effort; parameters; settings; the figures per
+    axis also as `rms`, `true_rms`, `floor`, `max_abs`, `per_wave`), the gates applied
+    (`checks`) to the `error` they judge, and whether they all held. `summary()` is the
+    report as text."""
 
     statistics: FileSummary
     checks: tuple[Check, ...] = ()
+    error: str = "measured"
 
-    def _figure(self, key: str) -> dict[str, float]:
-        errors = self.statistics.errors
+    def _figure(self, key: str, error: str = "measured") -> dict[str, float]:
+        errors = self.statistics.errors_of(error)
         return {} if errors is None else {a: float(getattr(e, key)) for a, e in errors.items()}
 
     @property
     def rms(self) -> dict[str, float]:
-        """RMS tracking error per axis (rad, m, rad); empty for a file without a run."""
+        """RMS tracking error per axis (rad, m, rad) as the encoders show it; empty for a
+        file without a run."""
         return self._figure("rms")
+
+    @property
+    def true_rms(self) -> dict[str, float]:
+        """RMS true tracking error per axis of a simulated run; empty for a recording."""
+        return self._figure("rms", "true")
+
+    @property
+    def floor(self) -> dict[str, float]:
+        """Per axis the RMS a perfect tracker would show on the encoders along this path;
+        empty without a run or a profile."""
+        return dict(self.statistics.floor or {})
 
     @property
     def max_abs(self) -> dict[str, float]:
@@ -385,8 +404,10 @@ class Report(Shown):
 
     @property
     def document(self) -> dict[str, Any]:
-        """The JSON document of `rtcli report --json` (schema rtcli.report/2)."""
+        """The JSON document of `rtcli report --json` (schema rtcli.report/2): the file's
+        (`summary_document`), the gates' `checks` and the `error` they judge."""
         document = summary_document(self.statistics)
+        document["error"] = self.error
         document["checks"] = [c.document() for c in self.checks]
         return document
 
@@ -411,20 +432,24 @@ def report(
     *,
     max_rms: Mapping[str, float] | None = None,
     max_abs: Mapping[str, float] | None = None,
+    error: str = "measured",
 ) -> Report:
     """The statistics of a run (or of any rtcli file: a path's), as `rtcli report` shows
-    them, and the gates `max_rms`, `max_abs` ({axis: limit}, rad or m) applied.
+    them — what the encoders show, the true error beside (a simulated run's) and the
+    encoders' floor — and the gates `max_rms`, `max_abs` ({axis: limit}, rad or m) applied
+    to the `error` ("measured", the default, or "true").
 
     Example: ``rtcli.report("run.mcap", max_rms={"arm": 2e-4}).passed``
     """
     thresholds = thresholds_of("--max-rms", max_rms) + thresholds_of("--max-abs", max_abs)
-    return report_with(item, thresholds)
+    return report_with(item, thresholds, arguments.choice("error", error, ERRORS))
 
 
-def report_with(item: Input, thresholds: Sequence[Threshold]) -> Report:
+def report_with(item: Input, thresholds: Sequence[Threshold], error: str = "measured") -> Report:
     """`report` with the gates already parsed (the command line's)."""
     summary = summarize(data_of(item, name="item"))
-    return Report(summary, tuple(check_thresholds(summary, list(thresholds))))
+    judged = summary.judged_on(error) if thresholds else summary
+    return Report(summary, tuple(check_thresholds(judged, list(thresholds))), error)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -496,17 +521,20 @@ def compare(
     fail_if_worse: float | None = None,
     axes: str | Sequence[str] | None = None,
     axis: str | Sequence[str] | None = None,
+    error: str = "measured",
 ) -> Comparison:
     """Compare runs with a base run: statistics side by side, ratios to the base ("… is
     6.3× better on the arm"), the settings that differ; `fail_if_worse` PCT checks every
     run's RMS on `axes` (or `axis`, as `--axis` names it: one axis or several; default:
-    all three) against the base's. Runs in memory are named by what they are ('adaptive,
-    50 kg, simulation, replay 5').
+    all three) against the base's; all of the `error` ("measured", the default, what the
+    encoders show, or "true", the simulation's). Runs in memory are named by what they are
+    ('adaptive, 50 kg, simulation, replay 5').
 
     Example: ``rtcli.compare(fixed, adaptive).sentences``
     """
     chosen = axes_of(axes, axis)
     fail_if_worse = check_fail_if_worse(fail_if_worse)
+    error = arguments.choice("error", error, ERRORS)
     files = datas_of((base, *others), ("base", "others"))
     for data in files:
         if data.run is None:
@@ -516,7 +544,7 @@ def compare(
                 if data.info.kind == "sweep"
                 else "make one with `rtcli replay VOLTAGES.mcap -o RUN.mcap`",
             )
-    summaries = [summarize(d) for d in files]
+    summaries = [summarize(d).judged_on(error) for d in files]
     reference = files[0].trajectory
     same_paths = [
         d.trajectory is not None and reference is not None and same_path(reference, d.trajectory)

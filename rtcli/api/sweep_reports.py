@@ -153,16 +153,19 @@ def sweep_checks(name: str, sweep: Sweep, thresholds: Sequence[Threshold]) -> li
     return checks
 
 
-def report_any(file: str | PathLike[str], thresholds: Sequence[Threshold] = ()
-               ) -> Report | SweepReport:  # fmt: skip
+def report_any(
+    file: str | PathLike[str], thresholds: Sequence[Threshold] = (), error: str = "measured"
+) -> Report | SweepReport:
     """`rtcli report` of any rtcli file: a sweep's report for a sweep file, a run's (or a
-    path's) otherwise. The file is read once."""
+    path's) otherwise, its gates on the `error` ("measured" or "true"). The file is read
+    once."""
     contents = read_mcap(arguments.path("file", file))
     if read_provenance(contents).kind == "sweep":
         sweep = sweep_of(contents)
         return SweepReport(str(file), sweep, tuple(sweep_checks(str(file), sweep, thresholds)))
     summary = summarize(load_contents(contents))
-    return Report(summary, tuple(check_thresholds(summary, list(thresholds))))
+    judged = summary.judged_on(error) if thresholds else summary
+    return Report(summary, tuple(check_thresholds(judged, list(thresholds))), error)
 
 
 def report_sweep(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from enum import StrEnum
 from typing import Any
 
 import typer
@@ -27,6 +28,26 @@ OutputOption = typer.Option(
     show_default=False,
 )
 QuietOption = typer.Option(False, "--quiet", "-q", help="Show no progress bar.")
+
+
+class ErrorKind(StrEnum):
+    """Which tracking error a gate or a comparison judges."""
+
+    measured = "measured"
+    true = "true"
+
+
+def error_option(what: str) -> Any:
+    """--error KIND: the error `what` judges (measured, the default, or true)."""
+    from rtcli.cli.command_line import choice
+
+    return typer.Option(
+        "--error",
+        metavar="KIND",
+        parser=choice(ErrorKind),
+        help=f"What {what} judges: measured (what the encoders show, the default: what a "
+        "real robot can check) or true (a simulated run's q_d - q).",
+    )
 
 
 def seed_option(what: str) -> Any:

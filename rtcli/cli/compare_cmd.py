@@ -15,6 +15,7 @@ from typing import Annotated
 import typer
 
 from rtcli.cli.command_line import RtcliCommand, RtcliGroup, number
+from rtcli.cli.common import ErrorKind, error_option
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import ThresholdError, UsageError
 
@@ -72,6 +73,7 @@ def runs(
         ),
     ] = None,
     axis: Annotated[list[str] | None, AxisOption] = None,
+    error: Annotated[ErrorKind, error_option("the comparison")] = ErrorKind.measured,
 ) -> None:
     """Compare runs with a base run, side by side.
 
@@ -83,12 +85,13 @@ def runs(
     Examples:
       rtcli compare runs base.mcap adaptive.mcap
       rtcli compare runs base.mcap new.mcap --fail-if-worse 5 --axis arm
+      rtcli compare runs base.mcap new.mcap --error true
     """
     with user_errors():
         from rtcli.api.reports import compare
 
         axes = gated_axes(axis, fail_if_worse)
-        result = compare(base, *others, fail_if_worse=fail_if_worse, axes=axes)
+        result = compare(base, *others, fail_if_worse=fail_if_worse, axes=axes, error=error.value)
         for w in result.warnings:
             typer.echo(f"Warning: {w}", err=True)
         if json_output:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from rtcli.cli.common import ErrorKind, error_option
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
@@ -106,15 +107,17 @@ def report(
             show_default=False,
         ),
     ] = None,
+    error: Annotated[ErrorKind, error_option("the gates")] = ErrorKind.measured,
 ) -> None:
     """Show a run's tracking-error statistics and gate on them.
 
     Per axis (turntable, arm, rotation_motor): RMS, max |e| and when, mean, 95th
-    percentile, RMS per wave; the control effort, the adapted parameters and the
-    settings. A trajectory, voltages or teach file: the statistics of its path. A sweep
-    file: its outcomes, the worst and best run per axis, the settings that vary and the
-    table (--json: every row); a gate then holds on its worst run, and fails if any
-    diverged.
+    percentile, RMS per wave, as the encoders show them, with the true error's RMS of a
+    simulated run and the encoders' floor (what a perfect tracker would show) beside; the
+    control effort, the adapted parameters and the settings. A trajectory, voltages or
+    teach file: the statistics of its path. A sweep file: its outcomes, the worst and best
+    run per axis, the settings that vary and the table (--json: every row); a gate then
+    holds on its worst run, and fails if any diverged.
 
     Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
     2 for a malformed AXIS=VALUE or an unknown axis, 1 for a negative VALUE or a bad file.
@@ -123,12 +126,13 @@ def report(
     Examples:
       rtcli report run.mcap
       rtcli report run.mcap --json --max-rms arm=2e-4 --max-rms turntable=2e-4
+      rtcli report run.mcap --error true --max-rms arm=3e-6
     """
     with user_errors():
         thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
         from rtcli.api.sweep_reports import SweepReport, report_any
 
-        result = report_any(file, thresholds)
+        result = report_any(file, thresholds, error.value)
         if json_output:
             import json
 

@@ -66,8 +66,17 @@ def error_table(s: FileSummary) -> Table | None:
     waves = s.spans.shape[0]
     per_wave = 0 < waves <= MAX_WAVE_COLUMNS
     noun = "wave" if s.spans_kind == "waves" else "segment"
-    table = Table(title=f"Tracking error e = q_d − q ({s.samples} samples, {s.duration:g} s)")
-    for column in ("axis", "RMS", "max |e|", "at (s)", "mean", "p95 |e|"):
+    table = Table(
+        title=f"Tracking error e = q_d − q as the encoders show it ({s.samples} samples, "
+        f"{s.duration:g} s)"
+        + ("; the true error's RMS and the encoders' floor beside" if s.true_errors else "")
+    )
+    columns = ["axis", "RMS", "max |e|", "at (s)", "mean", "p95 |e|"]
+    if s.true_errors is not None:
+        columns += ["true RMS"]
+    if s.floor is not None:
+        columns += ["floor"]
+    for column in columns:
         table.add_column(column, justify="left" if column == "axis" else "right")
     if per_wave:
         for w in range(waves):
@@ -83,6 +92,10 @@ def error_table(s: FileSummary) -> Table | None:
             fmt(st.mean),
             fmt(st.p95),
         ]
+        if s.true_errors is not None:
+            row.append(fmt(s.true_errors[axis].rms))
+        if s.floor is not None:
+            row.append(fmt(s.floor[axis]))
         if per_wave:
             row += [fmt(v) for v in st.span_rms]
         elif waves:

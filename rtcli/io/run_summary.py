@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rtcli.core.arrays import Array
+from rtcli.core.errors import InvalidInputError
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import (
@@ -316,10 +317,26 @@ class FileSummary:
     torque_peak: float | None = None
     true_errors: Mapping[str, AxisErrorStatistics] | None = None
     floor: Mapping[str, float] | None = None
+    error: str = "measured"
+    """Which error `errors` holds ("measured", "true": `judged_on`)."""
 
     def errors_of(self, error: str) -> Mapping[str, AxisErrorStatistics] | None:
         """The statistics of the "measured" error or of the "true" one."""
         return self.true_errors if error == "true" else self.errors
+
+    def judged_on(self, error: str) -> FileSummary:
+        """This summary with `errors` the statistics of `error` ("measured": what the
+        encoders show; "true": the simulation's), what gates and comparisons read; an
+        InvalidInputError naming the file when it holds no true error (a recording)."""
+        if error == "measured":
+            return self
+        if self.errors is not None and self.true_errors is None:
+            raise InvalidInputError(
+                f"{self.file}: holds no true tracking error (it is not a simulated run, or "
+                "was written before rtcli 0.4); only what the encoders showed",
+                hint="judge it on the measured error",
+            )
+        return replace(self, errors=self.true_errors, error="true")
 
     @property
     def adaptive(self) -> bool:

@@ -306,3 +306,44 @@ def test_not_an_mcap_file(tmp_path: Path) -> None:
     result = invoke("report", bad)
     assert result.exit_code == 1
     assert result.stderr.startswith(f"Error: {bad}")
+
+
+def test_the_report_holds_the_true_error_beside_the_encoders_and_their_floor(made: Made) -> None:
+    """Per axis what the encoders show, the simulation's true error and the floor a perfect
+    tracker would show (the encoders' quantization of q_d: ≈ resolution / √12, the arm's
+    1e-5 m steps → 2.9e-6 m on a path that moves many steps; measured 2.47e-6 m)."""
+    doc = report_json(made.fixed)
+    for axis in ("turntable", "arm", "rotation_motor"):
+        entry = doc["axes"][axis]
+        assert set(entry["true"]) >= {"rms", "max_abs", "mean", "p95", "waves"}
+        assert entry["floor"] > 0.0
+        # far from the floor the two errors agree to a few per cent
+        assert entry["true"]["rms"] == pytest.approx(entry["rms"], rel=0.05)
+    assert doc["axes"]["arm"]["floor"] == pytest.approx(2.47e-6, rel=0.25)
+    assert doc["error"] == "measured"
+
+
+def test_a_gate_on_the_true_error_says_so(made: Made) -> None:
+    true_rms = report_json(made.fixed)["axes"]["arm"]["true"]["rms"]
+    result = invoke(
+        "report", made.fixed, "--json", "--error", "true", "--max-rms", f"arm={true_rms / 2!r}"
+    )
+    assert result.exit_code == 4
+    doc = json.loads(result.stdout)
+    assert doc["error"] == "true" and doc["checks"][0]["value"] == true_rms
+    assert result.stderr.splitlines()[0].startswith("arm: true RMS ")
+
+
+def test_a_recording_without_the_true_error_cannot_be_judged_on_it(made: Made) -> None:
+    import dataclasses
+
+    from rtcli.core.errors import InvalidInputError
+    from rtcli.io.run_summary import load_file, summarize
+
+    summary = dataclasses.replace(summarize(load_file(made.fixed)), true_errors=None)
+    with pytest.raises(InvalidInputError) as raised:
+        summary.judged_on("true")
+    assert raised.value.message.endswith("holds no true tracking error (it is not a simulated "
+                                          "run, or was written before rtcli 0.4); only what the "
+                                          "encoders showed")  # fmt: skip
+    assert summary.judged_on("measured") is summary
