@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import dataclasses
+import math
+from collections.abc import Callable, Iterator, Mapping
 from os import PathLike
 from typing import Any
 
@@ -19,6 +21,7 @@ from rtcli.api.inputs import (
 from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
 from rtcli.core.control.replay import ReplaySettings, check_settings
 from rtcli.core.control.replay import replay as run_replay
+from rtcli.core.errors import ArgumentError
 
 Progress = Callable[[int, int], None]
 """Called with (samples done, samples in all) as a replay goes."""
@@ -75,6 +78,7 @@ def replay(
     generations: int = 1,
     update_every: int | None = None,
     adaptation_scale: float | None = None,
+    computation_delay: float | None = None,
     model_error: ModelErrorLike | None = None,
     model_load: float | None = None,
     seed: int = 0,
@@ -89,7 +93,8 @@ def replay(
     `rtcli.api.inputs.voltages_of`; None: the paper's four-wave path). load: the real
     payload at the arm's tip, kg; plant: "simulation" (5 DOF) or "extended" (11 DOF);
     no_feedforward: PD control alone; structure ("payload" or "paper"), update_every (N
-    samples) and adaptation_scale override the profile's adaptation; generations: replay
+    samples) and adaptation_scale override the profile's adaptation, computation_delay
+    (s, 0 to the sample time) the board's; generations: replay
     N times in succession, each from the last one's voltages and parameters, and return
     the last run (`replays` returns every one); model_error and model_load: the control
     model's, where the feedforward is computed here; seed: the tachogenerators' noise. A
@@ -101,7 +106,7 @@ def replay(
     settings = settings_of(
         load=load, adaptive=adaptive, plant=plant, no_feedforward=no_feedforward,
         structure=structure, update_every=update_every, adaptation_scale=adaptation_scale,
-        seed=seed,
+        computation_delay=computation_delay, seed=seed,
     )  # fmt: skip
     count = arguments.check_generations(generations)
     progress = arguments.progress("progress", progress)
@@ -118,32 +123,45 @@ def settings_of(
     structure: Any = None,
     update_every: Any = None,
     adaptation_scale: Any = None,
+    computation_delay: Any = None,
     seed: Any = 0,
 ) -> ReplaySettings:
     """The replay settings of `replay`'s options, each checked (`rtcli.api.arguments`);
-    the load against the robot by `replay_voltages`."""
-    return arguments.replay_settings(
+    the load and the delay against the robot by `replay_voltages`."""
+    settings = arguments.replay_settings(
         load=load, adaptive=adaptive, plant=plant, no_feedforward=no_feedforward,
         structure=structure, update_every=update_every, adaptation_scale=adaptation_scale,
         seed=seed,
     )  # fmt: skip
+    delay = arguments.optional(arguments.real, "computation_delay", computation_delay)
+    return dataclasses.replace(settings, computation_delay=delay)
 
 
 def check_replay(voltages: Voltages, settings: ReplaySettings) -> None:
     """Refuse settings the robot of `voltages` cannot run (a load beyond the arm's
-    rating), before anything runs (a progress bar included)."""
-    arguments.check_replay_settings(voltages.profile.profile, settings)
+    rating, a computation delay beyond its sample time), before anything runs (a progress
+    bar included)."""
+    profile = voltages.profile.profile
+    arguments.check_replay_settings(profile, settings)
+    delay, ts = settings.computation_delay, profile.controller.sample_time
+    if delay is not None and not 0.0 <= delay <= ts:
+        raise ArgumentError(
+            "computation_delay", delay, f"expected 0 to the sample time, {ts:g} s", unit="s"
+        )
 
 
 def replay_voltages(
     voltages: Voltages, settings: ReplaySettings, progress: Progress | None = None
 ) -> Run:
-    """One replay of `voltages` with `settings`: the next generation of its lineage."""
+    """One replay of `voltages` with `settings`: the next generation of its lineage (with
+    a warning when its error grows wave over wave, `growth_warning`)."""
     profile = voltages.profile.profile
-    arguments.check_replay_settings(profile, settings)
+    check_replay(voltages, settings)
     check_settings(profile, settings)
     result = run_replay(profile, voltages.schedule(), settings, progress)
-    return Run(voltages, settings, voltages.generation + 1, result, options=_options(settings))
+    run = Run(voltages, settings, voltages.generation + 1, result, options=_options(settings))
+    warning = growth_warning(run) if settings.adaptive else None
+    return run if warning is None else dataclasses.replace(run, warnings=(warning,))
 
 
 def replays(
@@ -157,6 +175,7 @@ def replays(
     structure: str | None = None,
     update_every: int | None = None,
     adaptation_scale: float | None = None,
+    computation_delay: float | None = None,
     model_error: ModelErrorLike | None = None,
     model_load: float | None = None,
     seed: int = 0,
@@ -173,7 +192,7 @@ def replays(
     settings = settings_of(
         load=load, adaptive=adaptive, plant=plant, no_feedforward=no_feedforward,
         structure=structure, update_every=update_every, adaptation_scale=adaptation_scale,
-        seed=seed,
+        computation_delay=computation_delay, seed=seed,
     )  # fmt: skip
     count = arguments.check_generations(generations)
     voltages = _start(source, profile, model_error, model_load, allow_long)
@@ -197,15 +216,77 @@ def _start(source: Any, profile: Any, model_error: Any, model_load: Any, allow_l
 def _series(voltages: Voltages, settings: ReplaySettings, generations: int,
             progress: Progress | None) -> tuple[Run, ...]:  # fmt: skip
     """`generations` replays in succession; a diverged one ends the series."""
+    return tuple(series(voltages, settings, generations, lambda _k: progress))
+
+
+def series(
+    voltages: Voltages,
+    settings: ReplaySettings,
+    generations: int,
+    progress_of: Callable[[int], Progress | None] = lambda _k: None,
+) -> Iterator[Run]:
+    """The replays of a series, one at a time as each ends (`replays` keeps them all,
+    `replay` the last, `rtcli replay --generations` writes each): each from the voltages
+    and parameters the last one ended with; a diverged one ends the series; a run whose
+    error has drifted above the series' best (`drift_warning`) says so. `progress_of(k)`
+    gives the progress callback of replay k (0-based)."""
     check_replay(voltages, settings)
-    runs: list[Run] = []
-    for _ in range(generations):
-        run = replay_voltages(voltages, settings, progress)
-        runs.append(run)
+    best: dict[str, tuple[float, int]] = {}
+    for k in range(generations):
+        run = replay_voltages(voltages, settings, progress_of(k))
+        warning = drift_warning(run, best) if settings.adaptive else None
+        if warning is not None:
+            run = dataclasses.replace(run, warnings=(*run.warnings, warning))
+        yield run
         if run.diverged:
-            break
+            return
         voltages = run.next
-    return tuple(runs)
+
+
+GROWTH = 3.0
+"""An adaptive run whose last wave's RMS error is this many times its first wave's has
+made things worse: a warning (its adaptation gains may be too high for the path)."""
+DRIFT = 3.0
+"""A run of a series whose RMS error is this many times the series' best so far has
+drifted: a warning (and a sweep row's state), short of a divergence."""
+
+
+def growth_warning(run: Run) -> str | None:
+    """The warning of a run whose error grows wave over wave (`GROWTH`), else None."""
+    per_wave = run.per_wave
+    if not per_wave or len(per_wave["turntable"]) < 2:
+        return None
+    worse = []
+    for axis, unit in (("turntable", "rad"), ("arm", "m")):
+        first, last = per_wave[axis][0], per_wave[axis][-1]
+        if math.isfinite(first) and math.isfinite(last) and last > GROWTH * first:
+            worse.append(f"{axis} {first:.3g} → {last:.3g} {unit}")
+    if not worse:
+        return None
+    return (
+        "the adaptive run ends worse than it began (RMS of the first and the last wave: "
+        + ", ".join(worse)
+        + "); its adaptation gains may be too high for this path"
+    )
+
+
+def drift_warning(run: Run, best: dict[str, tuple[float, int]]) -> str | None:
+    """The warning of a run of a series whose RMS error has grown beyond `DRIFT` × the
+    series' best (`best`: per axis the smallest RMS so far and its generation, updated)."""
+    drifted = []
+    for axis, unit in (("turntable", "rad"), ("arm", "m")):
+        value = run.rms.get(axis, math.nan)
+        if not math.isfinite(value):
+            continue
+        low, at = best.get(axis, (math.inf, 0))
+        if value > DRIFT * low:
+            drifted.append(f"the {axis}'s RMS {value:.3g} {unit} is {value / low:.1f}× its best, "
+                           f"{low:.3g} {unit} at replay {at}")  # fmt: skip
+        if value < low:
+            best[axis] = (value, run.generation)
+    if not drifted:
+        return None
+    return f"replay {run.generation}: " + "; ".join(drifted) + ": the adaptation drifts"
 
 
 def slow_loop_warning() -> str | None:
@@ -241,5 +322,8 @@ def _options(settings: ReplaySettings) -> Mapping[str, str]:
         "adaptation_scale": ""
         if settings.adaptation_scale is None
         else repr(settings.adaptation_scale),
+        "computation_delay": ""
+        if settings.computation_delay is None
+        else repr(settings.computation_delay),
         "seed": str(settings.seed),
     }

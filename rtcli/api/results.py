@@ -299,6 +299,9 @@ class Run(McapResult):
     result: RunResult
     command: str = "rtcli.replay"
     options: Mapping[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    """What went wrong short of a divergence: an adaptive run whose error grows wave over
+    wave, a series of replays whose error drifts above its best (`rtcli.api.replaying`)."""
 
     def headline(self) -> str:
         d = self.divergence

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -40,11 +40,6 @@ class StructureName(StrEnum):
 
     payload = "payload"
     paper = "paper"
-
-
-WORSENING = 3.0
-"""An adaptive run whose last wave's RMS error is this many times its first wave's is
-reported with a warning: its adaptation made things worse."""
 
 
 def replay(
@@ -121,6 +116,16 @@ def replay(
         help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
         show_default=False,
     ),
+    computation_delay: float | None = typer.Option(
+        None,
+        "--computation-delay",
+        metavar="S",
+        parser=number,
+        help="The board's computation delay, s, 0 to the sample time: the voltage computed "
+        "from the readings at t_k acts from t_k + S. Default: the profile's (7 ms; 0 is "
+        "the paper's simulation).",
+        show_default=False,
+    ),
     model_error: str | None = typer.Option(
         None,
         "--model-error",
@@ -163,7 +168,7 @@ def replay(
         from rtcli.api.replaying import (
             check_generations,
             check_replay,
-            replay_voltages,
+            series,
             settings_of,
             slow_loop_warning,
         )
@@ -171,7 +176,8 @@ def replay(
         settings = settings_of(
             load=load, plant=plant.value, no_feedforward=no_feedforward, adaptive=adaptive,
             structure=None if structure is None else structure.value,
-            update_every=update_every, adaptation_scale=adaptation_scale, seed=seed,
+            update_every=update_every, adaptation_scale=adaptation_scale,
+            computation_delay=computation_delay, seed=seed,
         )  # fmt: skip
         check_generations(generations)
         outputs = generation_outputs(output, generations)
@@ -185,11 +191,14 @@ def replay(
         for warning in (*voltages.path.warnings, slow_loop_warning()):
             if warning is not None:
                 typer.echo(f"Warning: {warning}", err=True)
+        current: dict[str, Callable[[int, int], None] | None] = {"progress": None}
+        runs = series(voltages, settings, generations, lambda _k: current["progress"])
         for k, out in enumerate(outputs):
             label = "replay" if generations == 1 else f"replay {k + 1}/{generations}"
             try:
                 with progress_bar(label, quiet) as progress:
-                    run = replay_voltages(voltages, settings, progress)
+                    current["progress"] = progress
+                    run = next(runs)
                 run.to_mcap(out, force=force, command=command_of(ctx), options=options_of(ctx))
             except Interrupted as interrupt:
                 raise typer.Exit(report_interrupt(interrupt, outputs[:k])) from None
@@ -202,10 +211,8 @@ def replay(
                     hint="lower the PD gains or the adaptation gains, or check the model error",
                 )
             typer.echo(summary_line(out, run))
-            worse = worsening(run) if adaptive else None
-            if worse:
-                typer.echo(f"Warning: {out}: {worse}", err=True)
-            voltages = run.next
+            for warning in run.warnings:
+                typer.echo(f"Warning: {out}: {warning}", err=True)
 
 
 def generation_outputs(output: Path, generations: int) -> list[Path]:
@@ -227,22 +234,3 @@ def summary_line(output: Path, run: Run) -> str:
     if run.settings.adaptive:
         line += f"; payload {run.payload:.1f} kg"
     return line
-
-
-def worsening(run: Run) -> str | None:
-    """A warning when the last wave's RMS error is `WORSENING` × the first's, else None."""
-    if run.source.path.waves.shape[0] < 2:
-        return None
-    per_wave = run.per_wave
-    worse = []
-    for axis, unit in (("turntable", "rad"), ("arm", "m")):
-        first, last = per_wave[axis][0], per_wave[axis][-1]
-        if math.isfinite(first) and math.isfinite(last) and last > WORSENING * first:
-            worse.append(f"{axis} {first:.3g} → {last:.3g} {unit}")
-    if not worse:
-        return None
-    return (
-        "the adaptive run ends worse than it began (RMS of the first and the last wave: "
-        + ", ".join(worse)
-        + "); its adaptation gains may be too high for this path"
-    )

@@ -168,3 +168,23 @@ def test_the_example_runs(tmp_path: Path) -> None:
     assert len(lines) == 1 + 2 * 5 + 2  # header, 5 generations at 0 and 50 kg, two sentences
     assert figure.read_bytes().startswith(b"\x89PNG")
     assert "better than the first" in lines[-2]
+
+
+def test_a_drifting_series_says_so_and_a_growing_run_too() -> None:
+    """A law 10× too fast on the Fig. 6 path at 50 kg: its second replay's errors are 18× /
+    26× the first's (measured), a drift the series names; the computation delay can be
+    set per replay, and is checked against the sample time."""
+    runs = rtcli.replays(
+        "skew-sine.yaml", generations=2, load=50, adaptive=True, adaptation_scale=10
+    )
+    assert runs[0].warnings == ()
+    (warning,) = runs[1].warnings
+    assert (
+        warning.startswith("replay 2: the turntable's RMS ") and "the adaptation drifts" in warning
+    )
+    with pytest.raises(rtcli.ArgumentError) as raised:
+        rtcli.replay(computation_delay=0.01)
+    assert raised.value.message == (
+        "computation_delay=0.01 s: expected 0 to the sample time, 0.007 s"
+    )
+    assert rtcli.replay(computation_delay=0.0).result.e.shape == (3401, 3)
