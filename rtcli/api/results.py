@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from rtcli.api import arguments
 from rtcli.api.display import Shown, figure, figures
 from rtcli.core.arrays import Array
+from rtcli.core.control.identification import PayloadIdentification, identify_payload
 from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.parameters import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
 from rtcli.core.control.replay import ReplaySettings
@@ -398,8 +399,23 @@ class Run(McapResult):
 
     @property
     def payload(self) -> float:
-        """The payload the run ended with, kg (the model's unless the structure is payload)."""
+        """The adaptation's payload parameter the run ended with, kg (the model's unless
+        the structure is payload): a parameter of the law, which a model error moves; the
+        payload measured from the run is `identified_payload`."""
         return float(self.result.final_parameters[PAYLOAD])
+
+    @property
+    def identified_payload(self) -> PayloadIdentification:
+        """The payload identified from the run's arm motor with its uncertainty, whatever
+        the control model (`rtcli.core.control.identification`)."""
+        from rtcli.io.run_summary import arm_constants, delay_lag
+
+        profile = self.source.profile.profile
+        path, k = self.source.path.trajectory, self.samples
+        return identify_payload(
+            path.q[:k, 1], path.dq[:k, 1], path.ddq[:k, 1], path.dq[:k, 0],
+            self.result.u_applied[:, 1], delay_lag(profile), arm_constants(profile),
+        )  # fmt: skip
 
     @property
     def next(self) -> Voltages:

@@ -225,12 +225,18 @@ def generation_outputs(output: Path, generations: int) -> list[Path]:
 
 def summary_line(output: Path, run: Run) -> str:
     """'run.mcap: 3401 samples, RMS error turntable … rad, arm … m, rotation motor … rad'
-    (and the identified payload of an adaptive run)."""
+    (and, of an adaptive run, the payload identified from it with the adaptation's
+    parameter beside)."""
     e = run.rms
     line = (
         f"{output}: {run.samples} samples, RMS error turntable {e['turntable']:.3g} rad, "
         f"arm {e['arm']:.3g} m, rotation motor {e['rotation_motor']:.3g} rad"
     )
     if run.settings.adaptive:
-        line += f"; payload {run.payload:.1f} kg"
+        found = run.identified_payload
+        if found.identified:
+            line += f"; payload {found.payload:.1f} ± {found.uncertainty:.1f} kg"
+        else:
+            line += "; payload not identified"
+        line += f" (the adaptation's parameter {run.payload:.1f} kg)"
     return line

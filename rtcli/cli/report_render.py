@@ -223,7 +223,40 @@ def print_report(s: FileSummary, out: Console) -> None:
         out.print(f"force sensor: peak |F| {fmt(s.force_peak)} N, {torque}")
     if s.parameters is not None and s.kind == "run" and not s.adaptive:
         out.print("control parameters: fixed (not adapted)")
+    line = payload_line(s)
+    if line:
+        out.print(escape(line))
     out.print(settings_table(s))
+
+
+def payload_line(s: FileSummary) -> str | None:
+    """'payload: 50.2 ± 1.1 kg, identified from the arm motor's voltage; …' with what the
+    adaptation's parameter says beside it, or why the payload is not identified."""
+    from rtcli.io.run_summary import payload_agreement
+
+    if s.payload is None:
+        return None
+    p, agreement = s.payload, payload_agreement(s)
+    if not p.identified:
+        line = f"payload: not identified on this path ({p.reason})"
+        if agreement is not None:
+            line += f"; the adaptation's parameter is {agreement[0]:.1f} kg, no measurement"
+        return line
+    line = (
+        f"payload: {p.payload:.1f} ± {p.uncertainty:.1f} kg, identified from the arm motor's "
+        "voltage"
+    )
+    if agreement is None:
+        return line
+    adapted, agrees = agreement
+    line += f"; the adaptation's parameter, {adapted:.1f} kg, "
+    if agrees:
+        return line + "agrees"
+    return line + (
+        "does not: it is still settling (replay again), or the control model is off in what "
+        "the adaptation takes for payload (the gear train's stiffness, most likely); either "
+        "way the parameter is no measurement"
+    )
 
 
 def _comparison_tables(

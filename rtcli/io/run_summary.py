@@ -17,6 +17,11 @@ from typing import Any
 import numpy as np
 
 from rtcli.core.arrays import Array
+from rtcli.core.control.identification import (
+    ArmConstants,
+    PayloadIdentification,
+    identify_payload,
+)
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
 from rtcli.core.profile import Profile
@@ -97,6 +102,10 @@ class FileData:
     voltage_limit: Array | None
     description: str | None
     resolution: Array | None = None
+    arm: ArmConstants | None = None
+    lag: int = 0
+    """Samples between a voltage and the motion it moved (the profile's computation
+    delay, to the nearest sample)."""
 
 
 def load_file(path: Path) -> FileData:
@@ -162,7 +171,31 @@ def load_contents(contents: McapContents) -> FileData:
         voltage_limit=None if profile is None else np.asarray(Motors.of(profile).voltage_limit),
         description=_description(contents),
         resolution=None if profile is None else _resolution(profile),
+        arm=None if profile is None else arm_constants(profile),
+        lag=0 if profile is None else delay_lag(profile),
     )
+
+
+def arm_constants(profile: Profile) -> ArmConstants:
+    """What the payload's identification needs of the robot (`identify_payload`)."""
+    from rtcli.core.control.replay import friction_speed
+    from rtcli.core.mechanics.plant import Motors
+
+    motors = Motors.of(profile)
+    return ArmConstants(
+        volts_per_torque=float(motors.resistance[1] / motors.torque_constant[1]),
+        spindle_ratio=profile.translation.spindle.ratio,
+        arm_offset=profile.arm.moving_com_offset,
+        tip_offset=profile.arm.tip_offset,
+        friction_speed=float(friction_speed(profile)[1]),
+        max_load=profile.arm.max_load,
+    )
+
+
+def delay_lag(profile: Profile) -> int:
+    """The profile's computation delay in samples, to the nearest one."""
+    controller = profile.controller
+    return round(controller.computation_delay / controller.sample_time)
 
 
 def _resolution(profile: Profile) -> Array:
@@ -291,6 +324,8 @@ class FileSummary:
     (what the encoders show), true_errors alike (the true error of a simulated run; None
     for a recording), floor per axis: the RMS error a perfect tracker would show on the
     encoders along this path (their quantization of q_d; None without a profile);
+    payload: the payload identified from the run's arm motor with its uncertainty
+    (`rtcli.core.control.identification`; None without a run, a path or a profile);
     effort per motor of MOTORS; stored_peak per motor (V); path per joint of JOINT_NAMES;
     measured per joint of /measured/joint_states (teach files); force_peak (N) and
     torque_peak (N m, None for a 3-D sensor, which measures no moments): the largest
@@ -315,6 +350,7 @@ class FileSummary:
     measured: Mapping[str, AxisPathStatistics] | None
     force_peak: float | None = None
     torque_peak: float | None = None
+    payload: PayloadIdentification | None = None
     true_errors: Mapping[str, AxisErrorStatistics] | None = None
     floor: Mapping[str, float] | None = None
     error: str = "measured"
@@ -361,7 +397,7 @@ def summarize(data: FileData) -> FileSummary:
     """The statistics of everything `data` holds."""
     settings = settings_of(data)
     spans, spans_kind = _spans(data.trajectory)
-    errors = effort = true_errors = floor = None
+    errors = effort = true_errors = floor = payload = None
     if data.run is not None:
         run = data.run
         errors = _by_axis(error_statistics(run.t, run.e, spans))
@@ -372,6 +408,7 @@ def summarize(data: FileData) -> FileSummary:
             floor = {axis: float(floors[_AXIS_COLUMN[axis]]) for axis in AXES}
         per_motor = effort_statistics(run.u_applied, run.u_command)
         effort = dict(zip(MOTORS, per_motor, strict=True))
+        payload = _payload(data)
     stored_peak = None
     if data.stored_voltage is not None:
         stored_peak = dict(
@@ -421,7 +458,21 @@ def summarize(data: FileData) -> FileSummary:
         torque_peak=torque_peak,
         true_errors=true_errors,
         floor=floor,
+        payload=payload,
     )
+
+
+def _payload(data: FileData) -> PayloadIdentification | None:
+    """The payload identified from a run file's arm motor, where the file has its path
+    and its profile."""
+    run, path = data.run, data.trajectory
+    if run is None or path is None or data.arm is None:
+        return None
+    k = run.t.shape[0]
+    return identify_payload(
+        path.q[:k, 1], path.dq[:k, 1], path.ddq[:k, 1], path.dq[:k, 0], run.u_applied[:, 1],
+        data.lag, data.arm,
+    )  # fmt: skip
 
 
 def _by_axis(per_column: Sequence[AxisErrorStatistics]) -> dict[str, AxisErrorStatistics]:
@@ -450,6 +501,44 @@ def _path_document(stats: Mapping[str, AxisPathStatistics]) -> dict[str, Any]:
             "peak_acceleration": number(s.peak_acceleration),
         }
         for name, s in stats.items()
+    }
+
+
+AGREE = 3.0
+"""The adaptation's payload parameter and the identified payload agree within this many
+of the identification's standard deviations (and 2.5 kg)."""
+
+
+def payload_agreement(s: FileSummary) -> tuple[float, bool | None] | None:
+    """(The adaptation's payload parameter, kg; whether it agrees with the identified
+    payload within AGREE σ and 2.5 kg, None when none is identified), or None for a run
+    that adapted nothing."""
+    from rtcli.core.control.parameters import PAYLOAD
+
+    if s.parameters is None or not s.adaptive:
+        return None
+    adapted = float(s.parameters.final[PAYLOAD])
+    if s.payload is None or not s.payload.identified:
+        return adapted, None
+    allowed = max(AGREE * s.payload.uncertainty, 2.5)
+    return adapted, abs(adapted - s.payload.payload) <= allowed
+
+
+def _payload_document(s: FileSummary) -> dict[str, Any] | None:
+    """The ``payload`` entry: identified (kg, null if not claimed), uncertainty (kg, 1 σ),
+    identified_from, reason (why not claimed), adapted (the adaptation's parameter, kg, or
+    null), agrees (with the identified one, or null)."""
+    if s.payload is None:
+        return None
+    p = s.payload
+    adapted, agrees = payload_agreement(s) or (None, None)
+    return {
+        "identified": number(p.payload) if p.identified else None,
+        "uncertainty": number(p.uncertainty),
+        "identified_from": "the arm motor's voltage along the path",
+        "reason": p.reason or None,
+        "adapted": adapted,
+        "agrees": agrees,
     }
 
 
@@ -557,6 +646,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         "effort": effort,
         "stored_voltage": stored,
         "parameters": parameters,
+        "payload": _payload_document(s),
         "path": None if s.path is None else _path_document(s.path),
         "measured": None if s.measured is None else _path_document(s.measured),
         "force_sensor": None

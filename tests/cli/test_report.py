@@ -347,3 +347,32 @@ def test_a_recording_without_the_true_error_cannot_be_judged_on_it(made: Made) -
                                           "run, or was written before rtcli 0.4); only what the "
                                           "encoders showed")  # fmt: skip
     assert summary.judged_on("measured") is summary
+
+
+def test_the_payload_is_identified_from_the_arm_motor_beside_the_adaptations_parameter(
+    made: Made,
+) -> None:
+    """The fixture's adaptive run at 50 kg, the skew-sine path, exact model: identified
+    48.7 ± 2.4 kg (measured), while the adaptation's parameter, one replay from zero, is at
+    31.5 kg and says so."""
+    doc = report_json(made.adaptive)["payload"]
+    assert doc["identified"] == pytest.approx(48.7, rel=0.25 * 2.4 / 48.7)
+    assert doc["uncertainty"] == pytest.approx(2.4, rel=0.25)
+    assert doc["identified_from"] == "the arm motor's voltage along the path"
+    assert (doc["reason"], doc["agrees"]) == (None, False)
+    assert doc["adapted"] == pytest.approx(31.5, rel=0.25)
+    text = " ".join(invoke("report", made.adaptive).stdout.split())
+    assert (
+        f"payload: {doc['identified']:.1f} ± {doc['uncertainty']:.1f} kg, identified from the "
+        f"arm motor's voltage; the adaptation's parameter, {doc['adapted']:.1f} kg, does not: "
+        "it is still settling (replay again), or the control model is off in what the "
+        "adaptation takes for payload (the gear train's stiffness, most likely); either way "
+        "the parameter is no measurement"
+    ) in text
+
+
+def test_a_fixed_gain_run_identifies_its_payload_too(made: Made) -> None:
+    loaded, empty = report_json(made.loaded)["payload"], report_json(made.fixed)["payload"]
+    assert abs(loaded["identified"] - 50.0) <= 2.5 * loaded["uncertainty"]
+    assert abs(empty["identified"]) <= 2.5 * empty["uncertainty"]
+    assert loaded["adapted"] is None and loaded["agrees"] is None
