@@ -100,7 +100,7 @@ def test_no_import_cycles() -> None:
             visit(name, [])
 
 
-SUBJECTS = ("mechanics", "paths", "control", "teach", "study")
+SUBJECTS = ("mechanics", "paths", "control", "ros2_control", "teach", "study")
 """core's subjects, lowest first: a subject imports the shared types at core's root and the
 subjects before it here, never one after it (no arrow back up, no circle). The shared
 types import no subject."""

@@ -232,11 +232,9 @@ def print_report(s: FileSummary, out: Console) -> None:
 def payload_line(s: FileSummary) -> str | None:
     """'payload: 50.2 ± 1.1 kg, identified from the arm motor's voltage; …' with what the
     adaptation's parameter says beside it, or why the payload is not identified."""
-    from rtcli.io.run_summary import payload_agreement
-
     if s.payload is None:
         return None
-    p, agreement = s.payload, payload_agreement(s)
+    p, agreement = s.payload, s.payload_agreement()
     if not p.identified:
         line = f"payload: not identified on this path ({p.reason})"
         if agreement is not None:

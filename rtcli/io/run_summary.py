@@ -316,6 +316,11 @@ def same_path(a: Trajectory, b: Trajectory) -> bool:
 # --- summary ----------------------------------------------------------------------------------
 
 
+AGREE = 3.0
+"""The adaptation's payload parameter and the identified payload agree within this many
+of the identification's standard deviations (and 2.5 kg)."""
+
+
 @dataclass(frozen=True, eq=False)
 class FileSummary:
     """The statistics of one file; parts the file does not hold are None.
@@ -359,6 +364,20 @@ class FileSummary:
     def errors_of(self, error: str) -> Mapping[str, AxisErrorStatistics] | None:
         """The statistics of the "measured" error or of the "true" one."""
         return self.true_errors if error == "true" else self.errors
+
+    def payload_agreement(self) -> tuple[float, bool | None] | None:
+        """(The adaptation's payload parameter, kg; whether it agrees with the identified
+        payload within AGREE σ and 2.5 kg, None when none is identified), or None for a
+        run that adapted nothing."""
+        from rtcli.core.control.parameters import PAYLOAD
+
+        if self.parameters is None or not self.adaptive:
+            return None
+        adapted = float(self.parameters.final[PAYLOAD])
+        if self.payload is None or not self.payload.identified:
+            return adapted, None
+        allowed = max(AGREE * self.payload.uncertainty, 2.5)
+        return adapted, abs(adapted - self.payload.payload) <= allowed
 
     def judged_on(self, error: str) -> FileSummary:
         """This summary with `errors` the statistics of `error` ("measured": what the
@@ -504,26 +523,6 @@ def _path_document(stats: Mapping[str, AxisPathStatistics]) -> dict[str, Any]:
     }
 
 
-AGREE = 3.0
-"""The adaptation's payload parameter and the identified payload agree within this many
-of the identification's standard deviations (and 2.5 kg)."""
-
-
-def payload_agreement(s: FileSummary) -> tuple[float, bool | None] | None:
-    """(The adaptation's payload parameter, kg; whether it agrees with the identified
-    payload within AGREE σ and 2.5 kg, None when none is identified), or None for a run
-    that adapted nothing."""
-    from rtcli.core.control.parameters import PAYLOAD
-
-    if s.parameters is None or not s.adaptive:
-        return None
-    adapted = float(s.parameters.final[PAYLOAD])
-    if s.payload is None or not s.payload.identified:
-        return adapted, None
-    allowed = max(AGREE * s.payload.uncertainty, 2.5)
-    return adapted, abs(adapted - s.payload.payload) <= allowed
-
-
 def _payload_document(s: FileSummary) -> dict[str, Any] | None:
     """The ``payload`` entry: identified (kg, null if not claimed), uncertainty (kg, 1 σ),
     identified_from, reason (why not claimed), adapted (the adaptation's parameter, kg, or
@@ -531,7 +530,7 @@ def _payload_document(s: FileSummary) -> dict[str, Any] | None:
     if s.payload is None:
         return None
     p = s.payload
-    adapted, agrees = payload_agreement(s) or (None, None)
+    adapted, agrees = s.payload_agreement() or (None, None)
     return {
         "identified": number(p.payload) if p.identified else None,
         "uncertainty": number(p.uncertainty),
