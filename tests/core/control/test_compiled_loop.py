@@ -41,12 +41,13 @@ def test_the_loop_is_built_once_into_the_cache_folder(
 ) -> None:
     monkeypatch.setenv("RTCLI_CACHE_DIR", str(tmp_path / "cache"))
     assert compiled_loop.available()
-    (library,) = (tmp_path / "cache").iterdir()
+    library, record = sorted((tmp_path / "cache").iterdir())  # the library, its digest
     assert library.name.startswith("loop-") and library.suffix == ".so"
+    assert record.name == library.name + ".sha256"
     built = library.stat().st_mtime_ns
     compiled_loop._library.cache_clear()
     assert compiled_loop.available()
-    assert [p.name for p in (tmp_path / "cache").iterdir()] == [library.name]
+    assert sorted(p.name for p in (tmp_path / "cache").iterdir()) == [library.name, record.name]
     assert library.stat().st_mtime_ns == built  # loaded, not compiled again
 
 
@@ -91,7 +92,8 @@ def test_without_a_compiler_the_python_loop_runs_with_the_same_numbers(
     monkeypatch.setenv("CC", "no-such-compiler")
     assert not compiled_loop.available()
     assert compiled_loop.unavailable_reason() == (
-        "no C compiler: 'no-such-compiler' is not on PATH (set CC to one)"
+        "no C compiler: 'no-such-compiler' is not on PATH "
+        f"(install one: {loop_build.install_hint()}, or set CC)"
     )
     profile = default_profile()
     schedule = schedule_for(shipped_path("skew-sine.yaml"))
