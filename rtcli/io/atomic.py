@@ -3,8 +3,11 @@ the user did not mean to replace.
 
 - `check_target` refuses, before any work: a missing folder, a folder as the output, a
   symbolic link as the output (dangling or not: rtcli writes regular files and never
-  replaces a link nor writes through one), a name longer than the folder allows, and an
-  existing output without --force.
+  replaces a link nor writes through one), anything else that is not a regular file (a
+  device such as /dev/null, a FIFO, a socket: --force replaces regular files only), a name
+  longer than the folder allows, and an existing output without --force.
+- `check_distinct` refuses two outputs of one command that are the same file (``-o
+  out.csv --table out.csv``), before any work.
 - `write_atomically` writes the bytes to a temporary file beside the output
   (``.NAME.XXXXXXXX.tmp``, or ``.rtcli.XXXXXXXX.tmp`` when NAME is too long for that),
   syncs it, and commits it in one step: without --force by a hard link to the final name,
@@ -20,8 +23,9 @@ from __future__ import annotations
 
 import errno
 import os
+import stat
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from rtcli.core.errors import InvalidInputError
@@ -81,12 +85,66 @@ def check_target(output: Path, force: bool) -> None:
         if output.is_dir():
             raise InvalidInputError(f"{output}: is a folder, not a file")
         exists = output.exists()
+        if exists:
+            _check_regular(output)
     except OSError as error:
         raise InvalidInputError(f"{output}: cannot write: {error.strerror or error}") from None
     if exists and not force:
         raise OutputExistsError(
             f"{output}: exists; use --force to overwrite", hint="or choose another -o"
         )
+
+
+_KINDS = (
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISLNK, "a symbolic link"),
+)
+
+
+def _check_regular(output: Path) -> None:
+    """Refuse an existing `output` that is not a regular file (never replaced, --force or
+    not)."""
+    mode = os.lstat(output).st_mode
+    if stat.S_ISREG(mode):
+        return
+    kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+    raise InvalidInputError(
+        f"{output}: is {kind}, not a regular file; rtcli writes regular files and replaces "
+        "no other kind (--force included)",
+        hint="choose another -o",
+    )
+
+
+def _identity(path: Path) -> tuple[str, tuple[int, int] | None]:
+    """What names one file: its folder's real path and its name, and (when it exists) its
+    device and inode."""
+    try:
+        info = os.stat(path)
+        inode: tuple[int, int] | None = (info.st_dev, info.st_ino)
+    except OSError:
+        inode = None
+    return os.path.join(os.path.realpath(path.parent), path.name), inode
+
+
+def check_distinct(outputs: Mapping[str, Path]) -> None:
+    """Refuse two outputs of one command (by option: {"-o": path, "--table": path}) that
+    name the same file, before any work (else the second would replace the first)."""
+    seen: dict[object, str] = {}
+    for option, path in outputs.items():
+        name, inode = _identity(path)
+        for key in (name, inode):
+            if key is not None and key in seen:
+                raise InvalidInputError(
+                    f"{option} {path}: is also {seen[key]}; each output needs a file of its own",
+                    hint=f"choose another {option}",
+                )
+        seen[name] = f"{option} {path}"
+        if inode is not None:
+            seen[inode] = seen[name]
 
 
 def _temporary(output: Path) -> tuple[int, Path]:
@@ -102,6 +160,8 @@ def _commit(tmp: Path, output: Path, force: bool) -> None:
     _commits.append(output)
     try:
         if force:
+            if os.path.lexists(output):
+                _check_regular(output)  # it may have changed since check_target
             os.replace(tmp, output)
             return
         try:
