@@ -52,6 +52,20 @@ is 11,440); its table holds about 500 bytes per run."""
 MAX_SWEEP_VALUES = 10_000
 """Values one sweep setting lists (its grid's axis), or random samples it draws."""
 
+MAX_SWEEP_SAMPLES = 5_000_000_000
+"""Path samples one sweep replays (runs × generations × samples of each run's path) before
+it asks to go on (``--yes`` where no terminal can answer): about an hour of one core with
+the compiled loop (0.7 µs a sample), 100 hours with the Python loop. The shipped 154-run
+sweep replays 523,754; 100,000 runs × 1,000 generations of the four-wave path, 3.4e11."""
+
+MAX_WORKERS_PER_CORE = 2
+"""Local worker processes (or LocalCluster workers) of one sweep per core this process may
+use (each holds 50-60 MB; more than the cores only share them); never more than its runs."""
+
+MAX_SEED = 2**64 - 1
+"""Largest seed of a sweep's runs (numpy's generators take any integer >= 0; the table
+stores seeds as uint64)."""
+
 MAX_MASS_CONDITION = 1e12
 """Largest condition number of a model's mass matrix (`profile check` builds the models):
 beyond it float64 solves lose more than 12 of their 16 digits (the paper's robot: 1.4e6,

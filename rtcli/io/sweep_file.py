@@ -157,8 +157,8 @@ def _parquet(table: SweepTable) -> bytes:
             "--table *.parquet needs pyarrow, which is not installed",
             hint="pip install 'rtcli[parquet]', or write --table FILE.csv",
         ) from None
-    kinds = {"uint32": pa.uint32(), "float64": pa.float64(), "bool": pa.bool_(),
-             "string": pa.string()}  # fmt: skip
+    kinds = {"uint32": pa.uint32(), "uint64": pa.uint64(), "float64": pa.float64(),
+             "bool": pa.bool_(), "string": pa.string()}  # fmt: skip
     arrays = [
         pa.array([row[i] for row in table.rows], type=kinds[c.kind]) for i, c in enumerate(COLUMNS)
     ]

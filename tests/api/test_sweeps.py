@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import os
 import re
@@ -214,8 +215,8 @@ def test_the_sweep_file_reads_back_and_its_csv_and_parquet_hold_the_table(
     kinds = {c.name: c.kind for c in COLUMNS}
     for text_row, row in zip(rows[1:], back.table.rows, strict=True):
         for name, text, value in zip(COLUMN_NAMES, text_row, row, strict=True):
-            parsed = {"float64": float, "uint32": int, "bool": lambda t: t == "true",
-                      "string": str}[kinds[name]](text)  # fmt: skip
+            parsed = {"float64": float, "uint32": int, "uint64": int,
+                      "bool": lambda t: t == "true", "string": str}[kinds[name]](text)  # fmt: skip
             assert parsed == value or (math.isnan(parsed) and math.isnan(value)), name
     pq = pytest.importorskip("pyarrow.parquet")
     table = pq.read_table(io.BytesIO(table_bytes(back.table, "parquet")))
@@ -238,3 +239,35 @@ def test_rosbags_reads_every_row_as_rtcli_does(in_process, tmp_path: Path) -> No
     for message, row in zip(messages, in_process.rows, strict=True):
         for name in (*SETTINGS, "outcome", "rms_turntable", "payload"):
             assert getattr(message, name) == row[name], name
+
+
+def test_seeds_keep_their_width_in_every_table(tmp_path: Path) -> None:
+    """Issue 20: /sweep/runs stored seeds as uint32, so 4294967301 read back as 5."""
+    from rosbags.highlevel import AnyReader
+    from typer.testing import CliRunner
+
+    from rtcli.cli.app import app
+
+    seeds = [5, 4294967301, 2**63 - 1]  # the largest a YAML integer may be
+    text = f"grid:\n  path: [skew-sine.yaml]\n  seed: [{', '.join(map(str, seeds))}]\n"
+    result = sweep(write(tmp_path, text), workers=1)
+    assert [r["seed"] for r in result.rows] == seeds
+    assert result.rows[0]["rms_turntable"] != result.rows[1]["rms_turntable"]  # other noise
+    path = result.to_mcap(tmp_path / "seeds.mcap")
+    assert [r["seed"] for r in read_sweep(path).rows] == seeds
+    done = CliRunner().invoke(app, ["report", str(path), "--json"])
+    assert [r["seed"] for r in json.loads(done.stdout)["rows"]] == seeds
+    rows = list(csv.DictReader(io.StringIO(table_bytes(result.table, "csv").decode())))
+    assert [int(r["seed"]) for r in rows] == seeds
+    with AnyReader([path]) as reader:
+        decoded = [reader.deserialize(raw, c.msgtype).seed for c, _, raw in reader.messages()]
+    assert decoded == seeds
+    pq = pytest.importorskip("pyarrow.parquet")
+    assert (
+        pq.read_table(io.BytesIO(table_bytes(result.table, "parquet"))).column("seed").to_pylist()
+        == seeds
+    )
+    with pytest.raises(ProfileError, match=re.escape(
+        "grid.seed[0]: -1: expected an integer from 0 to 18,446,744,073,709,551,615"
+    )):  # fmt: skip
+        plan(write(tmp_path, "grid:\n  seed: [-1]\n", "negative.yaml"))

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from rtcli.core.limits import (
     MAX_GENERATIONS,
+    MAX_SEED,
     MAX_SWEEP_RUNS,
     MAX_SWEEP_VALUES,
     MAX_UPDATE_EVERY,
@@ -175,7 +176,7 @@ def sweep_problems(spec: SweepSpec, defaults: Defaults) -> list[tuple[str, str]]
     check("adaptation_scale", lambda v: v > 0.0, "a number > 0", grid.adaptation_scale)
     check("update_every", lambda v: 1 <= v <= MAX_UPDATE_EVERY,
           f"an integer from 1 to {MAX_UPDATE_EVERY:,}", grid.update_every)  # fmt: skip
-    check("seed", lambda v: v >= 0, "an integer >= 0", grid.seed)
+    check("seed", lambda v: 0 <= v <= MAX_SEED, f"an integer from 0 to {MAX_SEED:,}", grid.seed)
     check("generations", lambda v: 1 <= v <= MAX_GENERATIONS,
           f"an integer from 1 to {MAX_GENERATIONS:,}", grid.generations)  # fmt: skip
     if spec.random is not None:
@@ -267,8 +268,8 @@ def _random_points(random: RandomSamples | None) -> list[dict[str, float]]:
 
 @dataclass(frozen=True)
 class Column:
-    """A column of the sweep table: its name, kind (uint32, float64, bool or string), unit
-    and what it is."""
+    """A column of the sweep table: its name, kind (uint32, uint64, float64, bool or
+    string), unit and what it is."""
 
     name: str
     kind: str
@@ -297,7 +298,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("structure", "string", "", "the adaptation structure: payload or paper"),
     Column("adaptation_scale", "float64", "1", "every adaptation gain x this"),
     Column("update_every", "uint32", "samples", "samples between parameter updates"),
-    Column("seed", "uint32", "", "the seed of the tachogenerators' noise"),
+    Column("seed", "uint64", "", "the seed of the tachogenerators' noise"),
     Column("generations", "uint32", "", "successive replays asked for"),
     Column("generation", "uint32", "", "the replay the figures are of (the last one run)"),
     Column("outcome", "string", "", "ok, diverged or failed (no replay could be made)"),
@@ -317,6 +318,10 @@ COLUMNS: tuple[Column, ...] = (
 """The sweep table's columns, in order (the MCAP message's fields, the CSV's header)."""
 COLUMN_NAMES = tuple(c.name for c in COLUMNS)
 OUTCOMES = ("ok", "diverged", "failed")
+"""A row's states: replayed to the end; stopped as diverged (its figures of the samples
+before); no replay could be made (NaN figures). A new state (e.g. a run whose error drifts
+up over its generations) is one more name here and a case of `outcome_state`: the file's
+reader, the counts and the reports take it from this tuple."""
 
 Row = tuple[Any, ...]
 """One run's values in `COLUMNS` order (int, float, bool, str)."""
@@ -356,13 +361,20 @@ def row_of(run: SweepRun, outcome: Outcome) -> Row:
     if outcome.waves.shape[0]:
         wave = span_rms(t, e, outcome.waves[-1:])[0]
         last = tuple(float(wave[c]) for c in columns)
-    status, reason, when = "ok", "", math.nan
-    if outcome.diverged is not None:
-        status, (when, reason) = "diverged", outcome.diverged
+    status, reason, when = outcome_state(outcome)
     return (
         *_settings(run), outcome.generation, status, reason, float(when), int(t.shape[0]),
         *rms_, *max_abs, *last, *effort, *peak, *saturation, float(outcome.payload),
     )  # fmt: skip
+
+
+def outcome_state(outcome: Outcome) -> tuple[str, str, float]:
+    """A replayed run's state (one of `OUTCOMES`), why (empty when ok), and when it
+    diverged (s; NaN when it did not)."""
+    if outcome.diverged is not None:
+        when, reason = outcome.diverged
+        return "diverged", reason, float(when)
+    return "ok", "", math.nan
 
 
 def failed_row(run: SweepRun, reason: str) -> Row:
@@ -382,11 +394,12 @@ class SweepTable:
     rows: tuple[Row, ...]
 
     def column(self, name: str) -> NDArray[Any]:
-        """One column (N,): float64, uint32 as int64, bool, or str objects."""
+        """One column (N,): float64, uint32 as int64, uint64, bool, or str objects."""
         i = COLUMN_NAMES.index(name)
         kind = COLUMNS[i].kind
         values = [row[i] for row in self.rows]
-        dtype: Any = {"float64": np.float64, "uint32": np.int64, "bool": bool}.get(kind, object)
+        dtypes = {"float64": np.float64, "uint32": np.int64, "uint64": np.uint64, "bool": bool}
+        dtype: Any = dtypes.get(kind, object)
         return np.array(values, dtype=dtype)
 
     def records(self) -> Iterator[dict[str, Any]]:
