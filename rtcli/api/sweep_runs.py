@@ -9,31 +9,41 @@ cannot be made is a row, never a crash.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from rtcli.api.inputs import compute_voltages
+from rtcli.api.kept_runs import KeptNames
 from rtcli.api.replaying import replay_voltages, settings_of
 from rtcli.api.results import NominalPath, Run, Voltages
 from rtcli.core.errors import RtcliError
 from rtcli.core.study.sweep import SETTINGS, Outcome, Row, SweepRun, failed_row, row_of
 from rtcli.io.profile_yaml import LoadedProfile
 
+ATTEMPTS = 2
+"""Times a run is tried on a worker that dies (or stops answering) under it before it is
+reported failed."""
+CHUNKS_PER_WORKER = 6
+"""Chunks per worker a sweep is cut into at least (the last ones balance the load)."""
+MAX_CHUNK = 32
+"""Runs per chunk at most (a chunk is what a worker's death puts back in the queue)."""
+
 
 @dataclass(frozen=True)
 class SweepContext:
     """What every run of a sweep needs, sent once to each worker: the profile, the paths
-    by their names in the spec, where to keep run files (None: nowhere), and the
-    provenance of kept runs."""
+    by their names in the spec, where to keep run files (None: nowhere) and their names."""
 
     profile: LoadedProfile
     paths: Mapping[str, NominalPath]
     keep_runs: Path | None = None
-    run_names: Mapping[int, str] = field(default_factory=dict)
+    kept_names: KeptNames | None = None
 
     @cached_property
     def token(self) -> str:
@@ -70,9 +80,36 @@ def _voltages(context: SweepContext, run: SweepRun) -> Voltages:
     return found
 
 
-def run_one(context: SweepContext, run: SweepRun) -> Row:
+def chunks(
+    runs: Sequence[SweepRun], workers: int, largest: int = MAX_CHUNK
+) -> list[list[SweepRun]]:
+    """The runs cut into chunks of neighbours that share a control model, in order, of at
+    most `largest` runs."""
+    size = max(1, min(largest, math.ceil(len(runs) / (workers * CHUNKS_PER_WORKER))))
+    groups: dict[tuple[str, float, float], list[SweepRun]] = {}
+    for run in runs:
+        groups.setdefault(run.control_model, []).append(run)
+    return [group[i : i + size] for group in groups.values() for i in range(0, len(group), size)]
+
+
+def one_blas_thread() -> Any:
+    """A context in which numpy's BLAS runs one thread (the same rounding everywhere; a
+    run uses no scipy, whose own OpenBLAS this would not reach)."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def run_chunk(context: SweepContext, chunk: Sequence[SweepRun]) -> list[tuple[int, Row]]:
+    """The rows of a chunk of runs (what a Dask task computes)."""
+    with one_blas_thread():
+        return [(run.index, run_one(context, run)) for run in chunk]
+
+
+def run_one(context: SweepContext, run: SweepRun, between: Callable[[], None] | None = None) -> Row:
     """One run of a sweep, replayed `run.generations` times: its table row (a run that
-    cannot be made, e.g. its feedforward beyond the motors, is a failed row)."""
+    cannot be made, e.g. its feedforward beyond the motors, is a failed row). `between` is
+    called after each replay but the last (a worker's sign of life)."""
     try:
         voltages = _voltages(context, run)
         settings = settings_of(
@@ -87,6 +124,8 @@ def run_one(context: SweepContext, run: SweepRun) -> Row:
                 _keep(context, run, last)
             if last.diverged or generation == run.generations:
                 break  # the table the last one leaves is not needed (0.4 ms a run)
+            if between is not None:
+                between()
             voltages = last.next
         assert last is not None  # generations >= 1
         return row_of(run, _outcome(last))
@@ -106,12 +145,8 @@ def _outcome(run: Run) -> Outcome:
 
 def _keep(context: SweepContext, run: SweepRun, replayed: Run) -> None:
     """Write a run's file into the staging folder (`Sweep.keep` moves it into place)."""
-    assert context.keep_runs is not None
-    name = kept_name(context.run_names[run.index], run.generations, replayed.generation)
+    assert context.keep_runs is not None and context.kept_names is not None
+    name = context.kept_names.name(run.index, replayed.generation)
     options = {"index": str(run.index), **{k: str(getattr(run, k)) for k in SETTINGS}}
-    replayed.to_mcap(context.keep_runs / name, command="rtcli sweep", options=options)
-
-
-def kept_name(stem: str, generations: int, generation: int) -> str:
-    """'run-0007.mcap' for one replay; 'run-0007-3.mcap' for the third of several."""
-    return f"{stem}.mcap" if generations == 1 else f"{stem}-{generation}.mcap"
+    # force: the staging folder is this sweep's own, and a retried run writes its files again
+    replayed.to_mcap(context.keep_runs / name, force=True, command="rtcli sweep", options=options)

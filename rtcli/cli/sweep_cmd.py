@@ -3,6 +3,7 @@ row each, on every local core or a Dask cluster."""
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -24,6 +25,7 @@ from rtcli.cli.errors import Interrupted, report_interrupt, user_errors
 
 if TYPE_CHECKING:
     from rtcli.api.sweep_result import Sweep
+    from rtcli.api.sweeps import PreparedSweep
 
 SPEC_FORMAT = """\
 \b
@@ -95,6 +97,13 @@ def sweep(
     force: bool = ForceOption,
     quiet: bool = QuietOption,
     allow_long: bool = AllowLongOption,
+    yes: bool = typer.Option(
+        False,
+        "--yes",
+        "-y",
+        help="Run a sweep beyond MAX_SWEEP_SAMPLES without asking (needed where no "
+        "terminal can answer).",
+    ),
 ) -> None:
     """Replay a path over a grid of settings; one table row per run.
 
@@ -110,41 +119,88 @@ def sweep(
       rtcli sweep my-sweep.yaml -o sweep.mcap --scheduler tcp://10.0.0.5:8786
     """
     with user_errors():
-        from rtcli.api.outputs import check_target, forget_commits
-        from rtcli.api.replaying import slow_loop_warning
-        from rtcli.api.sweep_result import table_format
-        from rtcli.api.sweeps import sweep as run_sweep
+        from rtcli.api.sweeps import execute, prepare
 
-        check_target(output, force)  # before the work, not after it
-        if table is not None:
-            table_format(table)
-            check_target(table, force)
-        warning = slow_loop_warning() if scheduler in (None, "local") else None
-        if warning is not None:
-            typer.echo(f"Warning: {warning}", err=True)
+        outputs = _checked_outputs(output, table, force)
+        prepared = prepare(
+            spec, profile=profile, workers=workers, scheduler=scheduler, keep_runs=keep_runs,
+            force=force, allow_long=allow_long, outputs=outputs,
+        )  # fmt: skip
+        _before_start(prepared, scheduler, yes)
+        options = {k: v for k, v in options_of(ctx).items() if k != "yes"}
+
+        def write(result: Sweep) -> None:
+            result.to_mcap(output, force=force, command=command_of(ctx), options=options)
+
         start = time.perf_counter()
         with progress_bar("sweep", quiet) as progress:
-            result = run_sweep(
-                spec, profile=profile, workers=workers, scheduler=scheduler,
-                keep_runs=keep_runs, force=force, allow_long=allow_long, progress=progress,
-            )  # fmt: skip
+            result = execute(prepared, progress, write)
         elapsed = time.perf_counter() - start
-        result.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
         if table is not None:
-            forget_commits()  # the sweep file is complete: an interrupt may stop the table
-            try:
-                result.to_table(table, force=force)
-            except Interrupted as interrupt:
-                raise typer.Exit(report_interrupt(interrupt, [output])) from None
+            _write_table(result, table, force, [p for p in (output, keep_runs) if p])
         for line in summary_lines(output, result, elapsed, keep_runs):
             typer.echo(line)
-        counts = result.counts
-        if counts["failed"]:
+        if result.counts["failed"]:
             typer.echo(
-                f"Warning: {counts['failed']} run(s) failed; their rows say why "
+                f"Warning: {result.counts['failed']} run(s) failed; their rows say why "
                 f"(rtcli report {output})",
                 err=True,
             )
+
+
+def _checked_outputs(output: Path, table: Path | None, force: bool) -> dict[str, Path]:
+    """The command's outputs by option, each checked, none the same file as another."""
+    from rtcli.api.outputs import check_distinct, check_target
+    from rtcli.api.sweep_result import table_format
+
+    outputs = {"-o": output}
+    check_target(output, force)  # before the work, not after it
+    if table is not None:
+        table_format(table)
+        check_target(table, force)
+        outputs["--table"] = table
+    check_distinct(outputs)
+    return outputs
+
+
+def _before_start(prepared: PreparedSweep, scheduler: str | None, yes: bool) -> None:
+    """Notes, warnings about the loop, the estimate and the question, before any run."""
+    from rtcli.api.sweeps import loop_warnings
+
+    for note in prepared.notes:
+        typer.echo(f"Note: {note}", err=True)
+    said, compiled = loop_warnings(scheduler in (None, "local"))
+    for warning in said:
+        typer.echo(f"Warning: {warning}", err=True)
+    _confirm(prepared, compiled, yes)
+
+
+def _write_table(result: Sweep, table: Path, force: bool, done: list[Path]) -> None:
+    """The table after the sweep file (and the kept runs): an interrupt now says they are
+    complete."""
+    from rtcli.api.outputs import forget_commits
+
+    forget_commits()  # the sweep file is complete: an interrupt may stop the table
+    try:
+        result.to_table(table, force=force)
+    except Interrupted as interrupt:
+        raise typer.Exit(report_interrupt(interrupt, done)) from None
+
+
+def _confirm(prepared: PreparedSweep, compiled: bool, yes: bool) -> None:
+    """Say what a long sweep will take before it starts; one that asks first goes on only
+    with --yes or a terminal's yes."""
+    from rtcli.core.errors import InvalidInputError
+
+    text = prepared.estimate(compiled)
+    if not prepared.asks_first or yes:
+        if text is not None:
+            typer.echo(f"Note: {text}", err=True)
+        return
+    if not (sys.stdin.isatty() and sys.stderr.isatty()):
+        raise prepared.unasked(compiled)
+    if not typer.confirm(f"{text}, more than MAX_SWEEP_SAMPLES. Run it?", default=False, err=True):
+        raise InvalidInputError("not confirmed; nothing was run")
 
 
 def summary_lines(output: Path, result: Sweep, elapsed: float, keep: Path | None) -> list[str]:

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import rtcli
-from rtcli.api import executors
+from rtcli.api import executors, local_workers
 from rtcli.api.sweep_result import read_sweep
 from rtcli.api.sweeps import plan, sweep
 from rtcli.core.errors import InvalidInputError
@@ -173,13 +173,13 @@ def test_a_diverged_run_is_a_row_not_a_crash(tmp_path: Path) -> None:
 
 def _dying(marker: Path, index: int, always: bool):  # type: ignore[no-untyped-def]
     """run_one, but the worker running run `index` dies (once, or every time)."""
-    original = executors.run_one
+    original = local_workers.run_one
 
-    def run(context, run):  # type: ignore[no-untyped-def]
+    def run(context, run, between=None):  # type: ignore[no-untyped-def]
         if run.index == index and (always or not marker.exists()):
             marker.touch()
             os._exit(9)
-        return original(context, run)
+        return original(context, run, between)
 
     return run
 
@@ -188,10 +188,10 @@ def _dying(marker: Path, index: int, always: bool):  # type: ignore[no-untyped-d
 def test_a_run_whose_worker_dies_is_retried_once_then_reported(
     in_process, small: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(executors, "run_one", _dying(tmp_path / "died", 5, always=False))
+    monkeypatch.setattr(local_workers, "run_one", _dying(tmp_path / "died", 5, always=False))
     retried = sweep(small, workers=2)
     assert (tmp_path / "died").exists() and retried.to_bytes() == in_process.to_bytes()
-    monkeypatch.setattr(executors, "run_one", _dying(tmp_path / "dies", 5, always=True))
+    monkeypatch.setattr(local_workers, "run_one", _dying(tmp_path / "dies", 5, always=True))
     reported = sweep(small, workers=2)
     row = reported.rows[5]
     assert row["outcome"] == "failed"
@@ -271,3 +271,129 @@ def test_seeds_keep_their_width_in_every_table(tmp_path: Path) -> None:
         "grid.seed[0]: -1: expected an integer from 0 to 18,446,744,073,709,551,615"
     )):  # fmt: skip
         plan(write(tmp_path, "grid:\n  seed: [-1]\n", "negative.yaml"))
+
+
+def test_kept_run_names_are_known_without_listing_them() -> None:
+    from rtcli.api.kept_runs import KeptNames
+
+    names = KeptNames((1, 3, 1))
+    assert [names.name(0, 1), names.name(1, 2)] == ["run-0000.mcap", "run-0001-2.mcap"]
+    for name, index in (("run-0000.mcap", 0), ("run-0001-3.mcap", 1), ("run-0002.mcap", 2)):
+        assert names.index_of(name) == index, name
+    others = ("run-0001.mcap", "run-0001-4.mcap", "run-0000-1.mcap", "run-003.mcap",
+              "run-0003.mcap", "run-0001-03.mcap", ".run-0000.mcap.x1.tmp", "a.mcap")  # fmt: skip
+    for name in others:
+        assert names.index_of(name) is None, name
+    assert KeptNames((1,) * 12_345).name(12_344, 1) == "run-12344.mcap"
+
+
+def test_workers_are_capped_by_the_runs_and_the_cores() -> None:
+    cores = executors.available_cores()
+    assert executors.worker_count(None, 1_000) == (cores, None)
+    assert executors.worker_count(None, 1) == (1, None)  # asked for nothing: no note
+    count, note = executors.worker_count(10_000, 40)
+    assert count == min(40, 2 * cores) and note is not None
+    assert note.startswith(f"--workers 10,000 capped at {count}: ")
+    assert "MAX_WORKERS_PER_CORE" in note
+    count, note = executors.worker_count(12, 4)
+    assert count == min(4, 2 * cores) and note is not None and "the sweep has 4 runs" in note
+    assert executors.worker_count(2, 4) == (2, None)  # within both
+
+
+@pytest.mark.parametrize(
+    ("address", "problem"),
+    [
+        ("tcp://host:abc", "port 'abc' is not a number"),
+        ("tcp://host", "no port 1-65535 after the host"),
+        ("tcp://host:0", "no port 1-65535 after the host"),
+        ("tcp://host:99999", "Port out of range 0-65535"),
+        ("tcp://:8786", "expected local or tcp://HOST:PORT"),
+        ("http://host:8786", "expected local or tcp://HOST:PORT"),
+        ("tcp://[::1:8786", "Invalid IPv6 URL"),
+        ("tcp://host:8786/path", "no port 1-65535 after the host"),
+    ],
+)
+def test_a_scheduler_address_that_does_not_parse_is_refused(address: str, problem: str) -> None:
+    with pytest.raises(InvalidInputError, match=re.escape(problem)):
+        executors.executor_for(None, address, 10)
+
+
+def test_an_existing_cluster_is_checked_then_used(in_process, small: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, dashboard_address=None, silence_logs=logging.ERROR
+    ) as cluster:
+        from rtcli.api.dask_cluster import probe
+
+        probe(cluster.scheduler_address)  # a Dask scheduler greets as one
+        on_it = sweep(small, scheduler=cluster.scheduler_address)
+    assert on_it.to_bytes() == in_process.to_bytes()
+
+
+def test_outputs_are_checked_against_the_kept_runs_before_any_run(
+    small: Path, tmp_path: Path
+) -> None:
+    from rtcli.api.sweeps import prepare
+
+    keep = tmp_path / "kept"
+    keep.mkdir()
+    with pytest.raises(InvalidInputError, match="is also a run file that --keep-runs"):
+        prepare(small, keep_runs=keep, force=True, outputs={"-o": keep / "run-0007.mcap"})
+    prepare(small, keep_runs=keep, outputs={"-o": keep / "run-0008.mcap"})  # not one of them
+    (keep / "run-0003.mcap").mkdir()
+    with pytest.raises(InvalidInputError, match=r"run-0003\.mcap: is a folder, not a file"):
+        prepare(small, keep_runs=keep, force=True)
+
+
+def test_a_write_that_fails_takes_the_kept_runs_back(small: Path, tmp_path: Path) -> None:
+    from rtcli.api.sweeps import execute, prepare
+
+    keep = tmp_path / "kept"
+    keep.mkdir()
+    (keep / "notes.txt").write_text("mine")
+    prepared = prepare(small, workers=1, keep_runs=keep)
+
+    def failing(result: object) -> None:
+        assert len(list(keep.glob("run-*.mcap"))) == 8  # in place when the output is written
+        raise InvalidInputError("out.mcap: cannot write: No space left on device")
+
+    with pytest.raises(InvalidInputError, match="No space left"):
+        execute(prepared, write=failing)
+    assert [p.name for p in keep.iterdir()] == ["notes.txt"]
+
+
+def test_a_staging_folder_whose_sweep_is_gone_is_removed_by_the_next(
+    small: Path, tmp_path: Path
+) -> None:
+    from rtcli.api.kept_runs import LOCK_NAME
+
+    keep = tmp_path / "kept"
+    stale, live, old = (
+        keep / ".rtcli-sweep-stale",
+        keep / ".rtcli-sweep-live",
+        keep / ".rtcli-sweep-old",
+    )
+    for folder in (stale, live, old):
+        folder.mkdir(parents=True)
+        (folder / "run-0000.mcap").write_bytes(b"half")
+    (stale / LOCK_NAME).touch()  # its lock free: its sweep is gone
+    import fcntl
+
+    with open(live / LOCK_NAME, "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)  # a sweep still running
+        os.utime(old, (0, 0))  # an older rtcli's, without a lock, a day old
+        sweep(small, workers=1, keep_runs=keep)
+    assert sorted(p.name for p in keep.iterdir() if p.name.startswith(".")) == [live.name]
+
+
+def test_the_size_of_a_sweep_is_known_before_it_runs(small: Path) -> None:
+    from rtcli.api.sweeps import SECONDS_PER_SAMPLE, prepare
+
+    prepared = prepare(small, workers=2)
+    assert prepared.samples == 8 * 1001  # eight replays of the 7 s path
+    assert prepared.estimated_seconds() == pytest.approx(8 * 1001 * SECONDS_PER_SAMPLE)
+    assert prepared.estimated_seconds(compiled=False) == pytest.approx(
+        100 * prepared.estimated_seconds()
+    )

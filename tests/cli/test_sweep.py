@@ -180,3 +180,50 @@ def test_a_series_of_replays_is_bounded_before_any_work(tmp_path: Path) -> None:
         "(rtcli/core/limits.py)"
     )
     assert list(tmp_path.iterdir()) == []
+
+
+def test_outputs_that_are_one_file_are_refused_before_any_run(tmp_path: Path) -> None:
+    spec = tmp_path / "small.yaml"
+    spec.write_text(SMALL)
+    (tmp_path / "out.csv").write_text("mine")
+    code, _, err = rtcli("sweep", spec, "-o", "out.csv", "--table", "out.csv", "-f", cwd=tmp_path)
+    assert code == 1 and err.splitlines() == [
+        "Error: --table out.csv: is also -o out.csv; each output needs a file of its own",
+        "Hint: choose another --table",
+    ]
+    assert (tmp_path / "out.csv").read_text() == "mine"
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "run-0000.mcap").write_bytes(b"a kept run")
+    for force, error in (
+        (["-f"], "-o kept/run-0000.mcap: is also a run file that --keep-runs kept writes"),
+        ([], "kept/run-0000.mcap: exists; use --force to overwrite"),
+    ):
+        code, _, err = rtcli(
+            "sweep", spec, "-o", "kept/run-0000.mcap", "--keep-runs", "kept", *force, cwd=tmp_path
+        )
+        assert code == 1 and err.splitlines()[0] == f"Error: {error}"
+        assert [p.name for p in kept.iterdir()] == ["run-0000.mcap"]
+        assert (kept / "run-0000.mcap").read_bytes() == b"a kept run"
+    code, _, err = rtcli("sweep", spec, "-o", "/dev/null", "-f")
+    assert code == 1 and err.splitlines()[0] == (
+        "Error: /dev/null: is a character device, not a regular file; rtcli writes regular "
+        "files and replaces no other kind (--force included)"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept", "out.csv", "small.yaml"]
+
+
+def test_a_large_sweep_needs_yes_where_no_terminal_can_answer(tmp_path: Path) -> None:
+    spec = tmp_path / "large.yaml"
+    seeds = ", ".join(str(k) for k in range(1_000))
+    spec.write_text(
+        f"grid:\n  path: [four-waves.yaml]\n  load: [0, 25, 50]\n  seed: [{seeds}]\n"
+        "  generations: [1000]\n"
+    )
+    code, out, err = rtcli("sweep", spec, "-o", tmp_path / "l.mcap", "--workers", "2")
+    assert code == 1 and out == ""
+    assert err.splitlines()[0].startswith(
+        "Error: 3,000,000 replays, 10,203,000,000 path samples: about "
+    )
+    assert err.splitlines()[1] == "Hint: add --yes to run it, or split the sweep"
+    assert list(tmp_path.iterdir()) == [spec]

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from pathlib import Path
 
 from typer.testing import CliRunner
@@ -43,11 +44,19 @@ def assert_refused(outcome: Outcome, code: int, *needles: str) -> str:
     return outcome.stderr
 
 
-def refused_in_child(args: list[str | Path], folder: Path, code: int, *needles: str) -> str:
-    """`rtcli ARGS` in a child process, refused as `assert_refused` says, and nothing new
-    left in `folder` (its working directory, where any output would go)."""
+def refused_in_child(
+    args: list[str | Path],
+    folder: Path,
+    code: int,
+    *needles: str,
+    prelude: str = "",
+    env: Mapping[str, str] | None = None,
+) -> str:
+    """`rtcli ARGS` in a child process (after `prelude`, with `env`), refused as
+    `assert_refused` says, and nothing new left in `folder` (its working directory, where
+    any output would go)."""
     before = sorted(folder.iterdir())
-    outcome = run_rtcli(args, folder)
+    outcome = run_rtcli(args, folder, prelude, env)
     text = assert_refused(outcome, code, *needles)
     assert sorted(folder.iterdir()) == before
     return text

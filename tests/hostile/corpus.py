@@ -9,10 +9,12 @@ holds and only the content is hostile.
 from __future__ import annotations
 
 import math
+import os
 import struct
 import subprocess
 import sys
 import tempfile
+import time
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -248,9 +250,16 @@ Not ru_maxrss: Linux carries the parent's resident size at fork over the exec, s
 of a large pytest process would report pytest's memory; VmHWM is the new image's own."""
 
 
-def run_rtcli(args: Sequence[str | Path], cwd: Path, prelude: str = "") -> Outcome:
+def run_rtcli(
+    args: Sequence[str | Path],
+    cwd: Path,
+    prelude: str = "",
+    env: Mapping[str, str] | None = None,
+    timeout: float = 120.0,
+) -> Outcome:
     """`python -m rtcli ARGS` in `cwd` (after `prelude`, Python run first in the child, e.g.
-    to inject a fault), with its own peak memory."""
+    to inject a fault; with `env` added to the environment), with its own peak memory; a
+    child that outlives `timeout` is a failure (killed), never a hang."""
     with (
         tempfile.TemporaryDirectory() as scratch,
         tempfile.TemporaryFile() as out,
@@ -260,7 +269,11 @@ def run_rtcli(args: Sequence[str | Path], cwd: Path, prelude: str = "") -> Outco
         code = f"{PEAK_REPORT.format(path=str(report))}\n{prelude}\n"
         code += "from rtcli.cli.app import main\nmain()"
         command = [sys.executable, "-c", code, *map(str, args)]
-        proc = subprocess.run(command, cwd=cwd, stdout=out, stderr=err, check=False)
+        environment = None if env is None else {**os.environ, **env}
+        proc = subprocess.run(
+            command, cwd=cwd, stdout=out, stderr=err, check=False, env=environment,
+            timeout=timeout,
+        )  # fmt: skip
         out.seek(0)
         err.seek(0)
         peak_kb = float(report.read_text().split()[1]) if report.exists() else math.inf
@@ -270,3 +283,53 @@ def run_rtcli(args: Sequence[str | Path], cwd: Path, prelude: str = "") -> Outco
             err.read().decode(errors="replace"),
             peak_kb / 1024.0,
         )
+
+
+def start_rtcli(
+    args: Sequence[str | Path], cwd: Path, prelude: str = "", **popen: Any
+) -> subprocess.Popen[str]:
+    """`rtcli ARGS` started in `cwd` (after `prelude`), not waited for: its stdout and
+    stderr are pipes."""
+    code = f"{prelude}\nfrom rtcli.cli.app import main\nmain()"
+    return subprocess.Popen(
+        [sys.executable, "-c", code, *map(str, args)], cwd=cwd, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, **popen,
+    )  # fmt: skip
+
+
+def processes_naming(marker: str) -> list[int]:
+    """PIDs (from /proc) of the processes whose command line holds `marker` (a forked
+    worker has its parent's; the janitor of a sweep's kept runs names their folder)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and int(entry.name) != os.getpid():
+            try:
+                cmdline = (entry / "cmdline").read_bytes().decode(errors="replace")
+                state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+            except (OSError, IndexError):
+                continue
+            if marker in cmdline and state != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+def children_of(pid: int) -> list[int]:
+    """PIDs (from /proc) of the live processes whose parent is `pid`."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+def gone_within(marker: str, seconds: float) -> list[int]:
+    """The processes naming `marker` still alive after waiting up to `seconds` for none."""
+    deadline = time.monotonic() + seconds
+    while (alive := processes_naming(marker)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return alive

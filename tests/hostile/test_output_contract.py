@@ -10,7 +10,9 @@ while the temporary file is written, one sent from inside `link` while the commi
 
 from __future__ import annotations
 
+import os
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -22,7 +24,7 @@ import pytest
 from rtcli.io.atomic import OutputExistsError
 from rtcli.io.mcap import McapOutput, read_mcap
 from rtcli.io.ros2_types import TRACKING_ERROR
-from tests.hostile.checks import FOUR_WAVES, SKEW_SINE, cli, edited, refused
+from tests.hostile.checks import FOUR_WAVES, OPERATOR, SKEW_SINE, cli, edited, refused
 from tests.hostile.corpus import run_rtcli
 
 SIGNAL_IN = """
@@ -230,3 +232,37 @@ def test_a_long_name_within_the_limit_is_written(tmp_path: Path) -> None:
     outcome = cli(["trajectory", "skew-sine", SKEW_SINE, "-o", tmp_path / name])
     assert outcome.code == 0, outcome.stderr
     assert [p.name for p in tmp_path.iterdir()] == [name]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["trajectory", "skew-sine", SKEW_SINE],
+        ["feedforward", FOUR_WAVES],
+        ["replay", SKEW_SINE, "-q"],
+        ["teach", OPERATOR],
+        ["sweep", "load-model-error.yaml", "-q"],
+        ["plot", "PLACEHOLDER"],
+    ],
+    ids=["trajectory", "feedforward", "replay", "teach", "sweep", "plot"],
+)
+def test_force_replaces_no_device_for_any_command(tmp_path: Path, command: list[object]) -> None:
+    """Issue 20: `-o /dev/null -f` replaced the device with a regular file (as root)."""
+    target, kind = Path("/dev/null"), "a character device"
+    if command[0] == "plot":  # a figure's name says its format: a FIFO of that name
+        run, target, kind = tmp_path / "path.mcap", tmp_path / "fig.png", "a FIFO (named pipe)"
+        assert cli(["trajectory", "skew-sine", SKEW_SINE, "-o", run]).code == 0
+        os.mkfifo(target)
+        command = ["plot", run]
+    refused([*command, "-o", target, "-f"], tmp_path, 1, f"{target}: is {kind}, not a regular file")
+    assert target.is_char_device() or target.is_fifo()
+
+
+def test_force_over_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
+    fifo = tmp_path / "out.mcap"
+    os.mkfifo(fifo)
+    refused(
+        ["trajectory", "skew-sine", SKEW_SINE, "-o", fifo, "-f"], tmp_path, 1,
+        f"{fifo}: is a FIFO (named pipe), not a regular file",
+    )  # fmt: skip
+    assert stat.S_ISFIFO(fifo.lstat().st_mode)

@@ -42,6 +42,13 @@ def test_the_limits_table_matches_the_limits() -> None:
             f"{limits.MAX_GENERATIONS:,}"
         ),
         "runs of one sweep": f"{limits.MAX_SWEEP_RUNS:,}",
+        "path samples one sweep replays (runs × generations × samples) without asking": (
+            f"{limits.MAX_SWEEP_SAMPLES:,}"
+        ),
+        "worker processes of one sweep": (
+            f"{limits.MAX_WORKERS_PER_CORE} per core, and no more than its runs"
+        ),
+        "seed of a sweep's run": f"0 … {limits.MAX_SEED:,}",
         "values of one sweep setting, random draws of one sweep": f"{limits.MAX_SWEEP_VALUES:,}",
     }
     assert rows == expected
