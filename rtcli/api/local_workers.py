@@ -23,6 +23,7 @@ model it holds. What keeps the processes bounded and the sweep from waiting fore
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import multiprocessing
@@ -32,7 +33,7 @@ import sys
 import threading
 import time
 from collections import Counter, deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -114,6 +115,23 @@ def _serve(conn: Connection, context: SweepContext, parent: int) -> None:
 # --- in the parent ----------------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def _continuations() -> Iterator[list[int]]:
+    """A list that gains an item each time this process is continued (SIGCONT, after a
+    Ctrl-Z or a SIGSTOP of the whole sweep), where signals can be handled here."""
+    continued: list[int] = []
+    name = "SIGCONT"
+    try:
+        previous = signal.signal(getattr(signal, name), lambda s, f: continued.append(s))
+    except (AttributeError, ValueError):  # no such signal, or not the main thread
+        yield continued
+        return
+    try:
+        yield continued
+    finally:
+        signal.signal(getattr(signal, name), previous)
+
+
 @dataclass(eq=False)
 class _Worker:
     process: BaseProcess
@@ -187,23 +205,32 @@ class _Pool:
 
     def run(self, work: list[list[SweepRun]], on_row: OnRow) -> None:
         pending = deque(work)
-        while pending or any(w.inflight for w in self._workers):
-            for w in self._workers:
-                if not w.inflight and pending:
-                    self._send(w, self._pick(pending, w), pending, on_row)
-            busy = [w for w in self._workers if w.inflight]
-            if not busy:
-                continue
-            timeout = max(0.0, min(self._deadline(w) for w in busy) - time.monotonic())
-            ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout)
+        with _continuations() as continued:
+            while pending or any(w.inflight for w in self._workers):
+                for w in self._workers:
+                    if not w.inflight and pending:
+                        self._send(w, self._pick(pending, w), pending, on_row)
+                self._step(pending, on_row, continued)
+
+    def _step(self, pending: deque[list[SweepRun]], on_row: OnRow, continued: list[int]) -> None:
+        """Wait for a word from a busy worker (or a deadline), and act on what came."""
+        busy = [w for w in self._workers if w.inflight]
+        if not busy:
+            return
+        timeout = max(0.0, min(self._deadline(w) for w in busy) - time.monotonic())
+        ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout)
+        if continued:  # this process was stopped (Ctrl-Z), its workers with it: no silence
+            continued.clear()
             for w in busy:
-                alive = self._receive(w, on_row) if w.conn in ready else True
-                if not alive or (w.process.sentinel in ready and not w.process.is_alive()):
-                    self._died(w, pending, on_row, None)
-                elif w.inflight and time.monotonic() > self._deadline(w):
-                    silent = time.monotonic() - w.heard
-                    w.process.kill()
-                    self._died(w, pending, on_row, f"stopped answering (silent for {silent:.0f} s)")
+                w.heard = time.monotonic()
+        for w in busy:
+            alive = self._receive(w, on_row) if w.conn in ready else True
+            if not alive or (w.process.sentinel in ready and not w.process.is_alive()):
+                self._died(w, pending, on_row, None)
+            elif w.inflight and time.monotonic() > self._deadline(w):
+                silent = time.monotonic() - w.heard
+                w.process.kill()
+                self._died(w, pending, on_row, f"stopped answering (silent for {silent:.0f} s)")
 
     def _deadline(self, w: _Worker) -> float:
         return w.heard + self._clock.allowance(w.inflight[0])

@@ -90,7 +90,7 @@ def test_a_worker_killed_while_writing_leaves_no_temporary_file(tmp_path: Path) 
 STOP_A_WORKER = """
 import os, signal
 import rtcli.api.local_workers as workers
-workers.DEADLINE_FLOOR = 3.0
+workers.DEADLINE_FLOOR, workers.SLACK = 3.0, 1.0
 real = workers.run_one
 def run_one(context, run, between=None):
     if run.index == 2:
@@ -255,3 +255,48 @@ def _descendants(pid: int) -> list[int]:
             if int(fields[2]) == pid and fields[0] != "Z":
                 found.append(int(entry.name))
     return found
+
+
+CTRL_Z = """
+import os, time
+import rtcli.api.local_workers as workers
+workers.DEADLINE_FLOOR, workers.SLACK = 3.0, 1.0
+real = workers.run_one
+def run_one(context, run, between=None):
+    with open({starts!r}, "a") as starts:
+        starts.write(f"{{run.index}}\\n")
+    while not os.path.exists({go!r}):  # a long replay, as long as the test wants
+        time.sleep(0.01)
+    return real(context, run, between)
+workers.run_one = run_one
+"""
+
+
+def test_a_ctrl_z_of_the_whole_sweep_is_no_silence(tmp_path: Path) -> None:
+    """The sweep and its workers stopped together mid-run (SIGSTOP to the group, as Ctrl-Z
+    sends SIGTSTP) for longer than a worker may be silent (3 s here), then continued: no
+    worker is taken as stopped, no run is tried again."""
+    spec = _spec(tmp_path, "grid:\n  path: [skew-sine.yaml]\n  seed: [0, 1]\n")
+    starts, go = tmp_path / "starts", tmp_path / "go"
+    args = ["sweep", spec, "-o", "s.mcap", "--workers", "2", "-q"]
+    prelude = CTRL_Z.format(starts=str(starts), go=str(go))
+    process = start_rtcli(args, tmp_path, prelude, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (
+        starts.exists() and starts.read_text().count("\n") == 2
+    ):
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGSTOP)
+    time.sleep(5.0)
+    os.killpg(process.pid, signal.SIGCONT)
+    time.sleep(1.5)  # the parent awake, its workers still busy: not silent for 3 s yet
+    go.touch()
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    assert out.startswith("s.mcap: 2 runs (2 ok)"), out + err
+    assert sorted(_lines(starts)) == ["0", "1"]  # each run started once
+    assert gone_within(str(tmp_path), 5) == []
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text().split() if path.exists() else []
