@@ -375,8 +375,11 @@ def test_a_replay_without_a_c_compiler_warns_that_it_runs_the_python_loop(
     finally:
         compiled_loop._library.cache_clear()
     assert code == 0, stderr
+    from rtcli.core.control.loop_build import install_hint
+
     assert stderr == (
-        "Warning: no C compiler: 'no-such-compiler' is not on PATH (set CC to one); replays "
-        "run the Python loop, about 100× slower than the compiled one\n"
+        f"Warning: no C compiler: 'no-such-compiler' is not on PATH (install one: "
+        f"{install_hint()}, or set CC); replays run the Python loop, about 100× slower than "
+        "the compiled one\n"
     )
     assert read_run(read_mcap(tmp_path / "run.mcap")).t.shape[0] == 1001
