@@ -12,3 +12,5 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 Vector = NDArray[np.float64]
 Matrix = NDArray[np.float64]
+Nanoseconds = NDArray[np.int64]
+"""int64 times in nanoseconds (ROS 2 stamps and durations)."""

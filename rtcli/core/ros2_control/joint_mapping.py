@@ -176,7 +176,7 @@ class JointMapping:
 
     def joint_positions(self, q: Array) -> Array:
         """The joints' positions (N, 2) of coordinates [φm, φ, x] (N, 3): the turntable
-        joint's state (φm / i^R, or φ) and x."""
+        joint's state (φm / i^R, or φ) and x; of their rates and accelerations alike."""
         q = np.asarray(q, dtype=np.float64)
         table = q[:, 0] / self.motor_per_joint[0]
         if self.turntable_state is TurntableState.TABLE:
