@@ -73,7 +73,7 @@ def _lesser(a: float, b: float) -> float:
     return b if b < a else a
 
 
-class _Law:
+class LawRun:
     """The adaptation law during one run (`_loop.c`'s `adapt`): the integral and the
     parameters θ (P) as Python floats, the model part's change Δθ of the moving ones, the
     parameter history."""
@@ -200,7 +200,7 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
     motor_column = plant.model.input_matrix[:, 0].tolist()
     bounds = inputs.bounds
     x_min, x_max, max_error = bounds.x_min, bounds.x_max, bounds.max_error.tolist()
-    law = _Law(inputs, inputs.law) if inputs.law is not None else None
+    law = LawRun(inputs, inputs.law) if inputs.law is not None else None
     theta = law.theta if law is not None else schedule.parameters.astype(np.float64).tolist()
     delta = law.delta if law is not None else [0.0] * MODEL_COUNT
     moving = inputs.moving.tolist()
@@ -209,6 +209,7 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
     windup = regressors.windup if path_moving and regressors is not None else None
     windup_rate = regressors.windup_rate if path_moving and regressors is not None else None
     hold, lead = inputs.hold, inputs.lead
+    offsets = inputs.law_offsets
     record = _Record()
     rows = record.rows
     stop = Stop(N)
@@ -274,6 +275,10 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
         rows["applied"].append(u)
 
         if law is not None and k < N - 1:  # the last sample's lesson would act on no sample
+            if offsets is not None:
+                e = [a + b for a, b in zip(e, offsets[0][k].tolist(), strict=True)]
+                de = [a + b for a, b in zip(de, offsets[1][k].tolist(), strict=True)]
+                signals = e + de
             problem = law.step(k, e, de, signals, float(schedule.t[k + 1]))
             if problem is not None:
                 stop = problem
@@ -326,7 +331,7 @@ def _state_problem(
     return None
 
 
-def _result(inputs: LoopInputs, stop: Stop, record: _Record, law: _Law | None) -> RunResult:
+def _result(inputs: LoopInputs, stop: Stop, record: _Record, law: LawRun | None) -> RunResult:
     """The RunResult of the samples before the stop."""
     schedule = inputs.schedule
     done = len(record.rows["q"])

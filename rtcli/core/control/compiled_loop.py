@@ -295,6 +295,8 @@ def run_compiled(
     library = _library()[0]
     if library is None:
         raise RuntimeError(unavailable_reason())
+    if inputs.law_offsets is not None:
+        raise ValueError("the compiled loop takes no law offsets; run closed_loop.run")
     plant_struct, _plant_arrays = _plant_struct(inputs.plant, steps)
     state = _State(inputs)
     loop, _kept = _loop_struct(inputs, plant_struct, state)

@@ -42,7 +42,7 @@ COMPILE_TIMEOUT = 30.0
 """s a compile may take (about 0.3 s here) before it and its children are killed."""
 NOTE_PERIOD = 86_400.0
 """s between two notes about the same unusable cache (a day)."""
-ENTRY_POINTS = ("rtcli_loop", "rtcli_loop_size")
+ENTRY_POINTS = ("rtcli_loop", "rtcli_layout")
 _RECORD_BYTES = 256
 """Bytes of a digest record read at most."""
 _notes: list[str] = []

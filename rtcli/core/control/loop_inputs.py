@@ -34,7 +34,9 @@ class LoopInputs:
     starts from (s,), the sensors with the tacho noise drawn for every sample (N,) rad/s,
     the bounds beyond which it has diverged, the adaptation law (None: fixed gains),
     whether the stored voltages are fed forward, and the board's computation delay (s,
-    `rtcli.core.control.sample_hold`)."""
+    `rtcli.core.control.sample_hold`); law_offsets (e, ė: (N, 3) each) are added to the
+    errors the law reads, not to those the PD acts on (off-line learning,
+    `rtcli.core.ros2_control.learning`; the Python loop only)."""
 
     plant: Plant
     schedule: Schedule
@@ -46,6 +48,7 @@ class LoopInputs:
     law: AdaptationLaw | None
     feedforward: bool = True
     delay: float = 0.0
+    law_offsets: tuple[Array, Array] | None = None
 
     @cached_property
     def adapted(self) -> Indices:

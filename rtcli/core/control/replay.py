@@ -267,10 +267,10 @@ def replay(
     if plant is None:
         plant = plant_of(profile, settings.plant, settings.load)
     inputs = loop_inputs(profile, schedule, settings, plant)
-    return table_beyond_limits(_run(inputs, settings, progress), plant.motors.voltage_limit)
+    return table_beyond_limits(run_loop(inputs, settings, progress), plant.motors.voltage_limit)
 
 
-def _run(inputs: LoopInputs, settings: ReplaySettings, progress: Progress | None) -> RunResult:
+def run_loop(inputs: LoopInputs, settings: ReplaySettings, progress: Progress | None) -> RunResult:
     """The loop of `inputs`: compiled where a compiler built it, else in Python; the
     reference integrator where the settings ask for it."""
     plant, schedule, ts = inputs.plant, inputs.schedule, inputs.sample_time
@@ -281,6 +281,6 @@ def _run(inputs: LoopInputs, settings: ReplaySettings, progress: Progress | None
     x_lo = max(float(x.min()) - 0.02, float(inputs.bounds.x_min))
     x_hi = min(float(x.max()) + 0.02, float(inputs.bounds.x_max))
     steps = held_steps(plant, x_lo, x_hi, ts, inputs.delay)
-    if settings.compiled and compiled_loop.available():
+    if settings.compiled and inputs.law_offsets is None and compiled_loop.available():
         return compiled_loop.run_compiled(inputs, steps, progress)
     return run(inputs, exponential_sample(plant, steps), progress)
