@@ -9,6 +9,7 @@ from os import PathLike
 from typing import Any
 
 from rtcli.api import arguments
+from rtcli.api.controllers import RTCLI, Controller, controller_of
 from rtcli.api.inputs import (
     ModelErrorLike,
     ProfileLike,
@@ -22,6 +23,7 @@ from rtcli.api.results import NominalPath, Run, TeachSession, Voltages
 from rtcli.core.control.replay import ReplaySettings, check_settings
 from rtcli.core.control.replay import replay as run_replay
 from rtcli.core.errors import ArgumentError
+from rtcli.core.ros2_control.generation import replay_and_learn
 
 Progress = Callable[[int, int], None]
 """Called with (samples done, samples in all) as a replay goes."""
@@ -85,6 +87,10 @@ def replay(
     profile: ProfileLike = None,
     allow_long: bool = False,
     progress: Progress | None = None,
+    controller: str = "rtcli",
+    update_rate: int | None = None,
+    effort: str | None = None,
+    turntable_state: str | None = None,
 ) -> Run:
     """Replay a path's stored voltages on the simulated robot with the 7 ms PD loop,
     adapting the control parameters on-line when `adaptive` (MRAC).
@@ -110,8 +116,9 @@ def replay(
     )  # fmt: skip
     count = arguments.check_generations(generations)
     progress = arguments.progress("progress", progress)
+    chosen = controller_of(controller, update_rate, effort, turntable_state)
     voltages = _start(source, profile, model_error, model_load, allow_long)
-    return _series(voltages, settings, count, progress)[-1]
+    return _series(voltages, settings, count, progress, chosen)[-1]
 
 
 def settings_of(
@@ -137,12 +144,20 @@ def settings_of(
     return dataclasses.replace(settings, computation_delay=delay)
 
 
-def check_replay(voltages: Voltages, settings: ReplaySettings) -> None:
+def check_replay(
+    voltages: Voltages, settings: ReplaySettings, controller: Controller = RTCLI
+) -> None:
     """Refuse settings the robot of `voltages` cannot run (a load beyond the arm's
-    rating, a computation delay beyond its sample time), before anything runs (a progress
-    bar included)."""
+    rating, a computation delay beyond its sample time, on-line adaptation under a JTC),
+    before anything runs (a progress bar included)."""
     profile = voltages.profile.profile
     arguments.check_replay_settings(profile, settings)
+    if controller.is_jtc and settings.adaptive:
+        raise ArgumentError(
+            "adaptive", True,
+            "a joint_trajectory_controller's gains are fixed within a run (under the jtc "
+            "controller each run's table is learnt off-line from it)",
+        )  # fmt: skip
     delay, ts = settings.computation_delay, profile.controller.sample_time
     if delay is not None and not 0.0 <= delay <= ts:
         raise ArgumentError(
@@ -151,15 +166,25 @@ def check_replay(voltages: Voltages, settings: ReplaySettings) -> None:
 
 
 def replay_voltages(
-    voltages: Voltages, settings: ReplaySettings, progress: Progress | None = None
+    voltages: Voltages,
+    settings: ReplaySettings,
+    progress: Progress | None = None,
+    controller: Controller = RTCLI,
 ) -> Run:
-    """One replay of `voltages` with `settings`: the next generation of its lineage (with
-    a warning when its error grows wave over wave, `growth_warning`)."""
+    """One replay of `voltages` with `settings` under `controller`: the next generation
+    of its lineage (with a warning when its error grows wave over wave,
+    `growth_warning`)."""
     profile = voltages.profile.profile
-    check_replay(voltages, settings)
+    check_replay(voltages, settings, controller)
     check_settings(profile, settings)
-    result = run_replay(profile, voltages.schedule(), settings, progress)
-    run = Run(voltages, settings, voltages.generation + 1, result, options=_options(settings))
+    jtc = controller.jtc(profile)
+    if jtc is None:
+        result = run_replay(profile, voltages.schedule(), settings, progress)
+    else:
+        result = replay_and_learn(profile, voltages.schedule(), settings, jtc, progress)
+    options = {**_options(settings), **controller.record(profile)}
+    run = Run(voltages, settings, voltages.generation + 1, result, options=options,
+              controller=controller)  # fmt: skip
     warning = growth_warning(run) if settings.adaptive else None
     return run if warning is None else dataclasses.replace(run, warnings=(warning,))
 
@@ -181,6 +206,10 @@ def replays(
     seed: int = 0,
     profile: ProfileLike = None,
     allow_long: bool = False,
+    controller: str = "rtcli",
+    update_rate: int | None = None,
+    effort: str | None = None,
+    turntable_state: str | None = None,
 ) -> tuple[Run, ...]:
     """`generations` successive replays (`replay`'s options), each starting from the
     voltages and parameters the last one ended with: teach once, replay many times. A run
@@ -195,8 +224,9 @@ def replays(
         computation_delay=computation_delay, seed=seed,
     )  # fmt: skip
     count = arguments.check_generations(generations)
+    chosen = controller_of(controller, update_rate, effort, turntable_state)
     voltages = _start(source, profile, model_error, model_load, allow_long)
-    return _series(voltages, settings, count, None)
+    return _series(voltages, settings, count, None, chosen)
 
 
 def _start(source: Any, profile: Any, model_error: Any, model_load: Any, allow_long: Any
@@ -214,9 +244,9 @@ def _start(source: Any, profile: Any, model_error: Any, model_load: Any, allow_l
 
 
 def _series(voltages: Voltages, settings: ReplaySettings, generations: int,
-            progress: Progress | None) -> tuple[Run, ...]:  # fmt: skip
+            progress: Progress | None, controller: Controller) -> tuple[Run, ...]:  # fmt: skip
     """`generations` replays in succession; a diverged one ends the series."""
-    return tuple(series(voltages, settings, generations, lambda _k: progress))
+    return tuple(series(voltages, settings, generations, lambda _k: progress, controller))
 
 
 def series(
@@ -224,17 +254,19 @@ def series(
     settings: ReplaySettings,
     generations: int,
     progress_of: Callable[[int], Progress | None] = lambda _k: None,
+    controller: Controller = RTCLI,
 ) -> Iterator[Run]:
     """The replays of a series, one at a time as each ends (`replays` keeps them all,
     `replay` the last, `rtcli replay --generations` writes each): each from the voltages
     and parameters the last one ended with; a diverged one ends the series; a run whose
     error has drifted above the series' best (`drift_warning`) says so. `progress_of(k)`
     gives the progress callback of replay k (0-based)."""
-    check_replay(voltages, settings)
+    check_replay(voltages, settings, controller)
     best: dict[str, tuple[float, int]] = {}
     for k in range(generations):
-        run = replay_voltages(voltages, settings, progress_of(k))
-        warning = drift_warning(run, best) if settings.adaptive else None
+        run = replay_voltages(voltages, settings, progress_of(k), controller)
+        learning = settings.adaptive or controller.is_jtc
+        warning = drift_warning(run, best) if learning else None
         if warning is not None:
             run = dataclasses.replace(run, warnings=(*run.warnings, warning))
         yield run

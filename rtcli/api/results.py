@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rtcli.api import arguments
+from rtcli.api.controllers import RTCLI, Controller
 from rtcli.api.display import Shown, figure, figures
 from rtcli.core.arrays import Array
-from rtcli.core.control.identification import PayloadIdentification, identify_payload
+from rtcli.core.control.identification import PayloadIdentification, identify_payload_of_run
 from rtcli.core.control.model_error import EXACT, ModelError
 from rtcli.core.control.parameters import PARAMETER_NAMES, PARAMETER_UNITS, PAYLOAD
 from rtcli.core.control.replay import ReplaySettings
@@ -303,6 +304,9 @@ class Run(McapResult):
     warnings: tuple[str, ...] = ()
     """What went wrong short of a divergence: an adaptive run whose error grows wave over
     wave, a series of replays whose error drifts above its best (`rtcli.api.replaying`)."""
+    controller: Controller = RTCLI
+    """The controller it ran under (`rtcli.api.controllers`): rtcli's board, or a
+    joint_trajectory_controller whose run's table was learnt off-line."""
 
     def headline(self) -> str:
         d = self.divergence
@@ -411,10 +415,10 @@ class Run(McapResult):
         from rtcli.io.run_summary import arm_constants, delay_lag
 
         profile = self.source.profile.profile
-        path, k = self.source.path.trajectory, self.samples
-        return identify_payload(
-            path.q[:k, 1], path.dq[:k, 1], path.ddq[:k, 1], path.dq[:k, 0],
-            self.result.u_applied[:, 1], delay_lag(profile), arm_constants(profile),
+        path = self.source.path.trajectory
+        return identify_payload_of_run(
+            path.t, path.q, path.dq, path.ddq, self.result.t, self.result.u_applied[:, 1],
+            delay_lag(profile), arm_constants(profile),
         )  # fmt: skip
 
     @property
@@ -450,6 +454,7 @@ class Run(McapResult):
             "diverged_time": "" if d is None else repr(d.time),
             "diverged_axis": "" if d is None else d.axis,
             "diverged_reason": "" if d is None else d.reason,
+            **self.controller.record(self.source.profile.profile),
         }
 
     def compose(self, out: McapOutput, command: str | None, options: Mapping[str, str] | None
@@ -470,7 +475,7 @@ class Run(McapResult):
             out,
             RunRecord(
                 t=result.t,
-                q_desired=source.stored.q_d[:k],
+                q_desired=source.stored.q_d[:k] if result.q_desired is None else result.q_desired,
                 q_measured=result.q_measured,
                 dq_measured=result.dq_measured,
                 e=result.e,

@@ -35,6 +35,28 @@ class PlantName(StrEnum):
     extended = "extended"
 
 
+class ControllerName(StrEnum):
+    """The controller that replays (rtcli.api.controllers)."""
+
+    rtcli = "rtcli"
+    jtc = "jtc"
+
+
+class EffortName(StrEnum):
+    """The unit of a joint_trajectory_controller's effort command."""
+
+    voltage = "voltage"
+    current = "current"
+    torque = "torque"
+
+
+class TurntableStateName(StrEnum):
+    """The encoder the turntable joint's state carries under a JTC."""
+
+    motor = "motor"
+    table = "table"
+
+
 class StructureName(StrEnum):
     """The adaptation structure (rtcli.core.control.seraji)."""
 
@@ -143,6 +165,44 @@ def replay(
         help="With a path as INPUT: the payload the control model assumes, kg. Default: 0.",
         show_default=False,
     ),
+    controller: ControllerName = typer.Option(
+        ControllerName.rtcli,
+        "--controller",
+        metavar="NAME",
+        parser=choice(ControllerName),
+        help="rtcli (the paper's board: PD on motor, table and arm plus the stored "
+        "voltages; the default) or jtc (ros2_control's joint_trajectory_controller "
+        "replaying the goal 'rtcli export' writes, each run's table learnt off-line from "
+        "it, as 'rtcli learn' does from a recording).",
+    ),
+    update_rate: int | None = typer.Option(
+        None,
+        "--update-rate",
+        metavar="HZ",
+        parser=integer,
+        help="With --controller jtc: the controller_manager's update rate, Hz. Default: "
+        "143 (the board's 7 ms, rounded up to a whole Hz).",
+        show_default=False,
+    ),
+    effort: EffortName | None = typer.Option(
+        None,
+        "--effort",
+        metavar="UNIT",
+        parser=choice(EffortName),
+        help="With --controller jtc: the effort the hardware takes: voltage (the "
+        "default), current (an ideal current amplifier) or torque (N m at the table, N on "
+        "the carriage).",
+        show_default=False,
+    ),
+    turntable_state: TurntableStateName | None = typer.Option(
+        None,
+        "--turntable-state",
+        metavar="ENCODER",
+        parser=choice(TurntableStateName),
+        help="With --controller jtc: the encoder the turntable joint's state carries: motor "
+        "(the rotation motor's, referred to the table; the default) or table.",
+        show_default=False,
+    ),
     seed: int = seed_option("the tachogenerators' noise"),
     profile: Path | None = ProfileOption,
     force: bool = ForceOption,
@@ -161,8 +221,10 @@ def replay(
       rtcli replay voltages.mcap -o adaptive.mcap --adaptive --load 50
       rtcli replay run.mcap -o run-2.mcap --adaptive --load 50
       rtcli replay skew-sine.yaml -o gen.mcap --adaptive --load 50 --generations 5
+      rtcli replay -o jtc.mcap --controller jtc --load 50 --generations 5
     """
     with user_errors():
+        from rtcli.api.controllers import controller_of
         from rtcli.api.inputs import voltages_of
         from rtcli.api.outputs import check_target, forget_commits
         from rtcli.api.replaying import (
@@ -179,6 +241,10 @@ def replay(
             update_every=update_every, adaptation_scale=adaptation_scale,
             computation_delay=computation_delay, seed=seed,
         )  # fmt: skip
+        chosen = controller_of(
+            controller.value, update_rate, None if effort is None else effort.value,
+            None if turntable_state is None else turntable_state.value,
+        )  # fmt: skip
         check_generations(generations)
         outputs = generation_outputs(output, generations)
         for out in outputs:
@@ -187,12 +253,12 @@ def replay(
             source, profile=profile, model_error=model_error, model_load=model_load,
             allow_long=allow_long,
         )  # fmt: skip
-        check_replay(voltages, settings)  # the load against the arm, before a progress bar
+        check_replay(voltages, settings, chosen)  # the load against the arm, before any bar
         for warning in (*voltages.path.warnings, slow_loop_warning()):
             if warning is not None:
                 typer.echo(f"Warning: {warning}", err=True)
         current: dict[str, Callable[[int, int], None] | None] = {"progress": None}
-        runs = series(voltages, settings, generations, lambda _k: current["progress"])
+        runs = series(voltages, settings, generations, lambda _k: current["progress"], chosen)
         for k, out in enumerate(outputs):
             label = "replay" if generations == 1 else f"replay {k + 1}/{generations}"
             try:
@@ -232,7 +298,7 @@ def summary_line(output: Path, run: Run) -> str:
         f"{output}: {run.samples} samples, RMS error turntable {e['turntable']:.3g} rad, "
         f"arm {e['arm']:.3g} m, rotation motor {e['rotation_motor']:.3g} rad"
     )
-    if run.settings.adaptive:
+    if run.settings.adaptive or run.controller.is_jtc:
         found = run.identified_payload
         if found.identified:
             line += f"; payload {found.payload:.1f} ± {found.uncertainty:.1f} kg"

@@ -154,13 +154,15 @@ def path_table(
 
 
 def parameter_table(s: FileSummary) -> Table | None:
-    """Initial and final control parameters of an adaptive run, their units and change."""
-    if s.parameters is None or not s.adaptive:
+    """Initial and final control parameters of an adaptive run (or one whose parameters
+    were learnt off-line from it), their units and change."""
+    if s.parameters is None or not s.learns:
         return None
     p = s.parameters
     structure = s.settings.get("structure")
     how = f"structure {structure}, " if isinstance(structure, str) else ""
-    table = Table(title=f"Adapted control parameters ({how}{p.updates} updates)")
+    title = "Adapted control parameters" if s.adaptive else "Control parameters learnt off-line"
+    table = Table(title=f"{title} ({how}{p.updates} updates)")
     for column in ("parameter", "unit", "initial", "final", "change", "change (%)"):
         table.add_column(column, justify="left" if column in ("parameter", "unit") else "right")
     for i, name in enumerate(PARAMETER_NAMES):
@@ -221,7 +223,7 @@ def print_report(s: FileSummary, out: Console) -> None:
             else f"peak |τ| {fmt(s.torque_peak)} N m"
         )
         out.print(f"force sensor: peak |F| {fmt(s.force_peak)} N, {torque}")
-    if s.parameters is not None and s.kind == "run" and not s.adaptive:
+    if s.parameters is not None and s.kind == "run" and not s.learns:
         out.print("control parameters: fixed (not adapted)")
     line = payload_line(s)
     if line:

@@ -578,9 +578,17 @@ def read_run(contents: McapContents) -> RunRecord:
                 f"{contents.path}: {topic} and {TRACKING} are sampled differently "
                 f"({t_ns.shape[0]} and {k} samples)"
             )
-    if k > states.t_ns.shape[0] or not np.array_equal(states.t_ns[:k], errors.t_ns):
+    same_clock = k <= states.t_ns.shape[0] and np.array_equal(states.t_ns[:k], errors.t_ns)
+    other_clock = (  # a joint_trajectory_controller's: its own ticks within the path's time
+        k > 0
+        and bool(np.all(np.diff(errors.t_ns) > 0))
+        and states.t_ns[0] <= errors.t_ns[0]
+        and errors.t_ns[-1] <= states.t_ns[-1]
+    )
+    if not (same_clock or other_clock):
         raise InvalidInputError(
-            f"{contents.path}: {TRACKING} is not sampled like /desired/control_states"
+            f"{contents.path}: {TRACKING} is neither sampled like /desired/control_states "
+            "nor within its times"
         )
     if measured.names != CONTROL_DOF_NAMES:
         raise InvalidInputError(
@@ -589,7 +597,12 @@ def read_run(contents: McapContents) -> RunRecord:
         )
     names = CONTROL_DOF_NAMES
     volts = volts_series.values
-    q_desired = np.column_stack([states.values[n][:k] for n in names])
+    if same_clock:
+        q_desired = np.column_stack([states.values[n][:k] for n in names])
+    else:
+        q_desired = np.column_stack(
+            [np.interp(errors.t_ns, states.t_ns, states.values[n]) for n in names]
+        )
 
     def pair(kind: str) -> Array:
         return np.column_stack([volts[f"rotation_{kind}"], volts[f"arm_{kind}"]])

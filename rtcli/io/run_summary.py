@@ -20,7 +20,7 @@ from rtcli.core.arrays import Array
 from rtcli.core.control.identification import (
     ArmConstants,
     PayloadIdentification,
-    identify_payload,
+    identify_payload_of_run,
 )
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
@@ -237,7 +237,8 @@ def settings_of(data: FileData) -> dict[str, Setting]:
 
     profile, profile_digest; model_error, model_load (kg) of the feedforward; for a run:
     load (kg), plant, feedforward, adaptive, structure, update_every, adaptation_scale, seed,
-    generation, diverged, diverged_time (s), diverged_axis, diverged_reason.
+    generation, diverged, diverged_time (s), diverged_axis, diverged_reason, controller
+    ("rtcli" or "jtc"; a JTC's update_rate (Hz), effort, turntable_state).
     """
     out: dict[str, Setting] = {
         "profile": data.info.profile_name,
@@ -264,6 +265,11 @@ def settings_of(data: FileData) -> dict[str, Setting]:
         out["diverged_time"] = _number(data, "run", "diverged_time", float)
         out["diverged_axis"] = run.get("diverged_axis") or None
         out["diverged_reason"] = run.get("diverged_reason") or None
+        out["controller"] = run.get("controller") or "rtcli"  # files before 0.4: rtcli's
+        if out["controller"] == "jtc":
+            out["update_rate"] = _number(data, "run", "update_rate", int)
+            out["effort"] = run.get("effort") or None
+            out["turntable_state"] = run.get("turntable_state") or None
     elif data.info.seed is not None:
         out["seed"] = data.info.seed
     return out
@@ -273,7 +279,10 @@ def label_of(settings: Mapping[str, Setting]) -> str:
     """A short legend text from a file's settings: 'adaptive, 50 kg, simulation'."""
     if "adaptive" not in settings:
         return "path" if "model_error" not in settings else "feedforward"
-    parts = ["adaptive" if settings.get("adaptive") else "fixed gains"]
+    if settings.get("controller") == "jtc":
+        parts = ["jtc, learnt off-line"]
+    else:
+        parts = ["adaptive" if settings.get("adaptive") else "fixed gains"]
     load = settings.get("load")
     if isinstance(load, float):
         parts.append(f"{load:g} kg")
@@ -371,7 +380,7 @@ class FileSummary:
         run that adapted nothing."""
         from rtcli.core.control.parameters import PAYLOAD
 
-        if self.parameters is None or not self.adaptive:
+        if self.parameters is None or not self.learns:
             return None
         adapted = float(self.parameters.final[PAYLOAD])
         if self.payload is None or not self.payload.identified:
@@ -397,6 +406,12 @@ class FileSummary:
     def adaptive(self) -> bool:
         """Whether the file is a run with adaptation on."""
         return self.settings.get("adaptive") is True
+
+    @property
+    def learns(self) -> bool:
+        """Whether the run's parameters were adapted: on-line, or learnt off-line from it
+        (a joint_trajectory_controller's run)."""
+        return self.adaptive or self.settings.get("controller") == "jtc"
 
     @property
     def diverged(self) -> bool:
@@ -487,11 +502,9 @@ def _payload(data: FileData) -> PayloadIdentification | None:
     run, path = data.run, data.trajectory
     if run is None or path is None or data.arm is None:
         return None
-    k = run.t.shape[0]
-    return identify_payload(
-        path.q[:k, 1], path.dq[:k, 1], path.ddq[:k, 1], path.dq[:k, 0], run.u_applied[:, 1],
-        data.lag, data.arm,
-    )  # fmt: skip
+    return identify_payload_of_run(
+        path.t, path.q, path.dq, path.ddq, run.t, run.u_applied[:, 1], data.lag, data.arm
+    )
 
 
 def _by_axis(per_column: Sequence[AxisErrorStatistics]) -> dict[str, AxisErrorStatistics]:
@@ -616,7 +629,8 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
 
         p = s.parameters
         parameters = {
-            "adapted": s.adaptive,
+            "adapted": s.learns,
+            "learnt": "on-line" if s.adaptive else "off-line" if s.learns else None,
             "updates": p.updates,
             "largest_relative_change": number(p.largest_relative),
             "values": {

@@ -136,3 +136,19 @@ def identify_payload(
 
 def _unidentified(reason: str) -> PayloadIdentification:
     return PayloadIdentification(math.nan, math.inf, math.nan, False, reason)
+
+
+def identify_payload_of_run(
+    path_t: Array, q: Array, dq: Array, ddq: Array, t: Array, u_arm: Array, lag: int,
+    constants: ArmConstants,
+) -> PayloadIdentification:  # fmt: skip
+    """`identify_payload` of a run sampled at t (K,) s along a path of joints [φ, x] (N, 2
+    each, at path_t (N,) s): the path's own samples, or another clock's (a
+    joint_trajectory_controller's), at which the path is interpolated."""
+    k = t.shape[0]
+    if k <= path_t.shape[0] and np.array_equal(t, path_t[:k]):
+        x, dx, ddx, dphi = q[:k, 1], dq[:k, 1], ddq[:k, 1], dq[:k, 0]
+    else:
+        x, dx, ddx, dphi = (np.interp(t, path_t, a) for a in (
+            q[:, 1], dq[:, 1], ddq[:, 1], dq[:, 0]))  # fmt: skip
+    return identify_payload(x, dx, ddx, dphi, u_arm, lag, constants)

@@ -181,6 +181,10 @@ class RunResult:
     regressors: PathRegressors | None
     stop: Stop
     divergence: Divergence | None
+    q_desired: Array | None = None
+    """(K, 3) the desired path at the run's samples where they are not the schedule's (a
+    joint_trajectory_controller's clock, `rtcli.core.ros2_control.jtc_loop`); None: the
+    schedule's q_d[:K]."""
 
     @cached_property
     def next_schedule(self) -> Schedule:

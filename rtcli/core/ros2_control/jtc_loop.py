@@ -202,7 +202,7 @@ def replay_jtc(
         previous_u = applied
         if progress is not None and (k % 64 == 0 or k == M - 1):
             progress(k + 1, M)
-    return _result(schedule, times, stop, rows, inputs.bounds, limits)
+    return _result(schedule, times, stop, rows, inputs.bounds, limits, q_d)
 
 
 def _state_problem(
@@ -221,7 +221,7 @@ def _state_problem(
 
 def _result(
     schedule: Schedule, times: Nanoseconds, stop: Stop, rows: dict[str, list[list[float]]],
-    bounds: object, limits: Array,
+    bounds: object, limits: Array, q_d: Array,
 ) -> RunResult:  # fmt: skip
     from rtcli.core.control.run_result import Bounds
 
@@ -252,4 +252,5 @@ def _result(
         regressors=None,
         stop=stop,
         divergence=divergence_of(stop, t, bounds, limits, None),
+        q_desired=q_d[:done].copy(),
     )
