@@ -37,8 +37,8 @@ from rtcli.core.control.schedule import Schedule
 from rtcli.core.control.sensors import nearest_step
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.profile import Profile
-from rtcli.core.ros2_control.goal import goal_of
-from rtcli.core.ros2_control.joint_mapping import JointMapping, TurntableState
+from rtcli.core.ros2_control.goal import Goal, goal_of
+from rtcli.core.ros2_control.joint_mapping import JointGains, JointMapping, TurntableState
 from rtcli.core.ros2_control.jtc_sampling import NS, period_ns, sample_goal, update_times
 
 MAX_UPDATE_RATE = 10_000
@@ -85,10 +85,14 @@ def replay_jtc(
     settings: ReplaySettings,
     jtc: JtcSettings,
     progress: Progress | None = None,
+    goal: Goal | None = None,
+    gains: JointGains | None = None,
 ) -> RunResult:
-    """Replay the schedule's goal under a JTC on the chosen plant, starting at rest on the
-    path's first point (`settings` as `replay` takes them: load, plant, seed, sensors,
-    delay; not adaptive)."""
+    """Replay a goal under a JTC on the chosen plant, starting at rest on the path's first
+    point (`settings` as `replay` takes them: load, plant, seed, sensors, delay; not
+    adaptive). The goal is the schedule's (`goal_of`) unless given, the gains the
+    schedule's parameters' (`JointMapping.gains`) unless given (a controller's parameter
+    file's); the errors of [φm, φ, x] are recorded against the schedule."""
     check_settings(profile, settings)
     check_jtc(profile, settings, jtc)
     plant = plant_of(profile, settings.plant, settings.load)
@@ -96,20 +100,22 @@ def replay_jtc(
     mapping = jtc.mapping
     period = period_ns(jtc.rate(profile))
     dt = period / NS
-    goal = goal_of(schedule, mapping)
+    goal = goal_of(schedule, mapping) if goal is None else goal
     times = update_times(int(goal.time_from_start[-1]), period)
     M = times.shape[0]
-    # the desired coordinates [φm, φ, x] by the controller's splines (the goal's joints are
-    # a linear map of them), and the feed-forward effort a period ahead
+    # the controller samples its goal: the desired joints now, the effort a period ahead;
+    # the run's errors of [φm, φ, x] are recorded against the schedule by the same splines
     point_times = goal.time_from_start
-    zeros = np.zeros((goal.points, 2))
-    desired = sample_goal(times, point_times, schedule.q_d, schedule.dq_d, schedule.ddq_d,
-                          np.concatenate([zeros, zeros[:, :1]], axis=1))  # fmt: skip
+    now = sample_goal(times, point_times, goal.positions, goal.velocities,
+                      goal.accelerations, goal.effort)  # fmt: skip
     ahead = sample_goal(times + period, point_times, goal.positions, goal.velocities,
                         goal.accelerations, goal.effort)  # fmt: skip
+    schedule_times = np.round(schedule.t * NS).astype(np.int64)
+    desired = sample_goal(times, schedule_times, schedule.q_d, schedule.dq_d, schedule.ddq_d,
+                          np.zeros((schedule.samples, 1)))  # fmt: skip
     q_d, dq_d = desired.positions, desired.velocities
-    joint_d, joint_rate_d = mapping.joint_positions(q_d), mapping.joint_positions(dq_d)
-    gains = mapping.gains(schedule.parameters)
+    joint_d, joint_rate_d = now.positions, now.velocities
+    gains = mapping.gains(schedule.parameters) if gains is None else gains
     p, d = gains.p.tolist(), gains.d.tolist()
     ratio = float(mapping.motor_per_joint[0])
     on_motor = mapping.turntable_state is TurntableState.MOTOR
