@@ -1,10 +1,27 @@
-"""MCAP write/read speed: rtcli's vectorised CDR vs mcap_ros2's own writer and decoder.
+"""rtcli's own MCAP container against the `mcap` library and `mcap-ros2-support`.
 
-Writes N JointState (/desired/joint_states) and N TrackingError (/tracking_error) messages
-both ways, reads them back both ways, and prints messages/s (median of the repeats) side by
-side with the ratio; also checks that both decoders give the same numbers.
+The file is the one `rtcli replay` writes (every channel, message, metadata record and
+attachment: `Run.to_mcap`), for the four-wave path (23.8 s) and for a path of about
+1,000 s (the four-wave spec's wave repeated `--waves` times, 142,858 samples), fixed
+gains. Side by side, medians of repeats, with ratios to rtcli:
 
-Run: python benchmarks/bench_mcap.py [--samples 20000] [--repeats 7]
+* writing: rtcli (the run's arrays encoded as CDR a chunk at a time, zstd, indexes, every
+  CRC, the atomic rename); `mcap`'s `Writer` given the very payloads of rtcli's file
+  already CDR-encoded (so that only the container is compared: the same schemas,
+  channels, messages, metadata and attachments, zstd chunks of the same 1 MiB, every CRC);
+  `mcap-ros2-support`'s `Writer`, which encodes each message from a dict (the messages
+  decoded from rtcli's file beforehand, not timed);
+* reading: rtcli's reader (`read_mcap`, CRCs checked, then the run's arrays as
+  `rtcli report` takes them: the path, the stored control, the run's signals); `mcap`'s
+  raw message iteration (`make_reader(validate_crcs=True).iter_messages()`: each
+  message's payload, nothing decoded); `mcap-ros2-support` decoding every message into
+  Python objects (`iter_decoded_messages`).
+
+Checks: the file of `mcap`'s writer reads back in rtcli to the same arrays; rtcli's and
+mcap_ros2's decoded tracking errors are the same numbers.
+
+    python benchmarks/bench_mcap.py [--repeats 7] [--long-repeats 3] [--waves 168]
+        [--no-long] [--no-ros2-long]
 """
 
 # mypy: disable-error-code="no-untyped-call"
@@ -15,124 +32,293 @@ import statistics
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from rtcli.io.mcap import McapOutput, read_mcap
-from rtcli.io.ros2_types import TRACKING_ERROR, schema_text
+import rtcli
+from rtcli.io.mcap import read_mcap
+from rtcli.io.robot_files import read_run, read_stored_control, read_trajectory
+from rtcli.io.ros2_types import TRACKING_ERROR
 
-NAMES = ["turntable", "arm"]
-
-
-def _data(n: int) -> dict[str, np.ndarray]:
-    rng = np.random.default_rng(0)
-    return {
-        "t": np.arange(n, dtype=np.int64) * 7_000_000,
-        "q": rng.standard_normal((n, 2)),
-        "dq": rng.standard_normal((n, 2)),
-        "e": rng.standard_normal((n, 6)),
-    }
+ROOT = Path(__file__).resolve().parent.parent
+FOUR_WAVES = ROOT / "trajectories" / "four-waves.yaml"
+CHUNK_SIZE = 1 << 20
+"""rtcli's chunk size, bytes (`McapOutput`'s default): mcap's writer is given the same."""
 
 
-def write_rtcli(path: Path, d: dict[str, np.ndarray]) -> None:
-    with McapOutput(path, force=True) as out:
-        out.write_joint_states(
-            "/desired/joint_states", d["t"], NAMES, position=d["q"], velocity=d["dq"]
-        )
-        out.write_flat("/tracking_error", TRACKING_ERROR, d["t"], d["e"])
+# ------------------------------------------------------------------------------- the files
 
 
-def write_mcap_ros2(path: Path, d: dict[str, np.ndarray]) -> None:
-    from mcap_ros2.writer import Writer
+def long_spec(folder: Path, waves: int) -> Path:
+    """The four-wave spec with `waves` waves (168: about 1,000 s)."""
+    text = FOUR_WAVES.read_text()
+    if "\nwaves: 4" not in text:
+        raise SystemExit(f"{FOUR_WAVES} no longer says `waves: 4`")
+    spec = folder / "long.yaml"
+    spec.write_text(text.replace("\nwaves: 4", f"\nwaves: {waves}", 1))
+    return spec
+
+
+def run_of(spec: Path) -> rtcli.Run:
+    """The fixed-gain replay of a spec's path (the feedforward computed here)."""
+    return rtcli.replay(rtcli.feedforward(rtcli.skew_sine(spec)))
+
+
+@dataclass(frozen=True)
+class Contents:
+    """What a file holds, as `mcap` reads it: header profile, schemas (id, name, encoding,
+    data), channels (id, topic, message encoding, schema id, metadata), messages in file
+    order (channel id, log time, publish time, sequence, payload), metadata (name, data)
+    and attachments (name, media type, data, log and create time)."""
+
+    profile: str
+    schemas: list[tuple[int, str, str, bytes]]
+    channels: list[tuple[int, str, str, int, dict[str, str]]]
+    messages: list[tuple[int, int, int, int, bytes]]
+    metadata: list[tuple[str, dict[str, str]]]
+    attachments: list[tuple[str, str, bytes, int, int]]
+
+
+def contents_of(path: Path) -> Contents:
+    """Everything of an MCAP file, read by `mcap` (not timed)."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = [(s.id, s.name, s.encoding, s.data) for s in summary.schemas.values()]
+        channels = [
+            (c.id, c.topic, c.message_encoding, c.schema_id, dict(c.metadata))
+            for c in summary.channels.values()
+        ]
+        messages = [
+            (m.channel_id, m.log_time, m.publish_time, m.sequence, m.data)
+            for _, _, m in reader.iter_messages(log_time_order=False)
+        ]
+        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+        attachments = [
+            (a.name, a.media_type, a.data, a.log_time, a.create_time)
+            for a in reader.iter_attachments()
+        ]
+    return Contents(header.profile, schemas, channels, messages, metadata, attachments)
+
+
+# ------------------------------------------------------------------------------- writing
+
+
+def write_mcap(path: Path, contents: Contents) -> None:
+    """The file by `mcap`'s writer from payloads already encoded: zstd chunks of
+    `CHUNK_SIZE`, every CRC (the data section's too, as rtcli writes it)."""
+    from mcap.writer import CompressionType, Writer
 
     with path.open("wb") as f:
-        writer = Writer(f)
-        js = writer.register_msgdef(
-            "sensor_msgs/msg/JointState", schema_text("sensor_msgs/msg/JointState")
+        writer = Writer(
+            f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD, enable_data_crcs=True
         )
-        te = writer.register_msgdef(TRACKING_ERROR.name, schema_text(TRACKING_ERROR.name))
-        fields = TRACKING_ERROR.field_names
-        for i, t in enumerate(d["t"].tolist()):
-            header = {"stamp": {"sec": t // 10**9, "nanosec": t % 10**9}, "frame_id": ""}
-            writer.write_message(
-                "/desired/joint_states",
-                js,
-                {
-                    "header": header,
-                    "name": NAMES,
-                    "position": d["q"][i].tolist(),
-                    "velocity": d["dq"][i].tolist(),
-                    "effort": [],
-                },
-                log_time=t,
-                publish_time=t,
-                sequence=i,
-            )
-            row = d["e"][i].tolist()
-            message = {"header": header, **dict(zip(fields, row, strict=True))}
-            writer.write_message(
-                "/tracking_error", te, message, log_time=t, publish_time=t, sequence=i
-            )
+        writer.start(profile=contents.profile, library="bench_mcap")
+        schema_ids = {
+            old: writer.register_schema(name, encoding, data)
+            for old, name, encoding, data in contents.schemas
+        }
+        channel_ids = {
+            old: writer.register_channel(topic, encoding, schema_ids[schema], metadata)
+            for old, topic, encoding, schema, metadata in contents.channels
+        }
+        for channel, log_time, publish_time, sequence, data in contents.messages:
+            writer.add_message(channel_ids[channel], log_time, data, publish_time, sequence)
+        for name, data in contents.metadata:
+            writer.add_metadata(name, data)
+        for name, media_type, data, log_time, create_time in contents.attachments:
+            writer.add_attachment(create_time, log_time, name, media_type, data)
         writer.finish()
 
 
-def read_rtcli(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    contents = read_mcap(path)
-    js = contents.joint_states("/desired/joint_states")
-    te = contents.flat("/tracking_error", TRACKING_ERROR)
-    return js.position, te.matrix()
+@dataclass(frozen=True)
+class Ros2Messages:
+    """The messages of a file as mcap_ros2's writer takes them: per channel id, its
+    topic, schema name and text; messages in file order (channel id, log time, publish
+    time, sequence, the message as a dict)."""
+
+    channels: dict[int, tuple[str, str, str]]
+    messages: list[tuple[int, int, int, int, dict[str, Any]]]
 
 
-def read_mcap_ros2(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def as_dict(message: Any) -> Any:
+    """A decoded ROS 2 message (mcap_ros2's objects) as nested dicts and lists."""
+    if hasattr(message, "__slots__"):
+        return {name: as_dict(getattr(message, name)) for name in message.__slots__}
+    if isinstance(message, list):
+        return [as_dict(m) for m in message]
+    return message
+
+
+def ros2_messages(path: Path) -> Ros2Messages:
+    """Every message of the file decoded by mcap_ros2, as dicts (not timed)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    q, e = [], []
+    channels: dict[int, tuple[str, str, str]] = {}
+    messages = []
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, m, decoded in reader.iter_decoded_messages(log_time_order=False):
+            assert schema is not None
+            channels[channel.id] = (channel.topic, schema.name, schema.data.decode())
+            messages.append((channel.id, m.log_time, m.publish_time, m.sequence, as_dict(decoded)))
+    return Ros2Messages(channels, messages)
+
+
+def write_mcap_ros2(path: Path, contents: Contents, ros2: Ros2Messages) -> None:
+    """The file by mcap_ros2's writer, each message encoded from its dict."""
+    from mcap_ros2.writer import Writer
+
+    with path.open("wb") as f:
+        writer = Writer(f, chunk_size=CHUNK_SIZE)
+        schemas = {
+            channel: writer.register_msgdef(name, text)
+            for channel, (_, name, text) in ros2.channels.items()
+        }
+        topics = {channel: topic for channel, (topic, _, _) in ros2.channels.items()}
+        for channel, log_time, publish_time, sequence, message in ros2.messages:
+            writer.write_message(
+                topics[channel],
+                schemas[channel],
+                message,
+                log_time=log_time,
+                publish_time=publish_time,
+                sequence=sequence,
+            )
+        for name, data in contents.metadata:
+            writer.add_metadata(name, data)
+        for name, media_type, data, log_time, create_time in contents.attachments:
+            writer.add_attachment(create_time, log_time, name, media_type, data)
+        writer.finish()
+
+
+# ------------------------------------------------------------------------------- reading
+
+
+def read_rtcli(path: Path) -> tuple[Any, Any, Any]:
+    """rtcli's reader: the file (every CRC checked), then the run's arrays as `rtcli
+    report` takes them."""
+    contents = read_mcap(path)
+    trajectory = read_trajectory(contents)
+    return trajectory, read_stored_control(contents, trajectory), read_run(contents)
+
+
+def read_mcap_raw(path: Path) -> int:
+    """`mcap`'s raw iteration (CRCs checked): bytes of every message's payload."""
+    from mcap.reader import make_reader
+
+    total = 0
+    with path.open("rb") as f:
+        for _, _, message in make_reader(f, validate_crcs=True).iter_messages():
+            total += len(message.data)
+    return total
+
+
+def read_mcap_ros2(path: Path) -> list[list[float]]:
+    """mcap_ros2's decoding of every message; the tracking errors' numbers."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
     fields = TRACKING_ERROR.field_names
+    errors = []
     with path.open("rb") as f:
         reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
-        for _, channel, _, msg in reader.iter_decoded_messages():
-            if channel.topic == "/desired/joint_states":
-                q.append(msg.position)
-            else:
-                e.append([getattr(msg, k) for k in fields])
-    return np.array(q), np.array(e)
+        for _, channel, _, message in reader.iter_decoded_messages():
+            if channel.topic == "/tracking_error":
+                errors.append([getattr(message, k) for k in fields])
+    return errors
 
 
-def _median_time(fn: Callable[[], object], repeats: int) -> float:
+# --------------------------------------------------------------------------------- timing
+
+
+def median_time(fn: Callable[[], object], repeats: int) -> float:
+    """Median wall time of fn() over `repeats`, s."""
     times = []
-    for _ in range(repeats):
+    for _ in range(max(1, repeats)):
         start = time.perf_counter()
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
 
+def same_run(a: tuple[Any, Any, Any], b: tuple[Any, Any, Any]) -> bool:
+    """Whether two reads of a run file gave the same arrays."""
+
+    def arrays(read: tuple[Any, Any, Any]) -> list[np.ndarray]:
+        trajectory, stored, run = read
+        return [trajectory.q, stored.u_stored, stored.parameters, run.e, run.u_applied]
+
+    return all(np.array_equal(x, y) for x, y in zip(arrays(a), arrays(b), strict=True))
+
+
+def compare(name: str, run: rtcli.Run, folder: Path, repeats: int, ros2_repeats: int) -> None:
+    """Write and read one run file every way; print the table."""
+    ours, theirs, ros2_file = (folder / f"{name}-{w}.mcap" for w in ("rtcli", "mcap", "ros2"))
+    run.to_mcap(ours, force=True)
+    contents = contents_of(ours)
+    write = {"rtcli": median_time(lambda: run.to_mcap(ours, force=True), repeats)}
+    write["mcap"] = median_time(lambda: write_mcap(theirs, contents), repeats)
+    read = {"rtcli": median_time(lambda: read_rtcli(ours), repeats)}
+    read["mcap"] = median_time(lambda: read_mcap_raw(ours), repeats)
+    checks = [
+        f"mcap's file reads back in rtcli to the same arrays: "
+        f"{same_run(read_rtcli(ours), read_rtcli(theirs))}"
+    ]
+    if ros2_repeats > 0:
+        ros2 = ros2_messages(ours)
+        write["mcap_ros2"] = median_time(
+            lambda: write_mcap_ros2(ros2_file, contents, ros2), ros2_repeats
+        )
+        read["mcap_ros2"] = median_time(lambda: read_mcap_ros2(ours), ros2_repeats)
+        decoded = np.array(read_mcap_ros2(ours))
+        run_record = read_rtcli(ours)[2]
+        same = np.array_equal(decoded, np.hstack([run_record.e, run_record.de]))
+        checks.append(f"mcap_ros2's tracking errors equal rtcli's: {same}")
+    print(
+        f"\n{name}: {run.samples:,} samples, {len(contents.messages):,} messages on "
+        f"{len(contents.channels)} channels, {ours.stat().st_size / 1e6:.1f} MB "
+        f"(mcap's file {theirs.stat().st_size / 1e6:.1f} MB); medians of {repeats}"
+        + (f" (mcap_ros2: {ros2_repeats})" if ros2_repeats else "")
+    )
+    print(f"  {'':<8}" + "".join(f"{k:>22}" for k in write))
+    for what, times in (("write", write), ("read", read)):
+        cells = [f"{times[k] * 1e3:>10.1f} ms ({times[k] / times['rtcli']:>4.1f}×)" for k in times]
+        print(f"  {what:<8}" + "".join(f"{c:>22}" for c in cells))
+    for line in checks:
+        print(f"  {line}")
+
+
 def main() -> None:
+    """Print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=20_000)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=7, help="runs per figure, four waves")
+    parser.add_argument("--long-repeats", type=int, default=3, help="runs per figure, long")
+    parser.add_argument("--waves", type=int, default=168, help="waves of the long path")
+    parser.add_argument("--no-long", action="store_true", help="only the four-wave run")
+    parser.add_argument(
+        "--no-ros2-long",
+        action="store_true",
+        help="skip mcap_ros2 on the long run (about a minute)",
+    )
     args = parser.parse_args()
-    d = _data(args.samples)
-    messages = 2 * args.samples
     with tempfile.TemporaryDirectory() as tmp:
-        ours, theirs = Path(tmp) / "rtcli.mcap", Path(tmp) / "mcap_ros2.mcap"
-        w_ours = _median_time(lambda: write_rtcli(ours, d), args.repeats)
-        w_theirs = _median_time(lambda: write_mcap_ros2(theirs, d), max(3, args.repeats // 2))
-        r_ours = _median_time(lambda: read_rtcli(ours), args.repeats)
-        r_theirs = _median_time(lambda: read_mcap_ros2(ours), max(3, args.repeats // 2))
-        q1, e1 = read_rtcli(ours)
-        q2, e2 = read_mcap_ros2(ours)
-        q3, e3 = read_rtcli(theirs)
-        same = all(np.array_equal(a, b) for a, b in ((q1, q2), (e1, e2), (q1, q3), (e1, e3)))
-        sizes = (ours.stat().st_size, theirs.stat().st_size)
-    print(f"{args.samples} JointState + {args.samples} TrackingError messages, median of repeats")
-    print(f"{'':8}{'rtcli':>14}{'mcap_ros2':>14}{'ratio':>9}")
-    for what, a, b in (("write", w_ours, w_theirs), ("read", r_ours, r_theirs)):
-        print(f"{what:8}{messages / a:>12,.0f}/s{messages / b:>12,.0f}/s{b / a:>8.1f}x")
-    print(f"file size: rtcli {sizes[0]:,} B, mcap_ros2 {sizes[1]:,} B")
-    print(f"decoded numbers identical across writers and readers: {same}")
+        folder = Path(tmp)
+        compare(
+            "four-wave run", run_of(FOUR_WAVES), folder, args.repeats, max(1, args.repeats // 2)
+        )
+        if not args.no_long:
+            run = run_of(long_spec(folder, args.waves))
+            ros2 = 0 if args.no_ros2_long else 1
+            compare(f"{args.waves}-wave run", run, folder, args.long_repeats, ros2)
 
 
 if __name__ == "__main__":
