@@ -2,7 +2,7 @@
 
 The file is the one `rtcli replay` writes (every channel, message, metadata record and
 attachment: `Run.to_mcap`), for the four-wave path (23.8 s) and for a path of about
-1,000 s (the four-wave spec's wave repeated `--waves` times, 142,858 samples), fixed
+1,000 s (the four-wave spec's wave repeated `--waves` times: 999.6 s, 142,801 samples), fixed
 gains. Side by side, medians of repeats, with ratios to rtcli:
 
 * writing: rtcli (the run's arrays encoded as CDR a chunk at a time, zstd, indexes, every
@@ -13,21 +13,23 @@ gains. Side by side, medians of repeats, with ratios to rtcli:
   decoded from rtcli's file beforehand, not timed);
 * reading: rtcli's reader (`read_mcap`, CRCs checked, then the run's arrays as
   `rtcli report` takes them: the path, the stored control, the run's signals); `mcap`'s
-  raw message iteration (`make_reader(validate_crcs=True).iter_messages()`: each
-  message's payload, nothing decoded); `mcap-ros2-support` decoding every message into
-  Python objects (`iter_decoded_messages`).
+  raw message iteration (`make_reader(validate_crcs=True).iter_messages()` in file order,
+  which is log-time order here: each message's payload, nothing decoded);
+  `mcap-ros2-support` decoding every message into Python objects
+  (`iter_decoded_messages`); on the long run only with `--ros2-long` (once: minutes).
 
 Checks: the file of `mcap`'s writer reads back in rtcli to the same arrays; rtcli's and
 mcap_ros2's decoded tracking errors are the same numbers.
 
     python benchmarks/bench_mcap.py [--repeats 7] [--long-repeats 3] [--waves 168]
-        [--no-long] [--no-ros2-long]
+        [--no-long] [--ros2-long]
 """
 
 # mypy: disable-error-code="no-untyped-call"
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -212,12 +214,15 @@ def read_rtcli(path: Path) -> tuple[Any, Any, Any]:
 
 
 def read_mcap_raw(path: Path) -> int:
-    """`mcap`'s raw iteration (CRCs checked): bytes of every message's payload."""
+    """`mcap`'s raw iteration (CRCs checked; in file order, which rtcli writes in log-time
+    order: `mcap`'s default re-sorts by log time, about twice the time): bytes of every
+    message's payload."""
     from mcap.reader import make_reader
 
     total = 0
     with path.open("rb") as f:
-        for _, _, message in make_reader(f, validate_crcs=True).iter_messages():
+        reader = make_reader(f, validate_crcs=True)
+        for _, _, message in reader.iter_messages(log_time_order=False):
             total += len(message.data)
     return total
 
@@ -231,7 +236,7 @@ def read_mcap_ros2(path: Path) -> list[list[float]]:
     errors = []
     with path.open("rb") as f:
         reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
-        for _, channel, _, message in reader.iter_decoded_messages():
+        for _, channel, _, message in reader.iter_decoded_messages(log_time_order=False):
             if channel.topic == "/tracking_error":
                 errors.append([getattr(message, k) for k in fields])
     return errors
@@ -240,14 +245,18 @@ def read_mcap_ros2(path: Path) -> list[list[float]]:
 # --------------------------------------------------------------------------------- timing
 
 
-def median_time(fn: Callable[[], object], repeats: int) -> float:
-    """Median wall time of fn() over `repeats`, s."""
-    times = []
+def alternating(ways: dict[str, Callable[[], Any]], repeats: int) -> dict[str, tuple[float, Any]]:
+    """Per way, the median wall time (s) over `repeats`, the ways taken in turn within each
+    repeat (so that a busy spell of the machine falls on all of them), and its last
+    result."""
+    times: dict[str, list[float]] = {name: [] for name in ways}
+    last: dict[str, Any] = {}
     for _ in range(max(1, repeats)):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        for name, way in ways.items():
+            start = time.perf_counter()
+            last[name] = way()
+            times[name].append(time.perf_counter() - start)
+    return {name: (statistics.median(times[name]), last[name]) for name in ways}
 
 
 def same_run(a: tuple[Any, Any, Any], b: tuple[Any, Any, Any]) -> bool:
@@ -261,40 +270,48 @@ def same_run(a: tuple[Any, Any, Any], b: tuple[Any, Any, Any]) -> bool:
 
 
 def compare(name: str, run: rtcli.Run, folder: Path, repeats: int, ros2_repeats: int) -> None:
-    """Write and read one run file every way; print the table."""
+    """Write and read one run file every way; print the table (mcap_ros2 only if
+    `ros2_repeats`)."""
     ours, theirs, ros2_file = (folder / f"{name}-{w}.mcap" for w in ("rtcli", "mcap", "ros2"))
     run.to_mcap(ours, force=True)
     contents = contents_of(ours)
-    write = {"rtcli": median_time(lambda: run.to_mcap(ours, force=True), repeats)}
-    write["mcap"] = median_time(lambda: write_mcap(theirs, contents), repeats)
-    read = {"rtcli": median_time(lambda: read_rtcli(ours), repeats)}
-    read["mcap"] = median_time(lambda: read_mcap_raw(ours), repeats)
+    write = alternating(
+        {"rtcli": lambda: run.to_mcap(ours, force=True),
+         "mcap": lambda: write_mcap(theirs, contents)},
+        repeats,
+    )  # fmt: skip
+    read = alternating({"rtcli": lambda: read_rtcli(ours), "mcap": lambda: read_mcap_raw(ours)},
+                       repeats)  # fmt: skip
     checks = [
-        f"mcap's file reads back in rtcli to the same arrays: "
-        f"{same_run(read_rtcli(ours), read_rtcli(theirs))}"
+        "mcap's file reads back in rtcli to the same arrays: "
+        f"{same_run(read['rtcli'][1], read_rtcli(theirs))}"
     ]
     if ros2_repeats > 0:
         ros2 = ros2_messages(ours)
-        write["mcap_ros2"] = median_time(
-            lambda: write_mcap_ros2(ros2_file, contents, ros2), ros2_repeats
-        )
-        read["mcap_ros2"] = median_time(lambda: read_mcap_ros2(ours), ros2_repeats)
-        decoded = np.array(read_mcap_ros2(ours))
-        run_record = read_rtcli(ours)[2]
-        same = np.array_equal(decoded, np.hstack([run_record.e, run_record.de]))
+        write |= alternating({"mcap_ros2": lambda: write_mcap_ros2(ros2_file, contents, ros2)},
+                             ros2_repeats)  # fmt: skip
+        read |= alternating({"mcap_ros2": lambda: read_mcap_ros2(ours)}, ros2_repeats)
+        record = read["rtcli"][1][2]
+        same = np.array_equal(np.array(read["mcap_ros2"][1]), np.hstack([record.e, record.de]))
         checks.append(f"mcap_ros2's tracking errors equal rtcli's: {same}")
     print(
         f"\n{name}: {run.samples:,} samples, {len(contents.messages):,} messages on "
         f"{len(contents.channels)} channels, {ours.stat().st_size / 1e6:.1f} MB "
         f"(mcap's file {theirs.stat().st_size / 1e6:.1f} MB); medians of {repeats}"
-        + (f" (mcap_ros2: {ros2_repeats})" if ros2_repeats else "")
+        + (f" (mcap_ros2: {ros2_repeats})" if ros2_repeats else ", mcap_ros2 not run")
     )
     print(f"  {'':<8}" + "".join(f"{k:>22}" for k in write))
     for what, times in (("write", write), ("read", read)):
-        cells = [f"{times[k] * 1e3:>10.1f} ms ({times[k] / times['rtcli']:>4.1f}×)" for k in times]
+        base = times["rtcli"][0]
+        cells = [f"{t * 1e3:>10.1f} ms ({t / base:>4.1f}×)" for t, _ in times.values()]
         print(f"  {what:<8}" + "".join(f"{c:>22}" for c in cells))
     for line in checks:
         print(f"  {line}")
+
+
+def machine_load() -> str:
+    """The 1-minute load average against the cores (others' work shows in the timings)."""
+    return f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
 
 
 def main() -> None:
@@ -305,11 +322,12 @@ def main() -> None:
     parser.add_argument("--waves", type=int, default=168, help="waves of the long path")
     parser.add_argument("--no-long", action="store_true", help="only the four-wave run")
     parser.add_argument(
-        "--no-ros2-long",
+        "--ros2-long",
         action="store_true",
-        help="skip mcap_ros2 on the long run (about a minute)",
+        help="run mcap_ros2 on the long run too (once: several minutes)",
     )
     args = parser.parse_args()
+    print(f"start: {machine_load()}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         compare(
@@ -317,8 +335,9 @@ def main() -> None:
         )
         if not args.no_long:
             run = run_of(long_spec(folder, args.waves))
-            ros2 = 0 if args.no_ros2_long else 1
+            ros2 = 1 if args.ros2_long else 0
             compare(f"{args.waves}-wave run", run, folder, args.long_repeats, ros2)
+    print(f"\nend: {machine_load()}")
 
 
 if __name__ == "__main__":

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -832,9 +833,15 @@ def arguments() -> argparse.Namespace:
     return args
 
 
+def machine_load() -> str:
+    """The 1-minute load average against the cores (others' work shows in the timings)."""
+    return f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+
+
 def main() -> None:
     """Print the figures."""
     args = arguments()
+    print(f"start: {machine_load()}")
     voltages = rtcli.feedforward(rtcli.skew_sine("four-waves.yaml"))
     profile, schedule = voltages.profile.profile, voltages.schedule()
     with threadpool_limits(limits=1, user_api="blas"):
@@ -845,6 +852,7 @@ def main() -> None:
             print_frozen(profile, schedule, kind, args.repeats)
     if not args.no_end_to_end:
         print_end_to_end(max(3, args.repeats))
+    print(f"\nend: {machine_load()}")
 
 
 if __name__ == "__main__":
