@@ -16,14 +16,17 @@ simulation plant and the 11-DOF extended plant:
    Fortran) go down a ladder of settings, rtol from 0.1 to 1e-6, each with atol = rtol,
    rtol/1e3 and rtol/1e6; a method stops at its first setting within 1 % of the tight
    reference (DOP853, rtol = atol = 1e-10, on the same right-hand side), the tighter ones
-   only costing more (`--full-ladder` tries them all). A setting that needs more than
-   5,000 evaluations in one sample counts as stalled. Error measure: per axis (rotation
+   only costing more; a solve_ivp setting is given up ("costlier") once it has cost 1.5×
+   what the cheapest passing solve_ivp setting so far cost for all of the samples, and a
+   method once all three atol of one rtol were given up (`--full-ladder` runs every
+   setting through). A setting that needs more than 5,000
+   evaluations in one sample counts as stalled. Error measure: per axis (rotation
    motor, turntable, arm), the RMS over the samples of the tracking error's difference
    from the reference's, relative to the reference's RMS tracking error; a setting's
    figure is its worst axis. Cost: wall time inside the integrator per sample (the
    controller's Python left out, in scipy's favour), on the first `--samples` of the
-   path. The cheapest passing setting of solve_ivp and of odeint is then timed again
-   `--baseline-repeats` times, alternating with the engine's replay of the whole path
+   path. Each method's passing setting within 2× of its family's cheapest is then timed
+   again `--baseline-repeats` times, in turn with the engine's replay of the whole path
    (medians), and the ratio is its cost per sample × the path's samples over the
    engine's time.
 3. What a user might write instead: the loop frozen (linearised) at one arm position
@@ -106,6 +109,12 @@ IMPLICIT = frozenset({"LSODA", "Radau", "BDF"})
 MAX_EVALUATIONS = 5_000
 """Evaluations of ż in one sample after which a setting counts as stalled (scipy's Radau,
 for one, can shrink its step without end on a state exactly at rest)."""
+GIVE_UP = 1.5
+"""A setting is given up once it has cost this × what the cheapest passing one of its
+family cost for all of the samples (a margin for the machine's noise)."""
+FINALIST_FACTOR = 2.0
+"""Methods whose passing setting cost within this factor of the cheapest on the ladder
+are timed again side by side."""
 PLANT_NAMES = {"simulation": "5-DOF", "extended": "11-DOF"}
 
 
@@ -114,6 +123,11 @@ PLANT_NAMES = {"simulation": "5-DOF", "extended": "11-DOF"}
 
 class Stalled(Exception):
     """An integrator took more than `MAX_EVALUATIONS` evaluations of ż for one sample."""
+
+
+class Costlier(Exception):
+    """A setting has already cost `GIVE_UP` × what the cheapest passing one of its family
+    cost for all of the samples: it cannot be the cheapest."""
 
 
 @dataclass(frozen=True)
@@ -320,10 +334,13 @@ TIGHT = Setting("DOP853", TIGHT_RTOL, TIGHT_RTOL)
 """The accuracy reference."""
 
 
-def scipy_step(rhs: TabulatedRhs, setting: Setting, h: float, meter: Meter) -> Step:
+def scipy_step(
+    rhs: TabulatedRhs, setting: Setting, h: float, meter: Meter, give_up: float = math.inf
+) -> Step:
     """One sample h (s) of the plant by `solve_ivp` or `odeint`, restarted from z with u
     held; the Jacobian given to the methods that take one. Raises `Stalled` beyond
-    `MAX_EVALUATIONS` evaluations of ż in the sample."""
+    `MAX_EVALUATIONS` evaluations of ż in the sample, `Costlier` once the meter's
+    seconds pass `give_up`."""
     method, rtol, atol = setting.method, setting.rtol, setting.atol
     options: dict[str, Any] = {}
     if method in IMPLICIT:
@@ -358,6 +375,8 @@ def scipy_step(rhs: TabulatedRhs, setting: Setting, h: float, meter: Meter) -> S
             )
             y = sol.y[:, -1]
         meter.add(time.perf_counter() - start, z, u)
+        if meter.seconds > give_up:
+            raise Costlier
         return np.asarray(y, dtype=np.float64)
 
     return step
@@ -411,19 +430,24 @@ def try_setting(
     setting: Setting,
     reference: Array | None = None,
     keep: int = 0,
+    give_up: float = math.inf,
 ) -> tuple[Rung, RunResult | None, Meter]:
     """Run the loop on `head` with one integrator setting: its rung (against `reference`,
-    the tight run's tracking error (K, 3), if given), the run (None if it stalled) and
-    its meter (the first `keep` states)."""
+    the tight run's tracking error (K, 3), if given), the run (None if it stopped early)
+    and its meter (the first `keep` states); given up once it has cost `give_up` s."""
     meter = Meter(keep=keep)
     rhs.evaluations[:] = [0, 0]
     h = float(head.t[1] - head.t[0])
     result: RunResult | None = None
     stopped, off = "", None
+    step = scipy_step(rhs, setting, h, meter, give_up)
     try:
-        result = closed_loop(profile, head, plant, scipy_step(rhs, setting, h, meter))
+        with np.errstate(all="ignore"):  # a setting that blows up is reported as diverged
+            result = closed_loop(profile, head, plant, step)
     except Stalled:
         stopped = "stalled"
+    except Costlier:
+        stopped = "costlier"
     finally:
         rhs.budget[0] = math.inf
     if result is not None and result.divergence is not None:
@@ -451,16 +475,23 @@ def ladder(
     methods: Sequence[str],
     full: bool,
 ) -> list[Rung]:
-    """Every method down its ladder of settings, each rung printed as it is measured;
-    unless `full`, a method stops at its first passing setting (the tighter ones only
-    cost more)."""
-    rungs = []
+    """Every method down its ladder of settings, each rung printed as it is measured.
+    Unless `full`: a method stops at its first passing setting (the tighter ones only
+    cost more); a setting is given up once it has cost `GIVE_UP` × what the cheapest
+    passing one of its family (solve_ivp's methods, odeint) cost for all of the samples,
+    and a method once every atol of one rtol was given up so."""
+    rungs: list[Rung] = []
     for method in methods:
+        costlier: dict[float, int] = {}
         for rtol, atol in LADDER[method]:
-            rung = try_setting(profile, head, plant, rhs, Setting(method, rtol, atol), reference)[0]
+            best = None if full else cheapest(rungs, method == "odeint")
+            give_up = math.inf if best is None else GIVE_UP * best.cost * head.t.shape[0]
+            setting = Setting(method, rtol, atol)
+            rung = try_setting(profile, head, plant, rhs, setting, reference, give_up=give_up)[0]
             rungs.append(rung)
             print(rung_line(rung), flush=True)
-            if rung.passed and not full:
+            costlier[rtol] = costlier.get(rtol, 0) + (rung.stopped == "costlier")
+            if not full and (rung.passed or costlier[rtol] == len(ATOL_FACTORS)):
                 break
     return rungs
 
@@ -660,26 +691,83 @@ def print_checks(plant: Plant, rhs: TabulatedRhs, meter: Meter) -> None:
     )
 
 
+def finalists(rungs: Sequence[Rung]) -> list[Rung]:
+    """The cheapest passing rung of each method, those within `FINALIST_FACTOR` × the
+    cheapest of their family (solve_ivp's methods, odeint)."""
+    best: dict[str, Rung] = {}
+    for r in rungs:
+        if r.passed and (r.setting.method not in best or r.cost < best[r.setting.method].cost):
+            best[r.setting.method] = r
+    out = []
+    for r in best.values():
+        leader = cheapest(rungs, r.setting.method == "odeint")
+        if leader is not None and r.cost <= FINALIST_FACTOR * leader.cost:
+            out.append(r)
+    return out
+
+
 def side_by_side(
     profile: Profile,
     schedule: Schedule,
     head: Schedule,
     plant: Plant,
     rhs: TabulatedRhs,
-    rung: Rung,
+    rungs: Sequence[Rung],
     repeats: int,
-) -> tuple[float, float]:
-    """Medians, timed alternately: the rung's integrator seconds per sample on `head`,
-    and the engine's seconds for the whole `schedule`."""
-    costs, engine = [], []
+) -> tuple[list[float], float]:
+    """Medians over `repeats`, each repeat running every rung's setting on `head` and then
+    the engine on the whole `schedule`: the rungs' integrator seconds per sample, the
+    engine's seconds."""
+    costs: list[list[float]] = [[] for _ in rungs]
+    engine = []
     settings = engine_settings(plant_name(plant), ideal=True)
     replay(profile, schedule, settings)
     for _ in range(repeats):
-        costs.append(try_setting(profile, head, plant, rhs, rung.setting)[0].cost)
+        for rung, times in zip(rungs, costs, strict=True):
+            times.append(try_setting(profile, head, plant, rhs, rung.setting)[0].cost)
         start = time.perf_counter()
         replay(profile, schedule, settings)
         engine.append(time.perf_counter() - start)
-    return statistics.median(costs), statistics.median(engine)
+    return [statistics.median(t) for t in costs], statistics.median(engine)
+
+
+def print_final(
+    profile: Profile,
+    schedule: Schedule,
+    head: Schedule,
+    plant: Plant,
+    rhs: TabulatedRhs,
+    rungs: Sequence[Rung],
+    repeats: int,
+) -> None:
+    """The finalists timed again beside the engine, and the ratios."""
+    final = finalists(rungs)
+    if not final:
+        print("  no setting tried was within 1 %")
+        return
+    costs, engine = side_by_side(profile, schedule, head, plant, rhs, final, repeats)
+    n = schedule.t.shape[0]
+    print(
+        f"  timed again, in turn with the engine's replay of the whole path (medians of "
+        f"{repeats}):\n  each method's passing setting within {FINALIST_FACTOR:g}× of its "
+        f"family's cheapest; the engine {engine * 1e3:.2f} ms for the path"
+    )
+    print(f"    {'method':<7}{'rtol':>8}{'atol':>8}{'off':>9}{'ms/sample':>11}{'× the engine':>14}")
+    for rung, cost in zip(final, costs, strict=True):
+        s = rung.setting
+        print(
+            f"    {s.method:<7}{s.rtol:>8.0e}{s.atol:>8.0e}{rung.deviation:>9.3%}"
+            f"{cost * 1e3:>11.2f}{cost * n / engine:>14,.0f}"
+        )
+    for family, odeint in (("solve_ivp", False), ("odeint", True)):
+        timed = [(c, r) for c, r in zip(costs, final, strict=True)
+                 if (r.setting.method == "odeint") == odeint]  # fmt: skip
+        if timed:
+            cost, rung = min(timed, key=lambda cr: cr[0])
+            print(
+                f"  cheapest {family}: {rung.setting}, {cost * 1e3:.2f} ms a sample, "
+                f"{cost * n:.1f} s for the path: {cost * n / engine:,.0f}× the engine"
+            )
 
 
 def print_ladder(profile: Profile, schedule: Schedule, kind: str, args: argparse.Namespace) -> None:
@@ -707,22 +795,7 @@ def print_ladder(profile: Profile, schedule: Schedule, kind: str, args: argparse
         f"{'off':>10}"
     )
     rungs = ladder(profile, head, plant, rhs, reference, args.methods, args.full_ladder)
-    n, repeats = schedule.t.shape[0], args.baseline_repeats
-    print(
-        f"  the cheapest within 1 %, timed again alternating with the engine's replay of the "
-        f"whole path (medians of {repeats}):"
-    )
-    for family, odeint in (("solve_ivp", False), ("odeint", True)):
-        best = cheapest(rungs, odeint)
-        if best is None:
-            print(f"    {family}: no setting tried was within 1 %")
-            continue
-        cost, engine = side_by_side(profile, schedule, head, plant, rhs, best, repeats)
-        print(
-            f"    {family:<10} {best.setting}, {best.deviation:.3%} off: {cost * 1e3:.2f} ms "
-            f"a sample, {cost * n:.1f} s for the path; the engine {engine * 1e3:.2f} ms: "
-            f"{cost * n / engine:,.0f}×"
-        )
+    print_final(profile, schedule, head, plant, rhs, rungs, args.baseline_repeats)
 
 
 def print_frozen(profile: Profile, schedule: Schedule, kind: str, repeats: int) -> None:
