@@ -49,7 +49,6 @@ BLAS is pinned to one thread (small matrices: more threads only add noise).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import statistics
 import subprocess
@@ -57,460 +56,48 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.integrate
-import scipy.linalg
-import scipy.signal
+from integrator_ladder import (
+    FINALIST_FACTOR,
+    LADDER,
+    TIGHT,
+    TIGHT_RTOL,
+    Meter,
+    Rung,
+    closed_loop,
+    deviation,
+    finalists,
+    ladder,
+    try_setting,
+)
+from linear_loop import FrozenLoop, control_errors, dlsim_errors, frozen_loop, linear_step
+from tabulated_plant import (
+    TABLE_SPACING,
+    TabulatedRhs,
+    jacobian_difference,
+    rhs_difference,
+    tabulate,
+)
 from threadpoolctl import threadpool_limits
 
 import rtcli
-from rtcli.core.control.closed_loop import Bounds, RunResult, Schedule, run
+from rtcli.core.control.closed_loop import Schedule
 from rtcli.core.control.replay import (
-    MAX_ERROR,
-    STROKE_OVERRUN,
     ReplaySettings,
     plant_of,
     replay,
-    sensors_of,
 )
-from rtcli.core.control.seraji import feedback_effort
-from rtcli.core.mechanics.plant import Plant, linear_part, state_derivative
-from rtcli.core.mechanics.robot_model import rigid_positions
+from rtcli.core.mechanics.plant import Plant, state_derivative
 from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import rms
 
 Array = np.ndarray
 LOAD = 50.0
 """Payload of every run, kg."""
-TABLE_SPACING = 1e-3
-"""Spacing of the tabulated right-hand side over x, m."""
-TIGHT_RTOL = 1e-10
-"""rtol = atol of the accuracy reference (DOP853)."""
-WITHIN = 0.01
-"""A setting passes when every axis's RMS error difference is within 1 % of the
-reference's RMS error."""
-TOLERANCES = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
-"""rtol of every ladder, loosest first."""
-ATOL_FACTORS = (1.0, 1e-3, 1e-6)
-"""atol = factor × rtol, for each rtol: scipy's Radau, for one, stalls on a state at rest
-with some atol and not with others."""
-LADDER: dict[str, tuple[tuple[float, float], ...]] = {
-    method: tuple((r, f * r) for r in TOLERANCES for f in ATOL_FACTORS)
-    for method in ("LSODA", "Radau", "BDF", "RK23", "DOP853", "odeint")
-}
-"""(rtol, atol) tried per method, loosest first; `odeint` is scipy's LSODA in Fortran
-(the others are `solve_ivp`'s)."""
-IMPLICIT = frozenset({"LSODA", "Radau", "BDF"})
-"""solve_ivp methods that take the Jacobian."""
-MAX_EVALUATIONS = 5_000
-"""Evaluations of ż in one sample after which a setting counts as stalled (scipy's Radau,
-for one, can shrink its step without end on a state exactly at rest)."""
-GIVE_UP = 1.5
-"""A setting is given up once it has cost this × what the cheapest passing one of its
-family cost for all of the samples (a margin for the machine's noise)."""
-FINALIST_FACTOR = 2.0
-"""Methods whose passing setting cost within this factor of the cheapest on the ladder
-are timed again side by side."""
 PLANT_NAMES = {"simulation": "5-DOF", "extended": "11-DOF"}
-
-
-# --------------------------------------------------------------------- the tabulated plant
-
-
-class Stalled(Exception):
-    """An integrator took more than `MAX_EVALUATIONS` evaluations of ż for one sample."""
-
-
-class Costlier(Exception):
-    """A setting has already cost `GIVE_UP` × what the cheapest passing one of its family
-    cost for all of the samples: it cannot be the cheapest."""
-
-
-@dataclass(frozen=True)
-class TabulatedRhs:
-    """ż = f(z, u) of a plant, its x-dependent matrices tabulated every `spacing` m from
-    `x0` and interpolated by the parabola through the nearest three grid points (the error
-    is third order in the spacing); z = [q, q̇, i] (s = 2n + 2).
-
-    A table (2n + s, C) has two stages. Rows 0 … 2n (first s columns): y = [M' q̇, K' q]
-    from z. Rows 2n … 2n + s: ż = T w for w = [z (s), u (2), ẋ M' q̇ (n),
-    ½ (q̇ᵀ M' q̇ − qᵀ K' q) (1), tanh(d_j · q̇ / v_j) (f)], C = s + 3 + n + f: the linear
-    part M⁻¹[−K, −D, G Kt] and the motors' rows, −M⁻¹ on the Coriolis term, M⁻¹ e_x on the
-    centrifugal and stiffness-gradient term, −M⁻¹ dᵀ F_c on the Coulomb friction.
-    `tables` (G, 3, 2n + s, C) holds at each grid point the table, its derivative in x
-    (per m) and half its second derivative (per m²); `scaled_directions` (f, n) is
-    d_j / v_j (1/(m/s) or 1/(rad/s))."""
-
-    n: int
-    xi: int
-    x0: float
-    spacing: float
-    tables: Array
-    scaled_directions: Array
-    evaluations: list[int] = field(default_factory=lambda: [0, 0])
-    budget: list[float] = field(default_factory=lambda: [math.inf])
-    """Evaluations of ż after which `Stalled` is raised (set per sample by the step)."""
-    w: Array = field(default_factory=lambda: np.zeros(0))
-    """The second stage's input, filled at each evaluation (C,)."""
-
-    @property
-    def s(self) -> int:
-        """State size 2n + 2."""
-        return 2 * self.n + 2
-
-    def _at(self, x: float) -> tuple[Array, Array, float]:
-        """The table's (value, derivative, half second derivative) at the grid point
-        nearest to x (clamped to the grid's inner points) and x's distance from it, m."""
-        j = min(max(round((x - self.x0) / self.spacing), 1), self.tables.shape[0] - 2)
-        node = self.tables[j]
-        return node, node[1], x - (self.x0 + j * self.spacing)
-
-    def _table(self, x: float) -> Array:
-        """The table at x (2n + s, C)."""
-        node, d1, dx = self._at(x)
-        return np.asarray(node[0] + dx * (d1 + dx * node[2]))
-
-    def _inputs(self, T: Array, z: Array, u: Array) -> tuple[Array, Array]:
-        """w (C,) of the second stage (in `self.w`), and y = [M' q̇, K' q] (2n,)."""
-        n, s, w = self.n, self.s, self.w
-        y = T[: 2 * n, :s] @ z
-        q, dq = z[:n], z[n : 2 * n]
-        w[:s] = z
-        w[s : s + 2] = u
-        np.multiply(dq[self.xi], y[:n], out=w[s + 2 : s + 2 + n])
-        w[s + 2 + n] = 0.5 * (dq @ y[:n] - q @ y[n:])
-        np.tanh(self.scaled_directions @ dq, out=w[s + 3 + n :])
-        return w, y
-
-    def __call__(self, z: Array, u: Array) -> Array:
-        """ż (s,) at state z (s,) with voltages u (2,) V."""
-        self.evaluations[0] += 1
-        if self.evaluations[0] > self.budget[0]:
-            raise Stalled
-        T = self._table(float(z[self.xi]))
-        w, _ = self._inputs(T, z, u)
-        return np.asarray(T[2 * self.n :] @ w)
-
-    def jacobian(self, z: Array) -> Array:
-        """∂ż/∂z (s, s) of the interpolated right-hand side."""
-        self.evaluations[1] += 1
-        n, s, xi = self.n, self.s, self.xi
-        node, d1, dx = self._at(float(z[xi]))
-        T, S = node[0] + dx * (d1 + dx * node[2]), d1 + 2.0 * dx * node[2]
-        w, y = self._inputs(T, z, np.zeros(2))
-        q, dq = z[:n], z[n : 2 * n]
-        stage = T[2 * n :]
-        acc = stage[n : 2 * n]  # the accelerations' rows
-        minv, m_x, friction = -acc[:, s + 2 : s + 2 + n], acc[:, s + 2 + n], -acc[:, s + 3 + n :]
-        J = stage[:, :s].copy()
-        J[n : 2 * n, :n] -= np.outer(m_x, y[n:])
-        sech2 = 1.0 - w[s + 3 + n :] ** 2
-        J[n : 2 * n, n : 2 * n] += (
-            -dq[xi] * (minv @ T[:n, n : 2 * n])
-            + np.outer(m_x, y[:n])
-            - friction @ (sech2[:, None] * self.scaled_directions)
-        )
-        J[n : 2 * n, n + xi] -= minv @ y[:n]
-        # the column of x also holds how the table itself changes with x
-        ys = S[: 2 * n, :s] @ z
-        moved = np.concatenate((dq[xi] * ys[:n], (0.5 * (dq @ ys[:n] - q @ ys[n:]),)))
-        J[:, xi] += S[2 * n :] @ w + stage[:, s + 2 : s + 3 + n] @ moved
-        return J
-
-
-def tabulate(
-    plant: Plant, x_lo: float, x_hi: float, spacing: float = TABLE_SPACING
-) -> TabulatedRhs:
-    """The plant's right-hand side tabulated over [x_lo, x_hi] (m), every `spacing` m:
-    one stacked evaluation of the (Guyan-reduced) model's matrices, then no reduction."""
-    model, motors = plant.model, plant.motors
-    n, s = plant.n, plant.state_size
-    if not np.all(model.friction_velocities > 0.0):
-        raise ValueError("the tabulated right-hand side needs smoothed Coulomb friction")
-    directions, levels = np.asarray(model.friction_directions), np.asarray(model.friction_levels)
-    grid = x_lo - spacing + spacing * np.arange(math.ceil((x_hi - x_lo) / spacing) + 3)
-    m = model.matrices(grid)
-    minv = np.linalg.inv(m.mass)
-    torque = np.broadcast_to(model.input_matrix * motors.torque_constant, (grid.size, n, 2))
-    values = np.zeros((grid.size, 2 * n + s, s + 3 + n + directions.shape[0]))
-    values[:, :n, n : 2 * n] = m.mass_dx
-    values[:, n : 2 * n, :n] = m.stiffness_dx
-    stage = values[:, 2 * n :]
-    stage[:, :n, n : 2 * n] = np.eye(n)
-    acc = stage[:, n : 2 * n]
-    acc[:, :, :s] = minv @ np.concatenate([-m.stiffness, -m.damping, torque], axis=2)
-    acc[:, :, s + 2 : s + 2 + n] = -minv
-    acc[:, :, s + 2 + n] = minv[:, :, model.x_index]
-    acc[:, :, s + 3 + n :] = -minv @ (directions.T * levels)
-    A, _ = linear_part(plant, model.matrices(0.0))  # the motor rows do not depend on x
-    stage[:, 2 * n :, :s] = A[2 * n :]
-    stage[:, 2 * n :, s : s + 2] = np.diag(1.0 / motors.inductance)
-    tables = np.zeros((grid.size, 3, *values.shape[1:]))
-    tables[:, 0] = values
-    tables[1:-1, 1] = (values[2:] - values[:-2]) / (2.0 * spacing)
-    tables[1:-1, 2] = (values[2:] - 2.0 * values[1:-1] + values[:-2]) / (2.0 * spacing**2)
-    return TabulatedRhs(
-        n=n,
-        xi=model.x_index,
-        x0=float(grid[0]),
-        spacing=spacing,
-        tables=tables,
-        scaled_directions=directions / np.asarray(model.friction_velocities)[:, None],
-        w=np.zeros(values.shape[2]),
-    )
-
-
-def rhs_difference(plant: Plant, rhs: TabulatedRhs, states: Array, inputs: Array) -> float:
-    """Largest difference of the tabulated ż from the exact one over the states (K, s)
-    and voltages (K, 2), per component relative to that component's largest |ż|."""
-    exact = np.array([state_derivative(plant, z, u) for z, u in zip(states, inputs, strict=True)])
-    tabulated = np.array([rhs(z, u) for z, u in zip(states, inputs, strict=True)])
-    scale = np.abs(exact).max(axis=0)
-    scale[scale == 0.0] = 1.0
-    return float((np.abs(tabulated - exact) / scale).max())
-
-
-def jacobian_difference(rhs: TabulatedRhs, states: Array, inputs: Array) -> float:
-    """Largest difference of the analytic Jacobian from central differences over the
-    states, relative to the largest entry of its row."""
-    worst = 0.0
-    for z, u in zip(states, inputs, strict=True):
-        J = rhs.jacobian(z)
-        steps = 1e-5 * np.maximum(np.abs(z), 1e-3)
-        numeric = np.empty_like(J)
-        for i, h in enumerate(steps):
-            dz = np.zeros_like(z)
-            dz[i] = h
-            numeric[:, i] = (rhs(z + dz, u) - rhs(z - dz, u)) / (2 * h)
-        scale = np.maximum(np.abs(numeric).max(axis=1, keepdims=True), 1e-12)
-        worst = max(worst, float((np.abs(J - numeric) / scale).max()))
-    return worst
-
-
-# ------------------------------------------------------------------ integrator steps
-
-
-@dataclass
-class Meter:
-    """Wall time spent integrating (s) and the samples, recorded states z (s,) and
-    voltages u (2,) of each step (the first `keep`)."""
-
-    seconds: float = 0.0
-    samples: int = 0
-    keep: int = 0
-    states: list[Array] = field(default_factory=list)
-    inputs: list[Array] = field(default_factory=list)
-
-    def add(self, seconds: float, z: Array, u: Array) -> None:
-        """Record one step."""
-        self.seconds += seconds
-        self.samples += 1
-        if len(self.states) < self.keep:
-            self.states.append(z.copy())
-            self.inputs.append(u.copy())
-
-
-Step = Callable[[Array, Array], Array]
-
-
-@dataclass(frozen=True)
-class Setting:
-    """An integrator setting: `method` (a `solve_ivp` method, or "odeint"), rtol and atol
-    (one for every state component)."""
-
-    method: str
-    rtol: float
-    atol: float
-
-    def __str__(self) -> str:
-        return f"{self.method} rtol {self.rtol:g} atol {self.atol:g}"
-
-
-TIGHT = Setting("DOP853", TIGHT_RTOL, TIGHT_RTOL)
-"""The accuracy reference."""
-
-
-def scipy_step(
-    rhs: TabulatedRhs, setting: Setting, h: float, meter: Meter, give_up: float = math.inf
-) -> Step:
-    """One sample h (s) of the plant by `solve_ivp` or `odeint`, restarted from z with u
-    held; the Jacobian given to the methods that take one. Raises `Stalled` beyond
-    `MAX_EVALUATIONS` evaluations of ż in the sample, `Costlier` once the meter's
-    seconds pass `give_up`."""
-    method, rtol, atol = setting.method, setting.rtol, setting.atol
-    options: dict[str, Any] = {}
-    if method in IMPLICIT:
-        options["jac"] = lambda _t, y: rhs.jacobian(y)
-
-    def step(z: Array, u: Array) -> Array:
-        start = time.perf_counter()
-        rhs.budget[0] = rhs.evaluations[0] + MAX_EVALUATIONS
-        if method == "odeint":
-            y, info = scipy.integrate.odeint(
-                lambda y, _t: rhs(y, u),
-                z,
-                (0.0, h),
-                Dfun=lambda y, _t: rhs.jacobian(y),
-                rtol=rtol,
-                atol=atol,
-                mxstep=MAX_EVALUATIONS,
-                full_output=True,
-            )
-            if info["message"] != "Integration successful.":
-                raise Stalled
-            y = y[-1]
-        else:
-            sol = scipy.integrate.solve_ivp(
-                lambda _t, y: rhs(y, u),
-                (0.0, h),
-                z,
-                method=method,
-                rtol=rtol,
-                atol=atol,
-                **options,
-            )
-            y = sol.y[:, -1]
-        meter.add(time.perf_counter() - start, z, u)
-        if meter.seconds > give_up:
-            raise Costlier
-        return np.asarray(y, dtype=np.float64)
-
-    return step
-
-
-def closed_loop(profile: Profile, schedule: Schedule, plant: Plant, step: Step) -> RunResult:
-    """The fixed-gain loop with ideal sensors on `plant`, integrated by `step`, from rest
-    on the path's first point (as `replay()` starts it)."""
-    z0 = np.zeros(plant.state_size)
-    z0[: plant.n] = rigid_positions(
-        profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
-    )
-    arm = profile.arm
-    bounds = Bounds(arm.stroke_min - STROKE_OVERRUN, arm.stroke_max + STROKE_OVERRUN, MAX_ERROR)
-    sensors = sensors_of(profile, ideal=True)
-    return run(plant, step, schedule, None, z0, sensors, bounds, None, np.random.default_rng(0))
-
-
-def deviation(e: Array, reference: Array) -> Array:
-    """Per axis (3,): RMS(e − e_ref) / RMS(e_ref), tracking errors (K, 3)."""
-    return np.asarray(rms(e - reference) / rms(reference))
-
-
-# ----------------------------------------------------------------------------- the ladder
-
-
-@dataclass(frozen=True)
-class Rung:
-    """One setting's outcome on the ladder's samples: integrator seconds per sample, ż
-    evaluations and Jacobians per sample, the worst axis's deviation from the reference,
-    and what stopped it ("diverged", "stalled"; "" if it ran through)."""
-
-    setting: Setting
-    cost: float
-    evaluations: float
-    jacobians: float
-    deviation: float | None
-    stopped: str = ""
-
-    @property
-    def passed(self) -> bool:
-        """Ran through within 1 % of the reference on every axis."""
-        return not self.stopped and self.deviation is not None and self.deviation <= WITHIN
-
-
-def try_setting(
-    profile: Profile,
-    head: Schedule,
-    plant: Plant,
-    rhs: TabulatedRhs,
-    setting: Setting,
-    reference: Array | None = None,
-    keep: int = 0,
-    give_up: float = math.inf,
-) -> tuple[Rung, RunResult | None, Meter]:
-    """Run the loop on `head` with one integrator setting: its rung (against `reference`,
-    the tight run's tracking error (K, 3), if given), the run (None if it stopped early)
-    and its meter (the first `keep` states); given up once it has cost `give_up` s."""
-    meter = Meter(keep=keep)
-    rhs.evaluations[:] = [0, 0]
-    h = float(head.t[1] - head.t[0])
-    result: RunResult | None = None
-    stopped, off = "", None
-    step = scipy_step(rhs, setting, h, meter, give_up)
-    try:
-        with np.errstate(all="ignore"):  # a setting that blows up is reported as diverged
-            result = closed_loop(profile, head, plant, step)
-    except Stalled:
-        stopped = "stalled"
-    except Costlier:
-        stopped = "costlier"
-    finally:
-        rhs.budget[0] = math.inf
-    if result is not None and result.divergence is not None:
-        stopped = "diverged"
-    if result is not None and not stopped and reference is not None:
-        off = float(deviation(result.e, reference).max())
-    samples = max(meter.samples, 1)
-    rung = Rung(
-        setting,
-        meter.seconds / samples,
-        rhs.evaluations[0] / samples,
-        rhs.evaluations[1] / samples,
-        off,
-        stopped,
-    )
-    return rung, result, meter
-
-
-def ladder(
-    profile: Profile,
-    head: Schedule,
-    plant: Plant,
-    rhs: TabulatedRhs,
-    reference: Array,
-    methods: Sequence[str],
-    full: bool,
-) -> list[Rung]:
-    """Every method down its ladder of settings, each rung printed as it is measured.
-    Unless `full`: a method stops at its first passing setting (the tighter ones only
-    cost more); a setting is given up once it has cost `GIVE_UP` × what the cheapest
-    passing one of its family (solve_ivp's methods, odeint) cost for all of the samples,
-    and a method once every atol of one rtol was given up so."""
-    rungs: list[Rung] = []
-    for method in methods:
-        costlier: dict[float, int] = {}
-        for rtol, atol in LADDER[method]:
-            best = None if full else cheapest(rungs, method == "odeint")
-            give_up = math.inf if best is None else GIVE_UP * best.cost * head.t.shape[0]
-            setting = Setting(method, rtol, atol)
-            rung = try_setting(profile, head, plant, rhs, setting, reference, give_up=give_up)[0]
-            rungs.append(rung)
-            print(rung_line(rung), flush=True)
-            costlier[rtol] = costlier.get(rtol, 0) + (rung.stopped == "costlier")
-            if not full and (rung.passed or costlier[rtol] == len(ATOL_FACTORS)):
-                break
-    return rungs
-
-
-def rung_line(rung: Rung) -> str:
-    """One row of the ladder's table."""
-    off = rung.stopped or f"{rung.deviation:.3%}"
-    mark = "  within 1 %" if rung.passed else ""
-    s = rung.setting
-    return (
-        f"  {s.method:<7}{s.rtol:>8.0e}{s.atol:>8.0e}{rung.cost * 1e3:>10.3f}"
-        f"{rung.evaluations:>9.1f}{rung.jacobians:>9.2f}{off:>10}{mark}"
-    )
-
-
-def cheapest(rungs: Sequence[Rung], odeint: bool) -> Rung | None:
-    """The cheapest passing rung of odeint's, or of solve_ivp's methods."""
-    passing = [r for r in rungs if r.passed and (r.setting.method == "odeint") == odeint]
-    return min(passing, key=lambda r: r.cost, default=None)
 
 
 # ------------------------------------------------------------------------ the engine
@@ -548,87 +135,6 @@ def print_engine(profile: Profile, schedule: Schedule, plants: Sequence[str], re
                 f"  {PLANT_NAMES[kind] + ' ' + kind:<19}{mode:<10}{median * 1e3:>10.2f}"
                 f"{fastest * 1e3:>8.2f}{duration / median:>13,.0f}"
             )
-
-
-# ------------------------------------------------------------------- the frozen loop
-
-
-@dataclass(frozen=True)
-class FrozenLoop:
-    """ξ⁺ = A ξ + B w, e = C ξ + D w: the sampled PD loop on the plant linearised at one
-    arm position; ξ = [z (s), e_{k−1} (3)], w = [u_stored (2) V, q_d (3) of φm, φ, x,
-    φ̇m_d (1) rad/s], e (3) the tracking error; ξ0 the state at rest on the path's start."""
-
-    A: Array
-    B: Array
-    C: Array
-    D: Array
-    x0: Array
-    phi: Array
-    gamma: Array
-
-    def inputs(self, schedule: Schedule) -> Array:
-        """w (N, 6) along the schedule."""
-        return np.column_stack([schedule.u_stored, schedule.q_d, schedule.dq_d[:, 0]])
-
-
-def frozen_loop(profile: Profile, schedule: Schedule, plant: Plant, x: float) -> FrozenLoop:
-    """The fixed-gain loop of `closed_loop.run` (ideal sensors: e = q_d − y; the rotation
-    motor's rate from its tacho, the others by backward differences of e) on the plant's
-    linear part at arm position x (m), zero-order hold by `scipy.signal.cont2discrete`."""
-    n, s, h = plant.n, plant.state_size, float(schedule.t[1] - schedule.t[0])
-    A, B = linear_part(plant, plant.model.matrices(x))
-    phi, gamma, *_ = scipy.signal.cont2discrete((A, B, np.eye(s), np.zeros((s, 2))), h, "zoh")
-    cm = np.zeros((3, s))
-    cm[range(3), list(plant.measured)] = 1.0
-    speed = np.zeros((1, s))
-    speed[0, n : 2 * n] = plant.model.input_matrix[:, 0]
-    gains = profile.controller.pd.as_array()
-    kp = np.column_stack([feedback_effort(gains, e, np.zeros(3)) for e in np.eye(3)])
-    kd = np.column_stack([feedback_effort(gains, np.zeros(3), e) for e in np.eye(3)])
-    first, rest = np.eye(3)[:, :1], np.diag([0.0, 1.0, 1.0])  # ė = first·(rate) + rest·Δe/h
-    uz = -kp @ cm - kd @ (first @ speed + rest @ cm / h)
-    ue = -kd @ rest / h
-    uw = np.hstack([np.eye(2), kp + kd @ rest / h, kd @ first])
-    pick = np.hstack([np.zeros((3, 2)), np.eye(3), np.zeros((3, 1))])
-    z0 = np.zeros(s)
-    z0[:n] = rigid_positions(
-        profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
-    )
-    return FrozenLoop(
-        A=np.block([[phi + gamma @ uz, gamma @ ue], [-cm, np.zeros((3, 3))]]),
-        B=np.vstack([gamma @ uw, pick]),
-        C=np.hstack([-cm, np.zeros((3, 3))]),
-        D=pick,
-        x0=np.concatenate([z0, np.zeros(3)]),
-        phi=phi,
-        gamma=gamma,
-    )
-
-
-def dlsim_errors(loop: FrozenLoop, schedule: Schedule) -> Array:
-    """e (N, 3) of the frozen loop by `scipy.signal.dlsim`."""
-    h = float(schedule.t[1] - schedule.t[0])
-    _, y, _ = scipy.signal.dlsim(
-        (loop.A, loop.B, loop.C, loop.D, h), loop.inputs(schedule), x0=loop.x0
-    )
-    return np.asarray(y)
-
-
-def control_errors(loop: FrozenLoop, schedule: Schedule) -> Array:
-    """e (N, 3) of the frozen loop by python-control's `forced_response`."""
-    import control  # type: ignore[import-untyped]
-
-    h = float(schedule.t[1] - schedule.t[0])
-    system = control.ss(loop.A, loop.B, loop.C, loop.D, h)
-    response = control.forced_response(system, T=schedule.t, U=loop.inputs(schedule).T, X0=loop.x0)
-    return np.asarray(response.outputs).T
-
-
-def linear_step(loop: FrozenLoop) -> Step:
-    """The frozen plant as `closed_loop.run`'s step (z⁺ = Φ z + Γ u): the same loop in the
-    engine's own controller, to check the frozen loop's matrices."""
-    return lambda z, u: np.asarray(loop.phi @ z + loop.gamma @ u)
 
 
 # ----------------------------------------------------------------------------- sections
@@ -689,21 +195,6 @@ def print_checks(plant: Plant, rhs: TabulatedRhs, meter: Meter) -> None:
         f"  Jacobian given: {jacobian * 1e6:.1f} µs an evaluation; off central differences "
         f"by {jacobian_difference(rhs, states[some], inputs[some]):.1e} at most"
     )
-
-
-def finalists(rungs: Sequence[Rung]) -> list[Rung]:
-    """The cheapest passing rung of each method, those within `FINALIST_FACTOR` × the
-    cheapest of their family (solve_ivp's methods, odeint)."""
-    best: dict[str, Rung] = {}
-    for r in rungs:
-        if r.passed and (r.setting.method not in best or r.cost < best[r.setting.method].cost):
-            best[r.setting.method] = r
-    out = []
-    for r in best.values():
-        leader = cheapest(rungs, r.setting.method == "odeint")
-        if leader is not None and r.cost <= FINALIST_FACTOR * leader.cost:
-            out.append(r)
-    return out
 
 
 def side_by_side(
