@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from rtcli.cli.command_line import model_error as model_error_parser
 from rtcli.cli.command_line import number
 from rtcli.cli.common import (
     AllowLongOption,
@@ -23,18 +24,21 @@ def feedforward(
     trajectory: Path = typer.Argument(
         ...,
         metavar="TRAJECTORY.mcap",
-        help="A file with /trajectory: from 'rtcli trajectory skew-sine' or 'rtcli teach'.",
+        help="A file with /trajectory (from 'rtcli trajectory skew-sine' or 'rtcli teach'), "
+        "or a trajectory spec (.yaml; a shipped one by its name, e.g. four-waves.yaml).",
         show_default=False,
     ),
     output: Path = OutputOption,
     profile: Path | None = ProfileOption,
-    model_error: float = typer.Option(
-        0.0,
+    model_error: str = typer.Option(
+        "0",
         "--model-error",
         metavar="F",
-        parser=number,
+        parser=model_error_parser,
         help="The control model's parameters times (1 + F), -0.9 to 1; -0.3 is 30 % low, "
-        "the paper's robustness test. Default: 0.",
+        "the paper's robustness test. Groups on their own: GROUP=F (inertia, stiffness, "
+        "damping, friction, back_emf), e.g. -0.3,back_emf=0. Default: 0.",
+        show_default=False,
     ),
     model_load: float = typer.Option(
         0.0,
@@ -57,13 +61,14 @@ def feedforward(
       rtcli feedforward path.mcap -o voltages.mcap --model-error -0.3
     """
     with user_errors():
-        from rtcli.api.inputs import read_path
         from rtcli.api.outputs import check_target
         from rtcli.api.replaying import feedforward as compute
 
         check_target(output, force)  # before the work, not after it
-        path = read_path(trajectory, profile=profile, allow_long=allow_long)
-        voltages = compute(path, model_error=model_error, model_load=model_load)
+        voltages = compute(
+            trajectory, model_error=model_error, model_load=model_load, profile=profile,
+            allow_long=allow_long,
+        )  # fmt: skip
         voltages.to_mcap(output, force=force, command=command_of(ctx), options=options_of(ctx))
         u = voltages.voltage
         typer.echo(

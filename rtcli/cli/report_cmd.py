@@ -10,11 +10,13 @@ a bad file, or a gate on a file without tracking error.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from rtcli.cli.common import ErrorKind, error_option
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
@@ -36,9 +38,10 @@ def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
         axis, sep, value = text.partition("=")
         axis = axis.strip()
         if not sep or not axis or not value.strip():
+            example = f"{axis}=2e-4" if axis in AXES and not sep else "arm=2e-4"
             raise UsageError(
-                f"{option} {text!r}: expected AXIS=VALUE, e.g. {option} arm=2e-4",
-                hint=f"axes: {', '.join(AXES)}",
+                f"{option} {text!r}: expected AXIS=VALUE, e.g. {option} {example}",
+                hint=f"axes: {', '.join(AXES)}; the value is joined to the axis by '='",
             )
         if axis not in AXES:
             raise UsageError(
@@ -59,6 +62,18 @@ def parse_thresholds(option: str, texts: list[str] | None) -> list[Threshold]:
     return out
 
 
+def _checked(option: str) -> Callable[[list[str] | None], list[str] | None]:
+    """A parse-time check of a gate's AXIS=VALUE texts: it runs as the option is read, so
+    that ``--max-rms turntable 2e-4`` is told its form, not that FILE came twice."""
+
+    def check(texts: list[str] | None) -> list[str] | None:
+        with user_errors():  # its exit code, from within the parser too
+            parse_thresholds(option, texts)
+        return texts
+
+    return check
+
+
 def report(
     file: Annotated[
         Path,
@@ -69,13 +84,14 @@ def report(
         ),
     ],
     json_output: Annotated[
-        bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/1).")
+        bool, typer.Option("--json", help="Print one JSON document (schema rtcli.report/2).")
     ] = False,
     max_rms: Annotated[
         list[str] | None,
         typer.Option(
             "--max-rms",
             metavar="AXIS=VALUE",
+            callback=_checked("--max-rms"),
             help="Fail (exit 4) if the axis's RMS error exceeds VALUE (rad or m); "
             "repeatable. Axes: turntable, arm, rotation_motor.",
             show_default=False,
@@ -86,19 +102,22 @@ def report(
         typer.Option(
             "--max-abs",
             metavar="AXIS=VALUE",
+            callback=_checked("--max-abs"),
             help="Fail (exit 4) if the axis's largest |e| exceeds VALUE (rad or m); repeatable.",
             show_default=False,
         ),
     ] = None,
+    error: Annotated[ErrorKind, error_option("the gates")] = ErrorKind.measured,
 ) -> None:
     """Show a run's tracking-error statistics and gate on them.
 
     Per axis (turntable, arm, rotation_motor): RMS, max |e| and when, mean, 95th
-    percentile, RMS per wave; the control effort, the adapted parameters and the
-    settings. A trajectory, voltages or teach file: the statistics of its path. A sweep
-    file: its outcomes, the worst and best run per axis, the settings that vary and the
-    table (--json: every row); a gate then holds on its worst run, and fails if any
-    diverged.
+    percentile, RMS per wave, as the encoders show them, with the true error's RMS of a
+    simulated run and the encoders' floor (what a perfect tracker would show) beside; the
+    control effort, the adapted parameters and the settings. A trajectory, voltages or
+    teach file: the statistics of its path. A sweep file: its outcomes, the worst and best
+    run per axis, the settings that vary and the table (--json: every row); a gate then
+    holds on its worst run, and fails if any diverged.
 
     Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
     2 for a malformed AXIS=VALUE or an unknown axis, 1 for a negative VALUE or a bad file.
@@ -107,12 +126,13 @@ def report(
     Examples:
       rtcli report run.mcap
       rtcli report run.mcap --json --max-rms arm=2e-4 --max-rms turntable=2e-4
+      rtcli report run.mcap --error true --max-rms arm=3e-6
     """
     with user_errors():
         thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
         from rtcli.api.sweep_reports import SweepReport, report_any
 
-        result = report_any(file, thresholds)
+        result = report_any(file, thresholds, error.value)
         if json_output:
             import json
 
@@ -123,11 +143,11 @@ def report(
             if isinstance(result, SweepReport):
                 print_sweep_report(result, report_console())
             else:
-                print_report(result.summary, report_console())
+                print_report(result.statistics, report_console())
         if isinstance(result, SweepReport):
             finish_sweep_checks(result)
         else:
-            finish_checks(result.summary, list(result.checks))
+            finish_checks(result.statistics, list(result.checks))
 
 
 def finish_sweep_checks(result: SweepReport) -> None:

@@ -66,8 +66,17 @@ def error_table(s: FileSummary) -> Table | None:
     waves = s.spans.shape[0]
     per_wave = 0 < waves <= MAX_WAVE_COLUMNS
     noun = "wave" if s.spans_kind == "waves" else "segment"
-    table = Table(title=f"Tracking error e = q_d − q ({s.samples} samples, {s.duration:g} s)")
-    for column in ("axis", "RMS", "max |e|", "at (s)", "mean", "p95 |e|"):
+    table = Table(
+        title=f"Tracking error e = q_d − q as the encoders show it ({s.samples} samples, "
+        f"{s.duration:g} s)"
+        + ("; the true error's RMS and the encoders' floor beside" if s.true_errors else "")
+    )
+    columns = ["axis", "RMS", "max |e|", "at (s)", "mean", "p95 |e|"]
+    if s.true_errors is not None:
+        columns += ["true RMS"]
+    if s.floor is not None:
+        columns += ["floor"]
+    for column in columns:
         table.add_column(column, justify="left" if column == "axis" else "right")
     if per_wave:
         for w in range(waves):
@@ -83,6 +92,10 @@ def error_table(s: FileSummary) -> Table | None:
             fmt(st.mean),
             fmt(st.p95),
         ]
+        if s.true_errors is not None:
+            row.append(fmt(s.true_errors[axis].rms))
+        if s.floor is not None:
+            row.append(fmt(s.floor[axis]))
         if per_wave:
             row += [fmt(v) for v in st.span_rms]
         elif waves:
@@ -182,12 +195,13 @@ def print_report(s: FileSummary, out: Console) -> None:
     """`rtcli report` on a terminal: every table the file has something for."""
     out.print(_title(s))
     if s.diverged:
-        reason = s.settings.get("diverged_reason") or "unknown reason"
-        when = s.settings.get("diverged_time")
+        reason = s.settings.get("diverged_reason")
+        when, axis = s.settings.get("diverged_time"), s.settings.get("diverged_axis")
         at = f" at t = {when:.3f} s" if isinstance(when, float) else ""
+        on = f" on the {escape(str(axis).replace('_', ' '))}" if axis else ""
+        why = f": {escape(str(reason))}" if reason else ""
         out.print(
-            f"[bold red]diverged{at} on the {escape(str(s.settings.get('diverged_axis')))}: "
-            f"{escape(str(reason))}[/bold red]; statistics cover the samples before"
+            f"[bold red]diverged{at}{on}{why}[/bold red]; statistics cover the samples before"
         )
     tables = [
         error_table(s),
@@ -209,7 +223,38 @@ def print_report(s: FileSummary, out: Console) -> None:
         out.print(f"force sensor: peak |F| {fmt(s.force_peak)} N, {torque}")
     if s.parameters is not None and s.kind == "run" and not s.adaptive:
         out.print("control parameters: fixed (not adapted)")
+    line = payload_line(s)
+    if line:
+        out.print(escape(line))
     out.print(settings_table(s))
+
+
+def payload_line(s: FileSummary) -> str | None:
+    """'payload: 50.2 ± 1.1 kg, identified from the arm motor's voltage; …' with what the
+    adaptation's parameter says beside it, or why the payload is not identified."""
+    if s.payload is None:
+        return None
+    p, agreement = s.payload, s.payload_agreement()
+    if not p.identified:
+        line = f"payload: not identified on this path ({p.reason})"
+        if agreement is not None:
+            line += f"; the adaptation's parameter is {agreement[0]:.1f} kg, no measurement"
+        return line
+    line = (
+        f"payload: {p.payload:.1f} ± {p.uncertainty:.1f} kg, identified from the arm motor's "
+        "voltage"
+    )
+    if agreement is None:
+        return line
+    adapted, agrees = agreement
+    line += f"; the adaptation's parameter, {adapted:.1f} kg, "
+    if agrees:
+        return line + "agrees"
+    return line + (
+        "does not: it is still settling (replay again), or the control model is off in what "
+        "the adaptation takes for payload (the gear train's stiffness, most likely); either "
+        "way the parameter is no measurement"
+    )
 
 
 def _comparison_tables(

@@ -13,6 +13,7 @@ the attachment ``profile.yaml``. Topics (DESIGN.md):
 | /control/parameters | rtcli_msgs/msg/ControlParameters, at t=0 and every update | voltages, run |
 | /measured/joint_states | sensor_msgs/msg/JointState [rotation_motor, turntable, arm] | run |
 | /tracking_error | rtcli_msgs/msg/TrackingError | run |
+| /tracking_error/true | rtcli_msgs/msg/TrackingError | run (simulated: the true error) |
 | /motor/voltage | rtcli_msgs/msg/MotorVoltage | run |
 
 A run file is also a voltages file: its /stored_voltage and its last /control/parameters
@@ -28,7 +29,6 @@ is an InvalidInputError (exit 1), never a traceback and never a "divergence".
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -39,11 +39,13 @@ from numpy.typing import NDArray
 
 from rtcli import __version__
 from rtcli.core.arrays import Array
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.model_error import ModelError, ModelErrorSyntaxError, parse_model_error
+from rtcli.core.control.parameters import PARAMETER_NAMES, parameter_problems
 from rtcli.core.errors import InvalidInputError, LimitViolation
 from rtcli.core.paths.path_limits import PathLimits, sampled_limit_violations
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
-from rtcli.io.mcap import NS_PER_S, McapContents, McapOutput
+from rtcli.io.mcap import NS_PER_S, FlatSeries, McapContents, McapOutput
+from rtcli.io.path_spans import read_spans, spans_text
 from rtcli.io.profile_yaml import LoadedProfile
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text
@@ -55,6 +57,8 @@ STORED_VOLTAGE = "/stored_voltage"
 PARAMETERS = "/control/parameters"
 MEASURED = "/measured/joint_states"
 TRACKING = "/tracking_error"
+TRUE_TRACKING = "/tracking_error/true"
+"""The true tracking error q_d − q of a simulated run (what the encoders cannot show)."""
 VOLTAGE = "/motor/voltage"
 
 PROFILE_ATTACHMENT = "profile.yaml"
@@ -142,6 +146,24 @@ def metadata_number(
     return value
 
 
+def metadata_model_error(metadata: Metadata, source: Path) -> ModelError:
+    """The control model's error of a file's ``feedforward`` record (a number, or the
+    groups' text form, `rtcli.core.control.model_error`); exact when absent."""
+    text = metadata.get("feedforward", {}).get("model_error", "")
+    if text == "":
+        return ModelError()
+    try:
+        error = parse_model_error(text) if len(text) <= 200 else None
+    except ModelErrorSyntaxError:
+        error = None
+    if error is None or error.problems():
+        raise InvalidInputError(
+            f"{source}: metadata 'feedforward.model_error' = {_shown(text)} is not a model "
+            "error (F, or GROUP=F items separated by commas)"
+        )
+    return error
+
+
 def metadata_flag(metadata: Metadata, source: Path, record: str, key: str) -> bool | None:
     """A true/false of a metadata record of the file `source`; None when absent or empty."""
     text = metadata.get(record, {}).get(key, "")
@@ -197,47 +219,68 @@ def read_provenance(contents: McapContents) -> FileInfo:
 @dataclass(frozen=True)
 class RunState:
     """What the ``run`` record says of a run file: its generation (0 for a file that is no
-    run), whether it diverged and when (s)."""
+    run), whether it diverged, and when (s), on which axis and why."""
 
     generation: int
     diverged: bool
     diverged_time: float | None
+    diverged_axis: str | None = None
+    diverged_reason: str | None = None
+
+
+DIVERGED_AXES = ("rotation_motor", "turntable", "arm")
+"""The axes a run's divergence is named by (of the state, or of the motor's voltage)."""
 
 
 def read_run_state(contents: McapContents) -> RunState:
-    """The generation and divergence of a file's ``run`` record, validated."""
+    """The generation and divergence of a file's ``run`` record, validated: a run that
+    diverged says when (within its path), on which axis and why, and holds fewer samples
+    than its path (it stopped there)."""
     meta, path = contents.metadata, contents.path
     generation = metadata_number(meta, path, "run", "generation", int)
     if generation is not None and generation < 0:
         raise InvalidInputError(
             f"{contents.path}: metadata 'run.generation' = {generation} is negative"
         )
+    diverged = metadata_flag(meta, path, "run", "diverged") is True
     diverged_time = metadata_number(meta, path, "run", "diverged_time", float)
-    return RunState(
+    record = meta.get("run", {})
+    state = RunState(
         generation=int(generation or 0),
-        diverged=metadata_flag(meta, path, "run", "diverged") is True,
+        diverged=diverged,
         diverged_time=None if diverged_time is None else float(diverged_time),
+        diverged_axis=record.get("diverged_axis") or None,
+        diverged_reason=record.get("diverged_reason") or None,
     )
+    if diverged:
+        _check_divergence(contents, state)
+    return state
 
 
-def _spans(values: Array) -> str:
-    return json.dumps([[round(float(a), 9), round(float(b), 9)] for a, b in values])
-
-
-def _read_spans(text: str, what: str, path: Path) -> Array:
-    """(S, 2) [start, end] spans of a ``path`` record: finite, each start before its end."""
-    try:
-        data = np.array(json.loads(text), dtype=float).reshape(-1, 2)
-    except (ValueError, TypeError, RecursionError) as exc:
+def _check_divergence(contents: McapContents, state: RunState) -> None:
+    """A diverged run's record is whole and agrees with its samples."""
+    missing = [
+        key
+        for key, value in (("diverged_time", state.diverged_time),
+                           ("diverged_axis", state.diverged_axis),
+                           ("diverged_reason", state.diverged_reason))
+        if value is None
+    ]  # fmt: skip
+    problem = None
+    if missing:
+        problem = f"but gives no {', '.join(missing)}"
+    elif state.diverged_axis not in DIVERGED_AXES:
+        problem = f"on an unknown axis {_shown(str(state.diverged_axis))!r}"
+    else:
+        counts = {t.topic: t.count for t in contents.topics}
+        run, path = counts.get(TRACKING), counts.get(CONTROL_STATES)
+        if run is not None and path is not None and run >= path:
+            problem = f"yet it holds every sample of its path ({run:,})"
+    if problem is not None:
         raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' is not a list of spans: {str(exc)[:80]}"
-        ) from None
-    if not np.all(np.isfinite(data)) or np.any(data[:, 1] < data[:, 0]):
-        raise InvalidInputError(
-            f"{path}: metadata 'path.{what}' holds a span that is not finite or ends before "
-            "it starts"
+            f"{contents.path}: metadata 'run.diverged' says the run diverged, {problem}",
+            hint="a run that rtcli wrote says where it diverged: the file was altered or damaged",
         )
-    return data
 
 
 def write_trajectory(out: McapOutput, trajectory: Trajectory) -> None:
@@ -260,8 +303,8 @@ def write_trajectory(out: McapOutput, trajectory: Trajectory) -> None:
         {
             "samples": str(trajectory.samples),
             "duration": repr(trajectory.duration),
-            "segments": _spans(trajectory.segments),
-            "waves": _spans(trajectory.waves),
+            "segments": spans_text(trajectory.segments),
+            "waves": spans_text(trajectory.waves),
         },
     )
 
@@ -321,10 +364,11 @@ def read_trajectory(contents: McapContents, limits: PathLimits | None = None) ->
             )
         _finite(contents, TRAJECTORY, values)
     spans = contents.metadata.get("path", {})
-    segments = _read_spans(spans.get("segments", "[]"), "segments", contents.path)
-    waves = _read_spans(spans.get("waves", "[]"), "waves", contents.path)
+    t = jt.time_from_start
+    segments = read_spans(spans.get("segments", "[]"), "segments", contents.path, t)
+    waves = read_spans(spans.get("waves", "[]"), "waves", contents.path, t)
     trajectory = Trajectory(
-        t=jt.time_from_start,
+        t=t,
         q=np.asarray(jt.positions, dtype=float),
         dq=np.asarray(jt.velocities, dtype=float),
         ddq=np.asarray(jt.accelerations, dtype=float),
@@ -406,11 +450,12 @@ def write_stored_control(
 
 
 def read_stored_control(
-    contents: McapContents, trajectory: Trajectory | None = None
+    contents: McapContents, trajectory: Trajectory | None = None, max_load: float | None = None
 ) -> StoredControl:
     """The desired states, stored voltages and latest parameters of a voltages or run file:
     finite, the states and the voltages on one uniform grid from 0 and, given the file's
-    `trajectory`, at its times and on its path."""
+    `trajectory`, at its times and on its path; given the arm's rated load (kg), the
+    parameters inside their physical bounds (`seraji.parameter_problems`)."""
     for topic in (CONTROL_STATES, STORED_VOLTAGE, PARAMETERS):
         if not contents.has_topic(topic):
             raise InvalidInputError(
@@ -437,6 +482,13 @@ def read_stored_control(
         raise InvalidInputError(f"{contents.path}: /control/parameters holds no message")
     theta = np.array([params.values[name][-1] for name in PARAMETER_NAMES])
     _finite(contents, PARAMETERS, theta[None, :])
+    problems = [] if max_load is None else parameter_problems(theta, max_load)
+    if problems:
+        raise InvalidInputError(
+            f"{contents.path}: {PARAMETERS}: {problems[0]}"
+            + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""),
+            hint="a table rtcli wrote keeps its parameters inside these bounds",
+        )
     if trajectory is not None:
         if not np.array_equal(states.t_ns, seconds_to_ns(trajectory.t)):
             raise InvalidInputError(
@@ -455,7 +507,9 @@ def read_stored_control(
 
 @dataclass(frozen=True)
 class RunRecord:
-    """The per-sample signals of a run, (K, 3) of [φm, φ, x] or (K, 2) of [rotation, arm]."""
+    """The per-sample signals of a run, (K, 3) of [φm, φ, x] or (K, 2) of [rotation, arm]:
+    e, de what the encoders (and the tacho) show; e_true, de_true the true error of a
+    simulated run (None where the file holds none: a real robot's recording)."""
 
     t: Array
     q_desired: Array
@@ -467,10 +521,19 @@ class RunRecord:
     u_feedback: Array
     u_command: Array
     u_applied: Array
+    e_true: Array | None = None
+    de_true: Array | None = None
+
+
+def _error_values(e: Array, de: Array) -> dict[str, Array]:
+    names = CONTROL_DOF_NAMES
+    return {n: e[:, i] for i, n in enumerate(names)} | {
+        f"{n}_velocity": de[:, i] for i, n in enumerate(names)
+    }
 
 
 def write_run(out: McapOutput, run: RunRecord) -> None:
-    """/measured/joint_states, /tracking_error and /motor/voltage."""
+    """/measured/joint_states, /tracking_error (/tracking_error/true) and /motor/voltage."""
     t_ns = seconds_to_ns(run.t)
     out.write_joint_states(
         MEASURED,
@@ -479,10 +542,9 @@ def write_run(out: McapOutput, run: RunRecord) -> None:
         position=run.q_measured,
         velocity=run.dq_measured,
     )
-    names = CONTROL_DOF_NAMES
-    errors = {n: run.e[:, i] for i, n in enumerate(names)}
-    errors |= {f"{n}_velocity": run.de[:, i] for i, n in enumerate(names)}
-    out.write_flat(TRACKING, TRACKING_ERROR, t_ns, errors)
+    out.write_flat(TRACKING, TRACKING_ERROR, t_ns, _error_values(run.e, run.de))
+    if run.e_true is not None and run.de_true is not None:
+        out.write_flat(TRUE_TRACKING, TRACKING_ERROR, t_ns, _error_values(run.e_true, run.de_true))
     out.write_flat(
         VOLTAGE,
         MOTOR_VOLTAGE,
@@ -503,8 +565,14 @@ def read_run(contents: McapContents) -> RunRecord:
     measured = contents.joint_states(MEASURED)
     volts_series = contents.flat(VOLTAGE, MOTOR_VOLTAGE)
     states = contents.flat(CONTROL_STATES, CONTROL_STATE)
+    truth = (
+        contents.flat(TRUE_TRACKING, TRACKING_ERROR) if contents.has_topic(TRUE_TRACKING) else None
+    )
     k = errors.t_ns.shape[0]
-    for topic, t_ns in ((MEASURED, measured.t_ns), (VOLTAGE, volts_series.t_ns)):
+    timed = [(MEASURED, measured.t_ns), (VOLTAGE, volts_series.t_ns)]
+    if truth is not None:
+        timed.append((TRUE_TRACKING, truth.t_ns))
+    for topic, t_ns in timed:
         if not np.array_equal(t_ns, errors.t_ns):
             raise InvalidInputError(
                 f"{contents.path}: {topic} and {TRACKING} are sampled differently "
@@ -526,15 +594,23 @@ def read_run(contents: McapContents) -> RunRecord:
     def pair(kind: str) -> Array:
         return np.column_stack([volts[f"rotation_{kind}"], volts[f"arm_{kind}"]])
 
+    def columns(series: FlatSeries, suffix: str) -> Array:
+        return np.column_stack([series.values[f"{n}{suffix}"] for n in names])
+
+    for series, topic in ((errors, TRACKING), (truth, TRUE_TRACKING)):
+        if series is not None:
+            _finite(contents, topic, np.hstack([columns(series, ""), columns(series, "_velocity")]))
     return RunRecord(
         t=errors.t,
         q_desired=q_desired,
         q_measured=np.asarray(measured.position),
         dq_measured=np.asarray(measured.velocity),
-        e=np.column_stack([errors.values[n] for n in names]),
-        de=np.column_stack([errors.values[f"{n}_velocity"] for n in names]),
+        e=columns(errors, ""),
+        de=columns(errors, "_velocity"),
         u_feedforward=pair("feedforward"),
         u_feedback=pair("feedback"),
         u_command=pair("command"),
         u_applied=pair("applied"),
+        e_true=None if truth is None else columns(truth, ""),
+        de_true=None if truth is None else columns(truth, "_velocity"),
     )

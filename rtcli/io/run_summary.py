@@ -3,27 +3,35 @@
 `load_file` reads whatever the file holds (path, stored voltages, parameter history,
 run signals, measured joint states); `summarize` turns it into statistics
 (`rtcli.core.study.statistics`); `summary_document` into the stable JSON document of
-`rtcli report --json` (schema ``rtcli.report/1``, see `summary_document`).
+`rtcli report --json` (schema ``rtcli.report/2``, see `summary_document`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rtcli.core.arrays import Array
+from rtcli.core.control.identification import (
+    ArmConstants,
+    PayloadIdentification,
+    identify_payload,
+)
+from rtcli.core.errors import InvalidInputError
 from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajectory
+from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import (
     AxisErrorStatistics,
     AxisPathStatistics,
     MotorEffort,
     ParameterDrift,
     effort_statistics,
+    encoder_floor,
     error_statistics,
     parameter_drift,
     path_statistics,
@@ -43,9 +51,11 @@ from rtcli.io.robot_files import (
     RunRecord,
     attachment_text,
     metadata_flag,
+    metadata_model_error,
     metadata_number,
     read_provenance,
     read_run,
+    read_run_state,
     read_stored_control,
     read_trajectory,
 )
@@ -54,7 +64,7 @@ from rtcli.io.strict_yaml import ProfileError, parse_yaml
 
 Setting = str | float | int | bool | None
 
-SCHEMA = "rtcli.report/1"
+SCHEMA = "rtcli.report/2"
 AXES: tuple[str, str, str] = ("turntable", "arm", "rotation_motor")
 """Axes in the order reports show them; the files' order is CONTROL_DOF_NAMES."""
 AXIS_UNITS: Mapping[str, str] = {"turntable": "rad", "arm": "m", "rotation_motor": "rad"}
@@ -74,7 +84,8 @@ class FileData:
     measured: (names, t (K,), q (K, n), dq (K, n)) of /measured/joint_states outside a run;
     wrench: (force (K, 3) N, torque (K, 3) N m) of /force_sensor/wrench (teach files),
     torque None when the attached profile's sensor measures forces only (3-D);
-    voltage_limit (2,) V from the attached profile; description of the path spec.
+    voltage_limit (2,) V and resolution (3,) of the encoders of [φm, φ, x] (rad, rad, m)
+    from the attached profile; description of the path spec.
     """
 
     path: Path
@@ -90,6 +101,11 @@ class FileData:
     wrench: tuple[Array, Array | None] | None
     voltage_limit: Array | None
     description: str | None
+    resolution: Array | None = None
+    arm: ArmConstants | None = None
+    lag: int = 0
+    """Samples between a voltage and the motion it moved (the profile's computation
+    delay, to the nearest sample)."""
 
 
 def load_file(path: Path) -> FileData:
@@ -101,7 +117,7 @@ def load_file(path: Path) -> FileData:
 
 def load_contents(contents: McapContents) -> FileData:
     """`load_file` of a file already read (and its CRCs checked)."""
-    from rtcli.core.control.seraji import PARAMETER_NAMES
+    from rtcli.core.control.parameters import PARAMETER_NAMES
     from rtcli.core.mechanics.plant import Motors
     from rtcli.core.paths.path_limits import path_limits
 
@@ -114,6 +130,8 @@ def load_contents(contents: McapContents) -> FileData:
     if contents.has_topic(TRAJECTORY):
         trajectory = read_trajectory(contents, path_limits(profile) if profile else None)
     run = read_run(contents) if contents.has_topic(TRACKING) else None
+    if "run" in contents.metadata:
+        read_run_state(contents)  # a divergence it claims, whole and agreeing with its samples
     stored_t = stored_voltage = None
     if contents.has_topic(STORED_VOLTAGE):
         stored = read_stored_control(contents, trajectory)
@@ -152,6 +170,42 @@ def load_contents(contents: McapContents) -> FileData:
         wrench=wrench,
         voltage_limit=None if profile is None else np.asarray(Motors.of(profile).voltage_limit),
         description=_description(contents),
+        resolution=None if profile is None else _resolution(profile),
+        arm=None if profile is None else arm_constants(profile),
+        lag=0 if profile is None else delay_lag(profile),
+    )
+
+
+def arm_constants(profile: Profile) -> ArmConstants:
+    """What the payload's identification needs of the robot (`identify_payload`)."""
+    from rtcli.core.control.replay import friction_speed
+    from rtcli.core.mechanics.plant import Motors
+
+    motors = Motors.of(profile)
+    return ArmConstants(
+        volts_per_torque=float(motors.resistance[1] / motors.torque_constant[1]),
+        spindle_ratio=profile.translation.spindle.ratio,
+        arm_offset=profile.arm.moving_com_offset,
+        tip_offset=profile.arm.tip_offset,
+        friction_speed=float(friction_speed(profile)[1]),
+        max_load=profile.arm.max_load,
+    )
+
+
+def delay_lag(profile: Profile) -> int:
+    """The profile's computation delay in samples, to the nearest one."""
+    controller = profile.controller
+    return round(controller.computation_delay / controller.sample_time)
+
+
+def _resolution(profile: Profile) -> Array:
+    """(3,) the encoders' resolutions of [φm, φ, x] (rad, rad, m)."""
+    return np.array(
+        [
+            profile.rotation.motor.encoder_resolution,
+            profile.rotation.encoder_resolution,
+            profile.arm.encoder_resolution,
+        ]
     )
 
 
@@ -190,7 +244,10 @@ def settings_of(data: FileData) -> dict[str, Setting]:
         "profile_digest": data.info.profile_digest,
     }
     if "feedforward" in data.metadata:
-        out["model_error"] = _number(data, "feedforward", "model_error", float)
+        error = metadata_model_error(data.metadata, data.path)
+        out["model_error"] = (
+            error.uniform_value if error.uniform_value is not None else error.text()
+        )
         out["model_load"] = _number(data, "feedforward", "model_load", float)
     if "run" in data.metadata:
         run = data.metadata["run"]
@@ -225,6 +282,8 @@ def label_of(settings: Mapping[str, Setting]) -> str:
     error = settings.get("model_error")
     if isinstance(error, float) and error != 0.0:
         parts.append(f"model error {error * 100:+g} %")
+    elif isinstance(error, str):
+        parts.append(f"model error {error}")
     model_load = settings.get("model_load")
     if isinstance(model_load, float) and model_load != 0.0:
         parts.append(f"model load {model_load:g} kg")
@@ -257,11 +316,21 @@ def same_path(a: Trajectory, b: Trajectory) -> bool:
 # --- summary ----------------------------------------------------------------------------------
 
 
+AGREE = 3.0
+"""The adaptation's payload parameter and the identified payload agree within this many
+of the identification's standard deviations (and 2.5 kg)."""
+
+
 @dataclass(frozen=True, eq=False)
 class FileSummary:
     """The statistics of one file; parts the file does not hold are None.
 
-    spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES;
+    spans (W, 2) s with spans_kind 'waves', 'segments' or 'none'; errors per axis of AXES
+    (what the encoders show), true_errors alike (the true error of a simulated run; None
+    for a recording), floor per axis: the RMS error a perfect tracker would show on the
+    encoders along this path (their quantization of q_d; None without a profile);
+    payload: the payload identified from the run's arm motor with its uncertainty
+    (`rtcli.core.control.identification`; None without a run, a path or a profile);
     effort per motor of MOTORS; stored_peak per motor (V); path per joint of JOINT_NAMES;
     measured per joint of /measured/joint_states (teach files); force_peak (N) and
     torque_peak (N m, None for a 3-D sensor, which measures no moments): the largest
@@ -286,6 +355,43 @@ class FileSummary:
     measured: Mapping[str, AxisPathStatistics] | None
     force_peak: float | None = None
     torque_peak: float | None = None
+    payload: PayloadIdentification | None = None
+    true_errors: Mapping[str, AxisErrorStatistics] | None = None
+    floor: Mapping[str, float] | None = None
+    error: str = "measured"
+    """Which error `errors` holds ("measured", "true": `judged_on`)."""
+
+    def errors_of(self, error: str) -> Mapping[str, AxisErrorStatistics] | None:
+        """The statistics of the "measured" error or of the "true" one."""
+        return self.true_errors if error == "true" else self.errors
+
+    def payload_agreement(self) -> tuple[float, bool | None] | None:
+        """(The adaptation's payload parameter, kg; whether it agrees with the identified
+        payload within AGREE σ and 2.5 kg, None when none is identified), or None for a
+        run that adapted nothing."""
+        from rtcli.core.control.parameters import PAYLOAD
+
+        if self.parameters is None or not self.adaptive:
+            return None
+        adapted = float(self.parameters.final[PAYLOAD])
+        if self.payload is None or not self.payload.identified:
+            return adapted, None
+        allowed = max(AGREE * self.payload.uncertainty, 2.5)
+        return adapted, abs(adapted - self.payload.payload) <= allowed
+
+    def judged_on(self, error: str) -> FileSummary:
+        """This summary with `errors` the statistics of `error` ("measured": what the
+        encoders show; "true": the simulation's), what gates and comparisons read; an
+        InvalidInputError naming the file when it holds no true error (a recording)."""
+        if error == "measured":
+            return self
+        if self.errors is not None and self.true_errors is None:
+            raise InvalidInputError(
+                f"{self.file}: holds no true tracking error (it is not a simulated run, or "
+                "was written before rtcli 0.4); only what the encoders showed",
+                hint="judge it on the measured error",
+            )
+        return replace(self, errors=self.true_errors, error="true")
 
     @property
     def adaptive(self) -> bool:
@@ -310,12 +416,18 @@ def summarize(data: FileData) -> FileSummary:
     """The statistics of everything `data` holds."""
     settings = settings_of(data)
     spans, spans_kind = _spans(data.trajectory)
-    errors = effort = None
+    errors = effort = true_errors = floor = payload = None
     if data.run is not None:
-        per_axis = error_statistics(data.run.t, data.run.e, spans)
-        errors = {axis: per_axis[_AXIS_COLUMN[axis]] for axis in AXES}
-        per_motor = effort_statistics(data.run.u_applied, data.run.u_command)
+        run = data.run
+        errors = _by_axis(error_statistics(run.t, run.e, spans))
+        if run.e_true is not None:
+            true_errors = _by_axis(error_statistics(run.t, run.e_true, spans))
+        if data.resolution is not None:
+            floors = encoder_floor(run.q_desired, data.resolution)
+            floor = {axis: float(floors[_AXIS_COLUMN[axis]]) for axis in AXES}
+        per_motor = effort_statistics(run.u_applied, run.u_command)
         effort = dict(zip(MOTORS, per_motor, strict=True))
+        payload = _payload(data)
     stored_peak = None
     if data.stored_voltage is not None:
         stored_peak = dict(
@@ -363,7 +475,27 @@ def summarize(data: FileData) -> FileSummary:
         measured=measured,
         force_peak=force_peak,
         torque_peak=torque_peak,
+        true_errors=true_errors,
+        floor=floor,
+        payload=payload,
     )
+
+
+def _payload(data: FileData) -> PayloadIdentification | None:
+    """The payload identified from a run file's arm motor, where the file has its path
+    and its profile."""
+    run, path = data.run, data.trajectory
+    if run is None or path is None or data.arm is None:
+        return None
+    k = run.t.shape[0]
+    return identify_payload(
+        path.q[:k, 1], path.dq[:k, 1], path.ddq[:k, 1], path.dq[:k, 0], run.u_applied[:, 1],
+        data.lag, data.arm,
+    )  # fmt: skip
+
+
+def _by_axis(per_column: Sequence[AxisErrorStatistics]) -> dict[str, AxisErrorStatistics]:
+    return {axis: per_column[_AXIS_COLUMN[axis]] for axis in AXES}
 
 
 def _span(t: Array) -> float:
@@ -391,6 +523,38 @@ def _path_document(stats: Mapping[str, AxisPathStatistics]) -> dict[str, Any]:
     }
 
 
+def _payload_document(s: FileSummary) -> dict[str, Any] | None:
+    """The ``payload`` entry: identified (kg, null if not claimed), uncertainty (kg, 1 σ),
+    identified_from, reason (why not claimed), adapted (the adaptation's parameter, kg, or
+    null), agrees (with the identified one, or null)."""
+    if s.payload is None:
+        return None
+    p = s.payload
+    adapted, agrees = s.payload_agreement() or (None, None)
+    return {
+        "identified": number(p.payload) if p.identified else None,
+        "uncertainty": number(p.uncertainty),
+        "identified_from": "the arm motor's voltage along the path",
+        "reason": p.reason or None,
+        "adapted": adapted,
+        "agrees": agrees,
+    }
+
+
+def _axes_document(s: FileSummary) -> dict[str, Any]:
+    """Per axis: the encoders' error statistics, "true" (the true error's, or null) and
+    "floor" (the encoders' floor on this path, or null)."""
+    assert s.errors is not None
+    out = {}
+    for axis, stats in s.errors.items():
+        document = axis_document(stats, s.spans)
+        truth = None if s.true_errors is None else s.true_errors[axis]
+        document["true"] = None if truth is None else axis_document(truth, s.spans)
+        document["floor"] = None if s.floor is None else number(s.floor[axis])
+        out[axis] = document
+    return out
+
+
 def axis_document(s: AxisErrorStatistics, spans: Array) -> dict[str, Any]:
     """One axis of ``axes``: rms, max_abs, max_abs_time, mean, p95, waves, last_wave_rms."""
     return {
@@ -408,16 +572,19 @@ def axis_document(s: AxisErrorStatistics, spans: Array) -> dict[str, Any]:
 
 
 def summary_document(s: FileSummary) -> dict[str, Any]:
-    """The JSON document of `rtcli report --json` (schema ``rtcli.report/1``).
+    """The JSON document of `rtcli report --json` (schema ``rtcli.report/2``).
 
     Keys, always present: schema, file, kind, label, description, settings, units,
     samples, duration (s), spans {kind, times [[start, end] s]}, axes (one entry per axis
-    of a run: rms, max_abs, max_abs_time (s), mean, p95 (95th percentile of |e|), waves
-    [{start, end, rms}], last_wave_rms; {} for other files), effort (per motor: rms and
-    peak of the applied voltage, V; saturated_share 0…1; limit V) or null, stored_voltage
-    (per motor: peak, limit, V) or null, parameters ({adapted, updates,
-    largest_relative_change, values: {name: {initial, final, change, relative_change}}})
-    or null, path (per joint: min, max, stroke, peak_speed, peak_acceleration) or null,
+    of a run: what the encoders show, rms, max_abs, max_abs_time (s), mean, p95 (95th
+    percentile of |e|), waves [{start, end, rms}], last_wave_rms; true: the same of the
+    true error q_d − q of a simulated run, or null (a recording); floor: the RMS a perfect
+    tracker would show on the encoders along this path, or null; {} for other files),
+    effort (per motor: rms and peak of the applied voltage, V; saturated_share 0…1;
+    limit V) or null, stored_voltage (per motor: peak, limit, V) or null, parameters
+    ({adapted, updates, largest_relative_change, values: {name: {initial, final, change,
+    relative_change}}}) or null, path (per joint: min, max, stroke, peak_speed,
+    peak_acceleration) or null,
     measured (alike, teach files) or null, force_sensor ({peak_force N, peak_torque N m},
     the largest magnitudes, peak_torque null for a 3-D sensor; teach files) or null.
     Figures are floats in SI units (null where undefined); counts are integers.
@@ -445,7 +612,7 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         }
     parameters = None
     if s.parameters is not None:
-        from rtcli.core.control.seraji import PARAMETER_NAMES, PARAMETER_UNITS
+        from rtcli.core.control.parameters import PARAMETER_NAMES, PARAMETER_UNITS
 
         p = s.parameters
         parameters = {
@@ -474,12 +641,11 @@ def summary_document(s: FileSummary) -> dict[str, Any]:
         "samples": s.samples,
         "duration": float(s.duration),
         "spans": {"kind": s.spans_kind, "times": [[float(a), float(b)] for a, b in s.spans]},
-        "axes": {}
-        if s.errors is None
-        else {axis: axis_document(st, s.spans) for axis, st in s.errors.items()},
+        "axes": {} if s.errors is None else _axes_document(s),
         "effort": effort,
         "stored_voltage": stored,
         "parameters": parameters,
+        "payload": _payload_document(s),
         "path": None if s.path is None else _path_document(s.path),
         "measured": None if s.measured is None else _path_document(s.measured),
         "force_sensor": None

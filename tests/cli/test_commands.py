@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from rtcli import __version__
 from rtcli.cli.app import app
-from rtcli.core.control.seraji import FEEDBACK_GAINS
+from rtcli.core.control.parameters import FEEDBACK_GAINS
 from rtcli.core.paths.skew_sine import sample
 from rtcli.io.mcap import read_mcap
 from rtcli.io.profile_yaml import load_profile, shipped_file
@@ -230,7 +230,8 @@ def test_update_every_zero_is_out_of_range(files: dict[str, Path], tmp_path: Pat
         "replay", files["voltages"], "-o", tmp_path / "r.mcap", "--update-every", "0"
     )
     assert code == 1  # read, but out of its range
-    assert err.startswith("Error: --update-every 0: expected an integer from 1 to ")
+    assert err.startswith("Error: --update-every 0: expected 1 to 514,287 samples (")
+    assert "MAX_UPDATE_EVERY" not in err  # the number and what it is, not the constant's name
 
 
 def test_voltages_of_another_profile_are_refused(files: dict[str, Path], tmp_path: Path) -> None:
@@ -375,8 +376,11 @@ def test_a_replay_without_a_c_compiler_warns_that_it_runs_the_python_loop(
     finally:
         compiled_loop._library.cache_clear()
     assert code == 0, stderr
+    from rtcli.core.control.loop_build import install_hint
+
     assert stderr == (
-        "Warning: no C compiler: 'no-such-compiler' is not on PATH (set CC to one); replays "
-        "run the Python loop, about 100× slower than the compiled one\n"
+        f"Warning: no C compiler: 'no-such-compiler' is not on PATH (install one: "
+        f"{install_hint()}, or set CC); replays run the Python loop, about 100× slower than "
+        "the compiled one\n"
     )
     assert read_run(read_mcap(tmp_path / "run.mcap")).t.shape[0] == 1001

@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose
 
 from rtcli.api.reports import Threshold, check_thresholds
 from rtcli.cli.report_cmd import finish_checks
-from rtcli.core.control.seraji import PARAMETER_NAMES
+from rtcli.core.control.parameters import PARAMETER_NAMES
 from rtcli.core.errors import ThresholdError
 from rtcli.io.run_summary import load_file, summarize
 from tests.cli.report_fixtures import (
@@ -104,7 +104,7 @@ def test_json_agrees_with_rosbags(made: Made, which: str) -> None:
 
 def test_settings_of_a_run(made: Made) -> None:
     doc = report_json(made.adaptive)
-    assert doc["schema"] == "rtcli.report/1"
+    assert doc["schema"] == "rtcli.report/2"
     assert doc["kind"] == "run"
     assert doc["label"] == "adaptive, 50 kg, simulation"
     assert doc["checks"] == []
@@ -182,7 +182,7 @@ def test_gate_max_abs_fails(made: Made) -> None:
 
 def test_figures_close_to_the_limit_get_more_digits(made: Made) -> None:
     rms = _figure(made, "arm", "rms")
-    limit = float(f"{rms:.2e}") * (1 - 1e-4)  # same 3 digits, a hair below
+    limit = rms * (1 - 1e-5)  # a hair below: the same to 3 digits
     result = invoke("report", made.fixed, "--json", "--max-rms", f"arm={limit!r}")
     assert result.exit_code == 4
     first = result.stderr.splitlines()[0]
@@ -306,3 +306,73 @@ def test_not_an_mcap_file(tmp_path: Path) -> None:
     result = invoke("report", bad)
     assert result.exit_code == 1
     assert result.stderr.startswith(f"Error: {bad}")
+
+
+def test_the_report_holds_the_true_error_beside_the_encoders_and_their_floor(made: Made) -> None:
+    """Per axis what the encoders show, the simulation's true error and the floor a perfect
+    tracker would show (the encoders' quantization of q_d: ≈ resolution / √12, the arm's
+    1e-5 m steps → 2.9e-6 m on a path that moves many steps; measured 2.47e-6 m)."""
+    doc = report_json(made.fixed)
+    for axis in ("turntable", "arm", "rotation_motor"):
+        entry = doc["axes"][axis]
+        assert set(entry["true"]) >= {"rms", "max_abs", "mean", "p95", "waves"}
+        assert entry["floor"] > 0.0
+        # far from the floor the two errors agree to a few per cent
+        assert entry["true"]["rms"] == pytest.approx(entry["rms"], rel=0.05)
+    assert doc["axes"]["arm"]["floor"] == pytest.approx(2.47e-6, rel=0.25)
+    assert doc["error"] == "measured"
+
+
+def test_a_gate_on_the_true_error_says_so(made: Made) -> None:
+    true_rms = report_json(made.fixed)["axes"]["arm"]["true"]["rms"]
+    result = invoke(
+        "report", made.fixed, "--json", "--error", "true", "--max-rms", f"arm={true_rms / 2!r}"
+    )
+    assert result.exit_code == 4
+    doc = json.loads(result.stdout)
+    assert doc["error"] == "true" and doc["checks"][0]["value"] == true_rms
+    assert result.stderr.splitlines()[0].startswith("arm: true RMS ")
+
+
+def test_a_recording_without_the_true_error_cannot_be_judged_on_it(made: Made) -> None:
+    import dataclasses
+
+    from rtcli.core.errors import InvalidInputError
+    from rtcli.io.run_summary import load_file, summarize
+
+    summary = dataclasses.replace(summarize(load_file(made.fixed)), true_errors=None)
+    with pytest.raises(InvalidInputError) as raised:
+        summary.judged_on("true")
+    assert raised.value.message.endswith("holds no true tracking error (it is not a simulated "
+                                          "run, or was written before rtcli 0.4); only what the "
+                                          "encoders showed")  # fmt: skip
+    assert summary.judged_on("measured") is summary
+
+
+def test_the_payload_is_identified_from_the_arm_motor_beside_the_adaptations_parameter(
+    made: Made,
+) -> None:
+    """The fixture's adaptive run at 50 kg, the skew-sine path, exact model: identified
+    48.7 ± 2.4 kg (measured), while the adaptation's parameter, one replay from zero, is at
+    31.5 kg and says so."""
+    doc = report_json(made.adaptive)["payload"]
+    assert doc["identified"] == pytest.approx(48.7, rel=0.25 * 2.4 / 48.7)
+    assert doc["uncertainty"] == pytest.approx(2.4, rel=0.25)
+    assert doc["identified_from"] == "the arm motor's voltage along the path"
+    assert (doc["reason"], doc["agrees"]) == (None, False)
+    assert doc["adapted"] == pytest.approx(31.5, rel=0.25)
+    text = " ".join(invoke("report", made.adaptive).stdout.split())
+    assert (
+        f"payload: {doc['identified']:.1f} ± {doc['uncertainty']:.1f} kg, identified from the "
+        f"arm motor's voltage; the adaptation's parameter, {doc['adapted']:.1f} kg, does not: "
+        "it is still settling (replay again), or the control model is off in what the "
+        "adaptation takes for payload (the gear train's stiffness, most likely); either way "
+        "the parameter is no measurement"
+    ) in text
+
+
+def test_a_fixed_gain_run_identifies_its_payload_too(made: Made) -> None:
+    loaded, empty = report_json(made.loaded)["payload"], report_json(made.fixed)["payload"]
+    assert abs(loaded["identified"] - 50.0) <= 2.5 * loaded["uncertainty"]
+    assert abs(empty["identified"]) <= 2.5 * empty["uncertainty"]
+    assert loaded["adapted"] is None and loaded["agrees"] is None

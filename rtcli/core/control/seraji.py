@@ -78,187 +78,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.core.arrays import Array, Matrix, Vector
-from rtcli.core.paths.trajectory import zero_order_hold_average
+from rtcli.core.control.parameters import (
+    FEEDBACK_GAINS,
+    GAIN_ACTUATOR,
+    GAIN_SIGNAL,
+    MODEL_COUNT,
+    MODEL_PARAMETERS,
+    PARAMETER_COUNT,
+    PATH_PARAMETERS,
+    adapted_mask,
+    physical_bounds,
+)
+from rtcli.core.control.regressors import (
+    PathRegressors,
+)
 from rtcli.core.profile import Adaptation, ReferenceModel
-
-MODEL_NAMES: tuple[str, ...] = (
-    "a_r", "a_t", "b1_r", "b2_r", "b1_t", "b2_t", "c1_r", "c2_r", "c_t", "f_r", "f_t",
-    "payload",
-)  # fmt: skip
-GAIN_NAMES: tuple[str, ...] = (
-    "kp_rotation_motor", "kp_turntable", "kp_arm",
-    "kd_rotation_motor", "kd_turntable", "kd_arm",
-)  # fmt: skip
-PARAMETER_NAMES: tuple[str, ...] = MODEL_NAMES + GAIN_NAMES
-"""θ: the model parameters, then the six feedback gains (P = 18 in all)."""
-PARAMETER_COUNT = len(PARAMETER_NAMES)
-MODEL_COUNT = len(MODEL_NAMES)
-MODEL_PARAMETERS = slice(0, MODEL_COUNT)
-FEEDBACK_GAINS = slice(MODEL_COUNT, PARAMETER_COUNT)
-PAYLOAD = PARAMETER_NAMES.index("payload")
-
-PARAMETER_UNITS: dict[str, str] = {
-    "a_r": "V s²/rad", "a_t": "V s²/m", "b1_r": "V s/rad", "b2_r": "V s/rad",
-    "b1_t": "V s/m", "b2_t": "V s²/rad²", "c1_r": "V/rad", "c2_r": "V/rad", "c_t": "V/m",
-    "f_r": "V", "f_t": "V", "payload": "kg",
-    "kp_rotation_motor": "V/rad", "kp_turntable": "V/rad", "kp_arm": "V/m",
-    "kd_rotation_motor": "V s/rad", "kd_turntable": "V s/rad", "kd_arm": "V s/m",
-}  # fmt: skip
-
-STRUCTURES: dict[str, frozenset[str]] = {
-    "paper": frozenset(PARAMETER_NAMES) - {"payload"},
-    "payload": frozenset(PARAMETER_NAMES) - {"b2_r", "b2_t", "c1_r", "c2_r", "c_t"},
-}
-"""The parameters each structure adapts (the others keep their stored values)."""
-
-ACTUATOR_OF = np.array([0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 1, 1, 0, 0, 1, 0, 0, 1])
-"""(P,) the actuator each parameter mainly acts on (0 rotation motor, 1 arm motor; the
-payload: the arm, where it sits)."""
-GAIN_ACTUATOR = ACTUATOR_OF[FEEDBACK_GAINS]
-"""Actuator of each feedback gain (0 rotation motor, 1 arm motor), eq. 15's structure."""
-GAIN_SIGNAL = np.array([0, 1, 2, 3, 4, 5])
-"""Index of each gain's signal in [e_φm, e_φ, e_x, ė_φm, ė_φ, ė_x]."""
-NON_NEGATIVE = frozenset({"a_r", "a_t", "b1_r", "b1_t", "f_r", "f_t", "payload"})
-"""Model parameters that are physical magnitudes (inertia, back-EMF, friction, mass)."""
-PAYLOAD_LIMIT = 1.2
-"""The payload's projection bound, × the arm's rated load."""
-
-
-def adapted_mask(structure: str) -> NDArray[np.bool_]:
-    """(P,) True for the parameters that `structure` adapts."""
-    if structure not in STRUCTURES:
-        raise ValueError(f"unknown adaptation structure {structure!r}")
-    return np.array([name in STRUCTURES[structure] for name in PARAMETER_NAMES])
-
-
-# --------------------------------------------------------------------------- regressors
-
-
-@dataclass(frozen=True)
-class PathConstants:
-    """What the regressors need from the control model: gear ratio i^R, spindle ratio i^T
-    (rad/m), R/Kt of [rotation motor, arm motor] (V/(N m)), the payload's radius offset l
-    (m: the payload sits at x + l), the motor-side windup per unit table torque 1/|K_φφm|
-    (rad/(N m)), and the speeds of [φm, x] over which F's direction of motion is smoothed
-    (m/s, rad/s)."""
-
-    gear_ratio: float
-    spindle_ratio: float
-    volts_per_torque: Vector
-    tip_offset: float
-    motor_windup: float
-    friction_speed: Vector
-
-
-@dataclass(frozen=True)
-class PathRegressors:
-    """The model parameters' regressors along a desired path of N samples.
-
-    voltage (N, M, 2), M = `MODEL_COUNT`: V per unit parameter on [rotation motor, arm motor]
-    at t_k, the signals the adaptation law multiplies R with (`held` the part the
-    zero-order hold applies); windup, windup_rate, windup_acceleration (N,): how the
-    payload moves the desired motor angle φm_d (rad per kg) and its rates, the gear
-    train's windup (no other parameter moves it).
-    """
-
-    voltage: Array
-    windup: Array
-    windup_rate: Array
-    windup_acceleration: Array
-
-    def held(self) -> Array:
-        """(N, M, 2) the voltage regressors averaged over [t_k, t_k+1) like the stored
-        voltages (computed when asked: a long path's would be as large as `voltage`)."""
-        return zero_order_hold_average(self.voltage)
-
-    def held_at(self, k: int) -> Array:
-        """(M, 2) row k of `held()`, the same numbers."""
-        v = self.voltage
-        row = v[k] if k == v.shape[0] - 1 else 0.5 * (v[k] + v[k + 1])
-        return np.asarray(row, dtype=np.float64)
-
-
-def direction_of_motion(dq_d: Array, friction_speed: Vector | None) -> Array:
-    """σ (N, 2) = tanh(q̇_d / v) of [φm, x] (an exact sign when `friction_speed` is None)."""
-    moving = dq_d[:, [0, 2]]
-    if friction_speed is None:
-        return np.asarray(np.sign(moving), dtype=np.float64)
-    return np.asarray(np.tanh(moving / friction_speed), dtype=np.float64)
-
-
-def paper_regressors(q_d: Array, dq_d: Array, ddq_d: Array, friction_speed: Vector | None) -> Array:
-    """(N, M, 2) the voltage regressors of eq. 13's eleven model parameters (the payload's
-    and the table friction's columns left 0), from the desired path q_d, dq_d, ddq_d
-    (N, 3) of [φm, φ, x]."""
-    phi = np.zeros((q_d.shape[0], MODEL_COUNT, 2))
-    sigma = direction_of_motion(dq_d, friction_speed)
-    columns = {
-        "a_r": (0, ddq_d[:, 0]), "b1_r": (0, dq_d[:, 0]), "b2_r": (0, dq_d[:, 1]),
-        "c1_r": (0, q_d[:, 0]), "c2_r": (0, q_d[:, 1]), "f_r": (0, sigma[:, 0]),
-        "a_t": (1, ddq_d[:, 2]), "b1_t": (1, dq_d[:, 2]), "b2_t": (1, dq_d[:, 1] ** 2),
-        "c_t": (1, q_d[:, 2]), "f_t": (1, sigma[:, 1]),
-    }  # fmt: skip
-    for name, (actuator, values) in columns.items():
-        phi[:, PARAMETER_NAMES.index(name), actuator] = values
-    return phi
-
-
-def path_regressors(
-    q_d: Array, dq_d: Array, ddq_d: Array, t: Array, theta: Vector, constants: PathConstants
-) -> PathRegressors:
-    """The regressors of every model parameter along the desired path q_d, dq_d, ddq_d
-    (N, 3) of [φm, φ, x] at times t (N,), for both structures (each adapts its own);
-    θ (P,) the parameters the path's table was computed with.
-
-    The payload's: the table torque per kg τ = (x_d + l)² φ̈_d + 2 (x_d + l) ẋ_d φ̇_d (its
-    inertia and Coriolis torque, rigid motion) winds the gear train up by the motor-side
-    ψ = τ / |K_φφm|, which the desired motor path must add; it costs the rotation motor
-    the windup's spring force (R/Kt) τ / i^R plus what moving the motor by ψ costs (its
-    inertia and back-EMF/viscous terms, a_r ψ̈ + b1_r ψ̇: without the back-EMF of the
-    windup rate the regressor misses a quarter of the payload's voltage), and the arm
-    motor (R/Kt) / i^T · (ẍ_d − (x_d + l) φ̇_d²).
-    """
-    phi = paper_regressors(q_d, dq_d, ddq_d, constants.friction_speed)
-    radius = q_d[:, 2] + constants.tip_offset
-    table_torque = radius**2 * ddq_d[:, 1] + 2.0 * radius * dq_d[:, 2] * dq_d[:, 1]
-    windup = constants.motor_windup * table_torque
-    windup_rate, windup_acceleration = _derivatives(windup, t)
-    k_r, k_t = constants.volts_per_torque
-    a_r, b1_r = theta[PARAMETER_NAMES.index("a_r")], theta[PARAMETER_NAMES.index("b1_r")]
-    phi[:, PAYLOAD, 0] = (
-        k_r * table_torque / constants.gear_ratio + a_r * windup_acceleration + b1_r * windup_rate
-    )
-    carriage_force = ddq_d[:, 2] - radius * dq_d[:, 1] ** 2
-    phi[:, PAYLOAD, 1] = k_t * carriage_force / constants.spindle_ratio
-    return PathRegressors(phi, windup, windup_rate, windup_acceleration)
-
-
-def _derivatives(y: Array, t: Array) -> tuple[Array, Array]:
-    if y.shape[0] < 3:
-        return np.zeros_like(y), np.zeros_like(y)
-    dy = np.asarray(np.gradient(y, t, axis=0, edge_order=2), dtype=np.float64)
-    ddy = np.asarray(np.gradient(dy, t, axis=0, edge_order=2), dtype=np.float64)
-    return dy, ddy
-
-
-def paper_effort(
-    theta: Vector, q_d: Vector, dq_d: Vector, ddq_d: Vector, e: Vector, de: Vector
-) -> Vector:
-    """u (2,) of the paper's law at one instant, A q̈_d + B q̇_d + C q_d + F sign(q̇_d) +
-    Kp e + Kd ė, with θ (P,) (the payload unused): the position loops of a moving setpoint
-    (`rtcli teach`); each argument a 3-vector of [φm, φ, x]."""
-    phi = paper_regressors(q_d[None, :], dq_d[None, :], ddq_d[None, :], None)[0]
-    u = phi.T @ theta[MODEL_PARAMETERS]
-    return np.asarray(u + feedback_effort(theta[FEEDBACK_GAINS], e, de), dtype=np.float64)
-
-
-def feedback_effort(gains: Vector, e: Vector, de: Vector) -> Vector:
-    """u_PD (2,) = Kp e + Kd ė with eq. 15's structure; gains (6,) in `FEEDBACK_GAINS` order."""
-    signals = np.concatenate([e, de])
-    u = np.zeros(2)
-    np.add.at(u, GAIN_ACTUATOR, gains * signals[GAIN_SIGNAL])
-    return u
-
 
 # --------------------------------------------------------------------------- the law
 
@@ -345,14 +179,15 @@ class AdaptationLaw:
         return np.asarray(self.actuator_map @ (self.p2 @ e_dz + self.p3 @ de), dtype=np.float64)
 
     def integrand(
-        self, r_u: Vector, voltage: Array, windup: float, e: Vector, de: Vector
+        self, r_u: Vector, voltage: Array, windup: Vector, e: Vector, de: Vector
     ) -> Vector:
-        """Γ w / n (P,) at one sample: voltage (M, 2) and windup (rad/kg) the regressors at
-        t_k. The model parameters share one normaliser, n = 1 + Σ_p (‖g_p‖ / ḡ_p)²; each
-        feedback gain has its own, n_g = 1 + (ε_g / ε̄_g)² (a large error makes no gain
-        faster than its design rate, and does not slow the model's learning)."""
+        """Γ w / n (P,) at one sample: voltage (M, 2) and windup (W,) the regressors at
+        t_k (the loops perform the same operations in `_loop.c`'s order). The model
+        parameters share one normaliser, n = 1 + Σ_p (‖g_p‖ / ḡ_p)²; each feedback gain
+        has its own, n_g = 1 + (ε_g / ε̄_g)² (a large error makes no gain faster than its
+        design rate, and does not slow the model's learning)."""
         learning = voltage.copy()
-        learning[PAYLOAD, 0] += self.windup_weight * windup
+        learning[list(PATH_PARAMETERS), 0] += self.windup_weight * np.asarray(windup)
         w = np.empty(PARAMETER_COUNT)
         w[MODEL_PARAMETERS] = learning @ r_u
         signals = np.concatenate([e, de])
@@ -422,7 +257,7 @@ def learning_column(regressors: PathRegressors, windup_weight: float, actuator: 
     """g[:, :, actuator] (N, M) of `learning_regressors`, on its own (a copy)."""
     g = np.array(regressors.voltage[:, :, actuator])
     if actuator == 0:
-        g[:, PAYLOAD] += windup_weight * regressors.windup
+        g[:, list(PATH_PARAMETERS)] += windup_weight * regressors.windup
     return g
 
 
@@ -525,13 +360,7 @@ def adaptation_law(
     gain[gains_index, gains_index] = np.where(adapted[FEEDBACK_GAINS], diagonal, 0.0)
     gain *= adaptation.scale if scale is None else scale
 
-    lower = np.full(PARAMETER_COUNT, -np.inf)
-    upper = np.full(PARAMETER_COUNT, np.inf)
-    for i, p in enumerate(PARAMETER_NAMES[:MODEL_COUNT]):
-        if p in NON_NEGATIVE:
-            lower[i] = 0.0
-    upper[PAYLOAD] = PAYLOAD_LIMIT * max_load
-    lower[FEEDBACK_GAINS] = 0.0
+    lower, upper = physical_bounds(max_load)
     upper[FEEDBACK_GAINS] = adaptation.gain_limit * np.maximum(reference_gains, initial_gains)
     return AdaptationLaw(
         p2=p2,
