@@ -6,33 +6,41 @@ simulation plant and the 11-DOF extended plant:
 1. The engine: `replay()` with the plant and its step tables cached (what a sweep pays
    per run; the C loop, exponential integrator), fixed gains and adaptive; median and
    minimum of `--repeats`, and the real-time factor.
-2. The honest integrator baseline: the same closed loop (`closed_loop.run`, fixed gains,
-   ideal sensors) with the plant integrated by scipy, restarted at every sample
-   (zero-order hold of the voltage). Its right-hand side is tabulated over the arm
-   position x as the engine's own step tables are (every 1 mm, the parabola through the
-   nearest three points in between: no Guyan reduction per call), checked against the
-   exact one (`plant.state_derivative`); its Jacobian is given (checked against central
-   differences). `solve_ivp`'s LSODA, Radau, BDF, RK23 and DOP853 and `odeint` (LSODA in
-   Fortran) go down a ladder of settings, rtol from 0.1 to 1e-6, each with atol = rtol,
-   rtol/1e3 and rtol/1e6; a method stops at its first setting within 1 % of the tight
-   reference (DOP853, rtol = atol = 1e-10, on the same right-hand side), the tighter ones
-   only costing more; a solve_ivp setting is given up ("costlier") once it has cost 1.5×
-   what the cheapest passing solve_ivp setting so far cost for all of the samples, and a
-   method once all three atol of one rtol were given up (`--full-ladder` runs every
-   setting through). A setting that needs more than 5,000
-   evaluations in one sample counts as stalled. Error measure: per axis (rotation
-   motor, turntable, arm), the RMS over the samples of the tracking error's difference
-   from the reference's, relative to the reference's RMS tracking error; a setting's
-   figure is its worst axis. Cost: wall time inside the integrator per sample (the
-   controller's Python left out, in scipy's favour), on the first `--samples` of the
-   path. Each method's passing setting within 2× of its family's cheapest is then timed
-   again `--baseline-repeats` times, in turn with the engine's replay of the whole path
-   (medians), and the ratio is its cost per sample × the path's samples over the
+2. The honest integrator baseline: the same closed loop (`closed_loop.run` on the
+   `LoopInputs` that `replay()` builds: fixed gains, ideal sensors, the profile's
+   computation delay τ) with the plant integrated by scipy, restarted at every sample and
+   the voltage held as `sample_hold` holds it for the engine: the sample integrated in
+   the parts the delay splits it into, each with its own voltage held (u_k−1 over
+   [t_k, t_k + τ), u_k over the rest; with the profile's τ = Ts = 7 ms one part, u_k−1
+   over the whole sample; `integrator_ladder.scipy_step`). Its right-hand side is
+   tabulated over the arm position x as the engine's own step tables are (every 1 mm,
+   the parabola through the nearest three points in between: no Guyan reduction per
+   call), checked against the exact one (`plant.state_derivative`); its Jacobian is
+   given (checked against central differences). `solve_ivp`'s LSODA, Radau, BDF, RK23
+   and DOP853 and `odeint` (LSODA in Fortran) go down a ladder of settings, rtol from 0.1
+   to 1e-6, each with atol = rtol, rtol/1e3 and rtol/1e6; a method stops at its first
+   setting within 1 % of the tight reference (DOP853, rtol = atol = 1e-10, on the same
+   right-hand side and the same hold: rtcli's own solve_ivp reference of the engine,
+   `sample_hold.reference_sample` on the exact ż, is checked against it on the first 100
+   samples), the tighter ones only costing more; a solve_ivp
+   setting is given up ("costlier") once it has cost 1.5× what the cheapest passing
+   solve_ivp setting so far cost for all of the samples, and a method once all three
+   atol of one rtol were given up (`--full-ladder` runs every setting through). A setting
+   that needs more than 5,000 evaluations in one sample counts as stalled. Error measure:
+   per axis (rotation motor, turntable, arm), the RMS over the samples of the true
+   tracking error's difference from the reference's, relative to the reference's RMS
+   tracking error (with ideal sensors the measured error is the true one); a setting's
+   figure is its worst axis. Cost: wall time inside the integrator per sample (every part
+   of it; the controller's Python left out, in scipy's favour), on the first `--samples`
+   of the path. Each method's passing setting within 2× of its family's cheapest is then
+   timed again `--baseline-repeats` times, in turn with the engine's replay of the whole
+   path (medians), and the ratio is its cost per sample × the path's samples over the
    engine's time.
 3. What a user might write instead: the loop frozen (linearised) at one arm position
    (the middle of the path's stroke: the plant's linear part, no Coulomb friction, no
-   Coriolis or centrifugal terms, J2 and the spindle fixed, no saturation), discretised
-   with zero-order hold (`scipy.signal.cont2discrete`) and simulated by
+   Coriolis or centrifugal terms, J2 and the spindle fixed, no saturation), the voltage
+   held from τ on as the engine holds it, each part of the sample discretised with
+   zero-order hold (`scipy.signal.cont2discrete`), and simulated by
    `scipy.signal.dlsim` and, where installed, python-control's `forced_response`:
    their time for the whole path and how far their tracking errors are from the
    engine's nonlinear run (the same RMS measure, the whole path, ideal sensors).
@@ -56,6 +64,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -84,13 +93,10 @@ from tabulated_plant import (
 from threadpoolctl import threadpool_limits
 
 import rtcli
-from rtcli.core.control.closed_loop import Schedule
-from rtcli.core.control.replay import (
-    ReplaySettings,
-    plant_of,
-    replay,
-)
-from rtcli.core.mechanics.plant import Plant, state_derivative
+from rtcli.core.control.replay import ReplaySettings, plant_of, replay
+from rtcli.core.control.sample_hold import hold_of
+from rtcli.core.control.schedule import Schedule
+from rtcli.core.mechanics.plant import Plant, SolveIvp, state_derivative
 from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import rms
 
@@ -98,6 +104,8 @@ Array = np.ndarray
 LOAD = 50.0
 """Payload of every run, kg."""
 PLANT_NAMES = {"simulation": "5-DOF", "extended": "11-DOF"}
+HOLD_CHECK_SAMPLES = 100
+"""Samples on which rtcli's own solve_ivp reference checks the tight run's hold."""
 
 
 # ------------------------------------------------------------------------ the engine
@@ -160,13 +168,26 @@ def stroke(schedule: Schedule) -> tuple[float, float]:
 def reference_run(
     profile: Profile, head: Schedule, plant: Plant, rhs: TabulatedRhs
 ) -> tuple[Array, Meter, float]:
-    """The tight run's tracking error (K, 3), its meter (every state) and the engine's
+    """The tight run's true tracking error (K, 3), its meter (every state) and the engine's
     worst-axis deviation from it on the same samples."""
     _, result, meter = try_setting(profile, head, plant, rhs, TIGHT, keep=head.t.shape[0])
     assert result is not None and result.divergence is None, "the reference did not run through"
     settings = engine_settings(plant_name(plant), ideal=True)
     engine = replay(profile, head, settings)
-    return result.e, meter, float(deviation(engine.e, result.e).max())
+    return result.e_true, meter, float(deviation(engine.e_true, result.e_true).max())
+
+
+def hold_check(profile: Profile, head: Schedule, plant: Plant, reference: Array) -> float:
+    """The worst-axis deviation from the tight run (its true tracking error (K, 3)) of
+    rtcli's own solve_ivp reference on the first `HOLD_CHECK_SAMPLES` (`replay()` with its
+    `reference_integrator`: `sample_hold.reference_sample`, the exact ż, the engine's
+    hold): near zero when scipy's step holds the voltage as the engine does."""
+    k = min(HOLD_CHECK_SAMPLES, head.samples)
+    settings = replace(
+        engine_settings(plant_name(plant), ideal=True), reference_integrator=SolveIvp()
+    )
+    exact = replay(profile, head.head(k), settings)
+    return float(deviation(exact.e_true, reference[:k]).max())
 
 
 def plant_name(plant: Plant) -> str:
@@ -276,9 +297,12 @@ def print_ladder(profile: Profile, schedule: Schedule, kind: str, args: argparse
         f"({float(head.t[-1]):.2f} s), ideal sensors, fixed gains, {LOAD:g} kg"
     )
     print_checks(plant, rhs, meter)
+    held = hold_check(profile, head, plant, reference)
     print(
         f"  reference: DOP853 rtol = atol = {TIGHT_RTOL:g}, {tight * 1e3:.1f} ms a sample; "
-        f"the engine is {engine_off:.3%} off it\n"
+        f"the engine is {engine_off:.3%} off it;\n  rtcli's own solve_ivp reference (the "
+        f"exact ż, `sample_hold.reference_sample`) {held:.1e} off it on the first "
+        f"{min(HOLD_CHECK_SAMPLES, k)} samples\n"
         "  off: the worst axis (φm, φ, x) of RMS(e − e_ref) / RMS(e_ref)"
     )
     print(
@@ -297,13 +321,14 @@ def print_frozen(profile: Profile, schedule: Schedule, kind: str, repeats: int) 
     x = 0.5 * (lo + hi)
     loop = frozen_loop(profile, schedule, plant, x)
     settings = engine_settings(kind, ideal=True)
-    engine = replay(profile, schedule, settings).e
+    engine = replay(profile, schedule, settings).e_true
     engine_time, _ = median_time(lambda: replay(profile, schedule, settings), repeats)
-    same = closed_loop(profile, schedule, plant, linear_step(loop)).e
+    same = closed_loop(profile, schedule, plant, linear_step(loop)).e_true
     print(
         f"\n{PLANT_NAMES[kind]} plant, the loop frozen at x = {x:+.3f} m (its linear part: no "
-        "friction, Coriolis, centrifugal\n  or saturation, J2 and the spindle as at x), the "
-        "whole path, ideal sensors, against the engine's nonlinear run"
+        "friction, Coriolis, centrifugal\n  or saturation, J2 and the spindle as at x; the "
+        "voltage held as the engine holds it), the whole path,\n  ideal sensors, against the "
+        "engine's nonlinear run"
     )
     print(
         f"  {'':<16}{'time ms':>9}{'× engine':>9}   {'RMS e: φm rad':>13}{'φ rad':>9}{'x m':>9}"
@@ -408,6 +433,11 @@ def main() -> None:
     print(f"start: {machine_load()}")
     voltages = rtcli.feedforward(rtcli.skew_sine("four-waves.yaml"))
     profile, schedule = voltages.profile.profile, voltages.schedule()
+    delay, ts = profile.controller.computation_delay, profile.controller.sample_time
+    print(
+        f"computation delay {delay * 1e3:g} ms of the {ts * 1e3:g} ms sample (voltage held: "
+        f"{hold_of(delay, ts).name.lower()}), for the engine and every baseline alike"
+    )
     with threadpool_limits(limits=1, user_api="blas"):
         print_engine(profile, schedule, args.plants, args.repeats)
         for kind in args.plants:

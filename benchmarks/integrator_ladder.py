@@ -1,16 +1,26 @@
 """The closed loop integrated by scipy, restarted at every sample, down a ladder of
 settings: `Setting`, `scipy_step`, `try_setting` (one setting's `Rung`), `ladder`.
 
-A setting passes when every axis's RMS of the tracking error's difference from the tight
-reference's is within `WITHIN` of the reference's RMS error; its cost is the wall time
-spent inside the integrator per sample.
+The loop is the engine's own: `closed_loop.run` on the `LoopInputs` that `replay()`
+builds (`replay.loop_inputs`: fixed gains, ideal sensors, the same initial state, bounds
+and the profile's computation delay τ), only its `SampleStep` is scipy's. That step holds
+the voltage as `sample_hold` does: the plant is integrated across the sample in the parts
+the delay splits it into, each restarted with its own voltage held: over [t_k, t_k+1)
+with u_k when τ = 0, with u_k−1 when τ = Ts (the profile's 7 ms), u_k−1 over [t_k,
+t_k + τ) and then u_k over the rest in between (`sample_hold.hold_of`), as
+`sample_hold.exponential_sample` steps the engine and `reference_sample` its own
+solve_ivp reference.
+
+A setting passes when every axis's RMS of the true tracking error's difference from the
+tight reference's is within `WITHIN` of the reference's RMS error; its cost is the wall
+time spent inside the integrator per sample (every part of it).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,10 +28,13 @@ import numpy as np
 import scipy.integrate
 from tabulated_plant import Stalled, TabulatedRhs
 
-from rtcli.core.control.closed_loop import Bounds, RunResult, Schedule, run
-from rtcli.core.control.replay import MAX_ERROR, STROKE_OVERRUN, sensors_of
+from rtcli.core.control.closed_loop import run
+from rtcli.core.control.loop_inputs import LoopInputs
+from rtcli.core.control.replay import ReplaySettings, loop_inputs
+from rtcli.core.control.run_result import RunResult
+from rtcli.core.control.sample_hold import Hold, SampleStep, hold_of
+from rtcli.core.control.schedule import Schedule
 from rtcli.core.mechanics.plant import Plant
-from rtcli.core.mechanics.robot_model import rigid_positions
 from rtcli.core.profile import Profile
 from rtcli.core.study.statistics import rms
 
@@ -63,7 +76,7 @@ class Costlier(Exception):
 @dataclass
 class Meter:
     """Wall time spent integrating (s) and the samples, recorded states z (s,) and
-    voltages u (2,) of each step (the first `keep`)."""
+    voltages u (2,) at the start of each part of a sample (the first `keep`)."""
 
     seconds: float = 0.0
     samples: int = 0
@@ -71,16 +84,14 @@ class Meter:
     states: list[Array] = field(default_factory=list)
     inputs: list[Array] = field(default_factory=list)
 
-    def add(self, seconds: float, z: Array, u: Array) -> None:
-        """Record one step."""
+    def add(self, seconds: float, parts: Sequence[tuple[Array, Array]]) -> None:
+        """Record one sample: its seconds, each part's (z, u) at its start."""
         self.seconds += seconds
         self.samples += 1
-        if len(self.states) < self.keep:
-            self.states.append(z.copy())
-            self.inputs.append(u.copy())
-
-
-Step = Callable[[Array, Array], Array]
+        for z, u in parts:
+            if len(self.states) < self.keep:
+                self.states.append(z.copy())
+                self.inputs.append(u.copy())
 
 
 @dataclass(frozen=True)
@@ -101,20 +112,25 @@ TIGHT = Setting("DOP853", TIGHT_RTOL, TIGHT_RTOL)
 
 
 def scipy_step(
-    rhs: TabulatedRhs, setting: Setting, h: float, meter: Meter, give_up: float = math.inf
-) -> Step:
-    """One sample h (s) of the plant by `solve_ivp` or `odeint`, restarted from z with u
-    held; the Jacobian given to the methods that take one. Raises `Stalled` beyond
-    `MAX_EVALUATIONS` evaluations of ż in the sample, `Costlier` once the meter's
-    seconds pass `give_up`."""
+    rhs: TabulatedRhs,
+    setting: Setting,
+    ts: float,
+    delay: float,
+    meter: Meter,
+    give_up: float = math.inf,
+) -> SampleStep:
+    """One sample ts (s) of the plant by `solve_ivp` or `odeint`, the voltage held as
+    `sample_hold` holds it for the computation delay (s): restarted from z in each part of
+    the sample with that part's voltage held (u_k−1, then u_k); the Jacobian given to the
+    methods that take one. Raises `Stalled` beyond `MAX_EVALUATIONS` evaluations of ż in
+    the sample, `Costlier` once the meter's seconds pass `give_up`."""
     method, rtol, atol = setting.method, setting.rtol, setting.atol
     options: dict[str, Any] = {}
     if method in IMPLICIT:
         options["jac"] = lambda _t, y: rhs.jacobian(y)
+    hold = hold_of(delay, ts)
 
-    def step(z: Array, u: Array) -> Array:
-        start = time.perf_counter()
-        rhs.budget[0] = rhs.evaluations[0] + MAX_EVALUATIONS
+    def part(z: Array, u: Array, h: float) -> Array:
         if method == "odeint":
             y, info = scipy.integrate.odeint(
                 lambda y, _t: rhs(y, u),
@@ -128,37 +144,50 @@ def scipy_step(
             )
             if info["message"] != "Integration successful.":
                 raise Stalled
-            y = y[-1]
+            return np.asarray(y[-1], dtype=np.float64)
+        sol = scipy.integrate.solve_ivp(
+            lambda _t, y: rhs(y, u),
+            (0.0, h),
+            z,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            **options,
+        )
+        return np.asarray(sol.y[:, -1], dtype=np.float64)
+
+    def step(z: Array, previous: Array, u: Array) -> Array:
+        start = time.perf_counter()
+        rhs.budget[0] = rhs.evaluations[0] + MAX_EVALUATIONS
+        if hold == Hold.NOW:
+            parts = [(z, u)]
+            z = part(z, u, ts)
+        elif hold == Hold.PREVIOUS:
+            parts = [(z, previous)]
+            z = part(z, previous, ts)
         else:
-            sol = scipy.integrate.solve_ivp(
-                lambda _t, y: rhs(y, u),
-                (0.0, h),
-                z,
-                method=method,
-                rtol=rtol,
-                atol=atol,
-                **options,
-            )
-            y = sol.y[:, -1]
-        meter.add(time.perf_counter() - start, z, u)
+            middle = part(z, previous, delay)
+            parts = [(z, previous), (middle, u)]
+            z = part(middle, u, ts - delay)
+        meter.add(time.perf_counter() - start, parts)
         if meter.seconds > give_up:
             raise Costlier
-        return np.asarray(y, dtype=np.float64)
+        return z
 
     return step
 
 
-def closed_loop(profile: Profile, schedule: Schedule, plant: Plant, step: Step) -> RunResult:
-    """The fixed-gain loop with ideal sensors on `plant`, integrated by `step`, from rest
-    on the path's first point (as `replay()` starts it)."""
-    z0 = np.zeros(plant.state_size)
-    z0[: plant.n] = rigid_positions(
-        profile, plant.model.coordinates, float(schedule.q_d[0, 1]), float(schedule.q_d[0, 2])
-    )
-    arm = profile.arm
-    bounds = Bounds(arm.stroke_min - STROKE_OVERRUN, arm.stroke_max + STROKE_OVERRUN, MAX_ERROR)
-    sensors = sensors_of(profile, ideal=True)
-    return run(plant, step, schedule, None, z0, sensors, bounds, None, np.random.default_rng(0))
+def loop_of(profile: Profile, schedule: Schedule, plant: Plant) -> LoopInputs:
+    """The fixed-gain loop with ideal sensors on `plant`, as `replay()` builds it: from
+    rest on the path's first point, the same bounds, the profile's computation delay
+    (the settings' plant and load are not read: the plant is given)."""
+    return loop_inputs(profile, schedule, ReplaySettings(ideal_sensors=True), plant)
+
+
+def closed_loop(profile: Profile, schedule: Schedule, plant: Plant, step: SampleStep) -> RunResult:
+    """The engine's fixed-gain loop with ideal sensors on `plant` (`loop_of`), the plant
+    advanced across each sample by `step`."""
+    return run(loop_of(profile, schedule, plant), step)
 
 
 def deviation(e: Array, reference: Array) -> Array:
@@ -196,17 +225,17 @@ def try_setting(
     give_up: float = math.inf,
 ) -> tuple[Rung, RunResult | None, Meter]:
     """Run the loop on `head` with one integrator setting: its rung (against `reference`,
-    the tight run's tracking error (K, 3), if given), the run (None if it stopped early)
+    the tight run's true tracking error (K, 3), if given), the run (None if it stopped early)
     and its meter (the first `keep` states); given up once it has cost `give_up` s."""
     meter = Meter(keep=keep)
     rhs.evaluations[:] = [0, 0]
-    h = float(head.t[1] - head.t[0])
+    inputs = loop_of(profile, head, plant)
     result: RunResult | None = None
     stopped, off = "", None
-    step = scipy_step(rhs, setting, h, meter, give_up)
+    step = scipy_step(rhs, setting, inputs.sample_time, inputs.delay, meter, give_up)
     try:
         with np.errstate(all="ignore"):  # a setting that blows up is reported as diverged
-            result = closed_loop(profile, head, plant, step)
+            result = run(inputs, step)
     except Stalled:
         stopped = "stalled"
     except Costlier:
@@ -216,7 +245,7 @@ def try_setting(
     if result is not None and result.divergence is not None:
         stopped = "diverged"
     if result is not None and not stopped and reference is not None:
-        off = float(deviation(result.e, reference).max())
+        off = float(deviation(result.e_true, reference).max())
     samples = max(meter.samples, 1)
     rung = Rung(
         setting,
