@@ -1,9 +1,10 @@
 """rtcli's own MCAP container against the `mcap` library and `mcap-ros2-support`.
 
 The file is the one `rtcli replay` writes (every channel, message, metadata record and
-attachment: `Run.to_mcap`), for the four-wave path (23.8 s) and for a path of about
-1,000 s (the four-wave spec's wave repeated `--waves` times: 999.6 s, 142,801 samples), fixed
-gains. Side by side, medians of repeats, with ratios to rtcli:
+attachment: `Run.to_mcap`; the true tracking error's topic beside the encoders'), for
+the four-wave path (23.8 s) and for a path of about 1,000 s (the four-wave spec's wave
+repeated `--waves` times: 999.6 s, 142,801 samples), fixed gains. Side by side, medians
+of repeats, with ratios to rtcli:
 
 * writing: rtcli (the run's arrays encoded as CDR a chunk at a time, zstd, indexes, every
   CRC, the atomic rename); `mcap`'s `Writer` given the very payloads of rtcli's file
@@ -18,8 +19,8 @@ gains. Side by side, medians of repeats, with ratios to rtcli:
   `mcap-ros2-support` decoding every message into Python objects
   (`iter_decoded_messages`); on the long run only with `--ros2-long` (once: minutes).
 
-Checks: the file of `mcap`'s writer reads back in rtcli to the same arrays; rtcli's and
-mcap_ros2's decoded tracking errors are the same numbers.
+Checks: the file of `mcap`'s writer reads back in rtcli to the same arrays (the true
+error's included); rtcli's and mcap_ros2's decoded tracking errors are the same numbers.
 
     python benchmarks/bench_mcap.py [--repeats 7] [--long-repeats 3] [--waves 168]
         [--no-long] [--ros2-long]
@@ -264,7 +265,8 @@ def same_run(a: tuple[Any, Any, Any], b: tuple[Any, Any, Any]) -> bool:
 
     def arrays(read: tuple[Any, Any, Any]) -> list[np.ndarray]:
         trajectory, stored, run = read
-        return [trajectory.q, stored.u_stored, stored.parameters, run.e, run.u_applied]
+        return [trajectory.q, stored.u_stored, stored.parameters, run.e, run.u_applied,
+                run.e_true, run.de_true]  # fmt: skip
 
     return all(np.array_equal(x, y) for x, y in zip(arrays(a), arrays(b), strict=True))
 
