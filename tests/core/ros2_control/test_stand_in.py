@@ -12,8 +12,8 @@ from rtcli.core.control.replay import ReplaySettings
 from rtcli.core.control.run_result import RunResult
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.ros2_control.goal import Recording, goal_of
-from rtcli.core.ros2_control.jtc_loop import JtcSettings
 from rtcli.core.ros2_control.joint_mapping import EffortUnit, JointMapping, TurntableState
+from rtcli.core.ros2_control.jtc_loop import JtcSettings
 from rtcli.core.ros2_control.recorded_run import recorded_run
 from rtcli.core.ros2_control.stand_in import mapping_of, play
 from tests.physics import default_profile, schedule_for, shipped_path
