@@ -1,7 +1,8 @@
 """The ROS 2 message types rtcli writes and reads: definitions, schema texts, fixed layouts.
 
 Standard types (`sensor_msgs/msg/JointState`, `trajectory_msgs/msg/JointTrajectory`,
-`geometry_msgs/msg/WrenchStamped` and the types they use) are defined by their `.msg`
+`geometry_msgs/msg/WrenchStamped`, `std_msgs/msg/String` of /robot_description, and the
+types they use) are defined by their `.msg`
 files, copied verbatim with their comments into ``rtcli/io/interfaces/`` (see the README
 there). The "flat" rtcli types: `rtcli_msgs/msg/<Name>` is a `std_msgs/Header header`
 followed by named scalar fields. A flat type is one `flat_type(...)` declaration; it
@@ -31,6 +32,7 @@ STANDARD_TYPES = (
     "builtin_interfaces/msg/Time",
     "builtin_interfaces/msg/Duration",
     "std_msgs/msg/Header",
+    "std_msgs/msg/String",
     "sensor_msgs/msg/JointState",
     "trajectory_msgs/msg/JointTrajectoryPoint",
     "trajectory_msgs/msg/JointTrajectory",

@@ -218,12 +218,24 @@ def yaml_text(data: bytes, source: str, what: str) -> str:
 def parse_yaml(text: str, source: str) -> Any:
     """Parse YAML text with the strict safe loader (no arbitrary objects, ever); every
     failure, a limit included, is a ProfileError naming the line."""
+    return _load(text, source, lambda loader: loader.get_single_data())
+
+
+def compose_yaml(text: str, source: str) -> yaml.Node | None:
+    """The node tree of YAML text (scalars keep their text, as a C++ reader sees them),
+    composed under `parse_yaml`'s limits and errors; duplicate keys are the caller's to
+    refuse (they are refused while constructing, which this does not do)."""
+    node: yaml.Node | None = _load(text, source, lambda loader: loader.get_single_node())
+    return node
+
+
+def _load(text: str, source: str, read: Callable[[_StrictLoader], Any]) -> Any:
     if len(text) > MAX_YAML_BYTES:
         yaml_text(text.encode("utf-8", "replace"), source, "YAML")
     loader: _StrictLoader | None = None
     try:
         loader = _StrictLoader(text)  # reads the stream: a NUL byte is refused here
-        return loader.get_single_data()
+        return read(loader)
     except yaml.reader.ReaderError as exc:
         code = exc.character
         shown = f"{code:#06x}" if isinstance(code, int) else repr(code)

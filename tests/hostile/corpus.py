@@ -66,8 +66,8 @@ def message_record(channel: int = 1, t: int = 0, payload: bytes = b"") -> bytes:
 
 
 def channel_records() -> list[bytes]:
-    text = b"string data"
-    schema = _record(0x03, struct.pack("<H", 1) + _string("std_msgs/msg/String")
+    text = b"int32 data"
+    schema = _record(0x03, struct.pack("<H", 1) + _string("std_msgs/msg/Int32")
                      + _string("ros2msg") + struct.pack("<I", len(text)) + text)  # fmt: skip
     channel = _record(0x04, struct.pack("<HH", 1, 1) + _string("/chatter") + _string("cdr")
                       + struct.pack("<I", 0))  # fmt: skip

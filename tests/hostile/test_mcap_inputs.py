@@ -75,7 +75,7 @@ def test_a_file_of_a_million_tiny_messages_reads_within_bounds(
     assert outcome.code == 0, outcome.stderr
     assert "1,612,803 message(s)" in outcome.stdout
     assert outcome.peak_mb <= PEAK_MB, outcome.peak_mb
-    refused_in_child(["report", path], folder, 1, "unknown schema 'std_msgs/msg/String'")
+    refused_in_child(["report", path], folder, 1, "unknown schema 'std_msgs/msg/Int32'")
 
 
 # --- content behind a valid container --------------------------------------------------------

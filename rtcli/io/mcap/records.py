@@ -4,7 +4,8 @@ encoding of strings and maps, and a bounds-checked cursor over a record's bytes.
 from __future__ import annotations
 
 import struct
-from collections.abc import Mapping
+import zlib
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -146,3 +147,26 @@ class _Cursor:
                 raise ValueError(f"the key {key[:40]!r} appears twice in a map")
             out[key] = inner.string()
         return out
+
+
+class _Sink:
+    """Bytes being written: the parts not yet drained, the running offset and a running
+    CRC-32."""
+
+    def __init__(self) -> None:
+        self.parts: list[bytes] = []
+        self.offset = 0
+        self.crc = 0
+
+    def put(self, data: bytes) -> int:
+        """Append `data`; returns its offset in the file."""
+        start = self.offset
+        self.parts.append(data)
+        self.offset += len(data)
+        self.crc = zlib.crc32(data, self.crc)
+        return start
+
+    def drain(self) -> Iterator[bytes]:
+        """The parts put since the last drain, in order, forgotten as they go."""
+        parts, self.parts = self.parts, []
+        yield from parts

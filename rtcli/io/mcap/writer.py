@@ -56,6 +56,7 @@ from rtcli.io.mcap.records import (
     _compress,
     _id_map,
     _record,
+    _Sink,
     _string,
     _string_map,
 )
@@ -106,6 +107,7 @@ class _PendingChannel:
     layout: FixedLayout | None = None
     fill: Callable[[NDArray[Any], slice], None] | None = None
     variable: tuple[bytes, ...] = ()
+    channel_metadata: tuple[tuple[str, str], ...] = ()
 
     @property
     def count(self) -> int:
@@ -398,10 +400,16 @@ class McapOutput:
         self._add(_PendingChannel(topic, "geometry_msgs/msg/WrenchStamped", t, layout, fill))
 
     def write_messages(
-        self, topic: str, type_name: str, t_ns: ArrayLike, messages: Sequence[Mapping[str, Any]]
+        self,
+        topic: str,
+        type_name: str,
+        t_ns: ArrayLike,
+        messages: Sequence[Mapping[str, Any]],
+        channel_metadata: Mapping[str, str] | None = None,
     ) -> None:
         """Messages of any known type, one layout each: `t_ns` (N,) int ns, `messages` (N)
-        without their header (stamped with their log time here)."""
+        without their header (stamped with their log time here; a message's own "header"
+        is kept); `channel_metadata` the channel's (rosbag2: offered_qos_profiles, ...)."""
         t = _times(t_ns, topic)
         if t.shape[0] != len(messages):
             raise ValueError(f"{topic}: {t.shape[0]} times for {len(messages)} messages")
@@ -409,7 +417,10 @@ class McapOutput:
             encode(MSG_DEFS, type_name, {"header": _header_of(k), **m})
             for k, m in zip(t.tolist(), messages, strict=True)
         )
-        self._add(_PendingChannel(topic, type_name, t, variable=payloads))
+        pairs = tuple((channel_metadata or {}).items())
+        if not all(isinstance(k, str) and isinstance(v, str) for k, v in pairs):
+            raise ValueError(f"{topic}: channel metadata keys and values must be strings")
+        self._add(_PendingChannel(topic, type_name, t, variable=payloads, channel_metadata=pairs))
 
     def write_joint_trajectory(
         self,
@@ -486,7 +497,7 @@ class McapOutput:
                 struct.pack("<HH", cid, schema_ids[c.type_name])
                 + _string(c.topic)
                 + _string("cdr")
-                + _string_map({}),
+                + _string_map(dict(c.channel_metadata)),
             )
             for cid, c in enumerate(self._channels, start=1)
         ]
@@ -583,26 +594,3 @@ class McapOutput:
             chunk_indexes.append(_record(_CHUNK_INDEX, index))
             yield from sink.drain()
         return chunk_indexes
-
-
-class _Sink:
-    """Bytes being written: the parts not yet drained, the running offset and a running
-    CRC-32."""
-
-    def __init__(self) -> None:
-        self.parts: list[bytes] = []
-        self.offset = 0
-        self.crc = 0
-
-    def put(self, data: bytes) -> int:
-        """Append `data`; returns its offset in the file."""
-        start = self.offset
-        self.parts.append(data)
-        self.offset += len(data)
-        self.crc = zlib.crc32(data, self.crc)
-        return start
-
-    def drain(self) -> Iterator[bytes]:
-        """The parts put since the last drain, in order, forgotten as they go."""
-        parts, self.parts = self.parts, []
-        yield from parts

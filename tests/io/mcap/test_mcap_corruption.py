@@ -189,10 +189,10 @@ def test_foreign_ros2_file_with_unknown_types(tmp_path: Path) -> None:
     path = tmp_path / "other.mcap"
     with path.open("wb") as f:
         writer = Writer(f)
-        schema = writer.register_msgdef("std_msgs/msg/String", "string data\n")
-        writer.write_message("/chatter", schema, {"data": "hello"}, log_time=1)
+        schema = writer.register_msgdef("std_msgs/msg/Int32", "int32 data\n")
+        writer.write_message("/chatter", schema, {"data": 7}, log_time=1)
         writer.finish()
-    error = assert_clear_error(path, "unknown schema 'std_msgs/msg/String'")
+    error = assert_clear_error(path, "unknown schema 'std_msgs/msg/Int32'")
     assert "/chatter" in error.message
 
 
