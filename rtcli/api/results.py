@@ -273,7 +273,8 @@ class Voltages(McapResult):
                 ) -> None:  # fmt: skip
         """The voltages file's content into `out`."""
         _compose_path(out, self.path, "voltages", command or self.command,
-                      self.options if options is None else options, None)  # fmt: skip
+                      self.options if options is None else options, None,
+                      self.model_load)  # fmt: skip
         out.add_metadata("feedforward", self.feedforward_record())
         if self.generation:
             out.add_metadata("lineage", {"generation": str(self.generation)})
@@ -458,7 +459,8 @@ class Run(McapResult):
         the next replay starts from, the parameter history) and the run's signals."""
         source, result = self.source, self.result
         _compose_path(out, source.path, "run", command or self.command,
-                      self.options if options is None else options, self.settings.seed)  # fmt: skip
+                      self.options if options is None else options, self.settings.seed,
+                      self.settings.load)  # fmt: skip
         out.add_metadata("feedforward", source.feedforward_record())
         out.add_metadata("run", self.run_record())
         limit = Motors.of(source.profile.profile).voltage_limit
@@ -499,9 +501,10 @@ class Run(McapResult):
 
 
 def _compose_path(out: McapOutput, path: NominalPath, kind: str, command: str,
-                  options: Mapping[str, str], seed: int | None) -> None:  # fmt: skip
-    """What every voltages and run file begins with: provenance, the spec, the path."""
-    write_provenance(out, Provenance(kind, command, options, seed, path.profile))
+                  options: Mapping[str, str], seed: int | None, load: float) -> None:  # fmt: skip
+    """What every voltages and run file begins with: provenance (its robot with `load` kg:
+    the model's of voltages, the run's), the spec, the path."""
+    write_provenance(out, Provenance(kind, command, options, seed, path.profile, load))
     if path.spec_text is not None:
         out.add_attachment(SPEC_ATTACHMENT, "application/yaml", path.spec_text.encode())
     write_trajectory(out, path.trajectory)

@@ -15,6 +15,7 @@ the session's recording beside it:
 | /force_sensor/wrench | geometry_msgs/msg/WrenchStamped (frame force_sensor): the hand's wrench |
 | /measured/joint_states | sensor_msgs/msg/JointState [rotation_motor, turntable, arm]: encoders |
 | /commanded/joint_states | sensor_msgs/msg/JointState [turntable, arm]: the admittance's output |
+| /joint_states | sensor_msgs/msg/JointState [turntable, arm]: the encoders (for the URDF) |
 
 The metadata record ``teach`` says how the session went: touch and release times, the
 tared offsets, how many samples the design limits clamped per axis (and when), and how
@@ -37,6 +38,7 @@ from rtcli.core.profile import ForceSensor, force_sensor_problems
 from rtcli.core.teach.force_sensor import FRAME_ID
 from rtcli.core.teach.hand_guiding import OperatorScript, TeachRecord, script_problems
 from rtcli.io.mcap import McapOutput
+from rtcli.io.robot_description import write_joint_states
 from rtcli.io.robot_files import (
     MEASURED,
     SPEC_ATTACHMENT,
@@ -170,3 +172,4 @@ def write_teach(
     out.write_joint_states(
         COMMANDED, t_ns, JOINT_NAMES, position=record.q_command, velocity=record.dq_command
     )
+    write_joint_states(out, t_ns, record.q_measured, record.dq_measured)

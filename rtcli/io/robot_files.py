@@ -2,10 +2,12 @@
 
 Every file carries a metadata record ``rtcli`` (version, kind, command, seed, profile
 name and digest), a record ``options`` (the command's options) and the profile YAML as
-the attachment ``profile.yaml``. Topics (DESIGN.md):
+the attachment ``profile.yaml``. Topics (DESIGN.md; the robot: `rtcli.io.robot_description`):
 
 | topic | type | in |
 |---|---|---|
+| /robot_description | std_msgs/msg/String: the URDF, latched | all |
+| /joint_states | sensor_msgs/msg/JointState [turntable, arm]: the encoders | run, teach |
 | /trajectory | trajectory_msgs/msg/JointTrajectory (one message) | all |
 | /desired/joint_states | sensor_msgs/msg/JointState [turntable, arm] | all |
 | /desired/control_states | rtcli_msgs/msg/ControlState [φm, φ, x] | voltages, run |
@@ -47,6 +49,7 @@ from rtcli.core.paths.trajectory import CONTROL_DOF_NAMES, JOINT_NAMES, Trajecto
 from rtcli.io.mcap import NS_PER_S, FlatSeries, McapContents, McapOutput
 from rtcli.io.path_spans import read_spans, spans_text
 from rtcli.io.profile_yaml import LoadedProfile
+from rtcli.io.robot_description import write_joint_states, write_robot_description
 from rtcli.io.ros2_types import CONTROL_PARAMETERS, CONTROL_STATE, MOTOR_VOLTAGE, TRACKING_ERROR
 from rtcli.io.strict_yaml import text_digest, yaml_text
 
@@ -79,13 +82,15 @@ def as_stored(trajectory: Trajectory) -> Trajectory:
 
 @dataclass(frozen=True)
 class Provenance:
-    """Where a file came from: its kind, the command line, its options, the seed, the profile."""
+    """Where a file came from: its kind, the command line, its options, the seed, the
+    profile; and the payload (kg) its /robot_description shows."""
 
     kind: str
     command: str
     options: Mapping[str, str]
     seed: int | None
     profile: LoadedProfile
+    load: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -103,7 +108,8 @@ class FileInfo:
 
 
 def write_provenance(out: McapOutput, provenance: Provenance) -> None:
-    """The ``rtcli`` and ``options`` metadata records and the profile attachment."""
+    """The ``rtcli`` and ``options`` metadata records, the profile attachment and the
+    robot on /robot_description."""
     out.add_metadata(
         "rtcli",
         {
@@ -117,6 +123,7 @@ def write_provenance(out: McapOutput, provenance: Provenance) -> None:
     )
     out.add_metadata("options", dict(provenance.options))
     out.add_attachment(PROFILE_ATTACHMENT, "application/yaml", provenance.profile.text.encode())
+    write_robot_description(out, provenance.profile.profile, provenance.load)
 
 
 def _shown(text: str) -> str:
@@ -533,7 +540,8 @@ def _error_values(e: Array, de: Array) -> dict[str, Array]:
 
 
 def write_run(out: McapOutput, run: RunRecord) -> None:
-    """/measured/joint_states, /tracking_error (/tracking_error/true) and /motor/voltage."""
+    """/measured/joint_states (and of the URDF's joints /joint_states), /tracking_error
+    (/tracking_error/true) and /motor/voltage."""
     t_ns = seconds_to_ns(run.t)
     out.write_joint_states(
         MEASURED,
@@ -542,6 +550,7 @@ def write_run(out: McapOutput, run: RunRecord) -> None:
         position=run.q_measured,
         velocity=run.dq_measured,
     )
+    write_joint_states(out, t_ns, run.q_measured, run.dq_measured)
     out.write_flat(TRACKING, TRACKING_ERROR, t_ns, _error_values(run.e, run.de))
     if run.e_true is not None and run.de_true is not None:
         out.write_flat(TRUE_TRACKING, TRACKING_ERROR, t_ns, _error_values(run.e_true, run.de_true))

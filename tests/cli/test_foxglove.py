@@ -107,6 +107,10 @@ def test_rosbags_decodes_every_message_of_every_kind(files: dict[str, Path]) -> 
         with AnyReader([files[kind]]) as reader:
             for connection, stamp, raw in reader.messages():
                 message = reader.deserialize(raw, connection.msgtype)
-                assert message.header.stamp.sec * 10**9 + message.header.stamp.nanosec == stamp
+                if connection.topic == "/robot_description":  # a String: no header
+                    assert stamp == 0 and message.data.startswith("<?xml")
+                else:
+                    stamp_ns = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+                    assert stamp_ns == stamp
                 decoded[connection.topic] += 1
         assert decoded == counts, kind
