@@ -104,6 +104,13 @@ MAX_MCAP_DEFINITIONS = 1 << 17
 MAX_SAMPLE_BYTES = 1 << 20
 """`rtcli inspect` decodes the first message of a channel as a sample up to this size."""
 
+MAX_RECORDING_BYTES = 2 << 30
+"""Bytes of a recording's .mcap (a real robot's bag), checked before it is read: an hour of
+/joint_states and controller states at 143 Hz takes about 0.3 GiB."""
+
+MAX_RECORDED_JOINTS = 64
+"""Joints named in one /joint_states or controller state message of a recording."""
+
 
 def content_allowance(file_size: int) -> int:
     """Bytes that the chunks of an MCAP file of `file_size` bytes may decompress to."""
