@@ -31,6 +31,8 @@ if TYPE_CHECKING:
     from rtcli.api.inputs import skew_sine as skew_sine
     from rtcli.api.inspection import Inspection as Inspection
     from rtcli.api.inspection import inspect as inspect
+    from rtcli.api.learning import Learnt as Learnt
+    from rtcli.api.learning import learn as learn
     from rtcli.api.models import Margins as Margins
     from rtcli.api.models import Modes as Modes
     from rtcli.api.models import margins as margins

@@ -213,9 +213,10 @@ def render(fig: Figure, fmt: str) -> bytes:
     return buffer.getvalue()
 
 
-def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
+def figure_of(items: Sequence[Input], what: str = "errors", goal: Input | None = None) -> Figure:
     """A figure of files or results, overlaid: `what` is errors, path, voltages or
-    parameters. The figure is not shown or saved (`save_figure` writes it)."""
+    parameters; recordings read with `goal` (`rtcli.api.reports.data_of`). The figure is
+    not shown or saved (`save_figure` writes it)."""
     from rtcli.api import arguments
 
     what = arguments.choice("what", what, WHATS)
@@ -223,7 +224,7 @@ def figure_of(items: Sequence[Input], what: str = "errors") -> Figure:
         return _heatmap(items)
     from rtcli.api.reports import datas_of
 
-    return FIGURES[what](datas_of(items))
+    return FIGURES[what](datas_of(items, goal=goal))
 
 
 def _heatmap(items: Sequence[Input]) -> Figure:
@@ -251,14 +252,14 @@ def _heatmap(items: Sequence[Input]) -> Figure:
     return sweep_figure(read_table(contents), None, description)
 
 
-def plot(*items: Input, what: str = "errors") -> Figure:
+def plot(*items: Input, what: str = "errors", goal: Input | None = None) -> Figure:
     """A matplotlib figure of rtcli files or results, overlaid with a legend from their
     settings: what = "errors" (the paper's Figs. 7–11), "path" (Fig. 6), "voltages" or
-    "parameters".
+    "parameters"; a rosbag2 recording among them is read with `goal` (`rtcli.report`'s).
 
     Example: ``rtcli.plot(fixed, adaptive).savefig("errors.png")``
     """
-    return figure_of(items, what)
+    return figure_of(items, what, goal)
 
 
 def save_figure(figure: Figure, output: str | PathLike[str], *, force: bool = False) -> Path:

@@ -284,12 +284,21 @@ def comparison_document(
     }
 
 
-def data_of(item: Input, position: int = 1, name: str = "item") -> FileData:
+def data_of(
+    item: Input, position: int = 1, name: str = "item", goal: Input | None = None
+) -> FileData:
     """What a file (CRCs checked, contents validated) or a result in memory holds, read
     as the command line reads the file; a result is named by what it is (its label:
-    'adaptive, 50 kg, simulation, replay 5'). `name`: the argument `item` was given as."""
+    'adaptive, 50 kg, simulation, replay 5'). `name`: the argument `item` was given as.
+    A rosbag2 recording of an exported goal is read with that goal (`goal`: the voltages
+    or run file `rtcli export` was given; `rtcli.api.recordings`)."""
     if isinstance(item, str | PathLike):
-        return load_file(arguments.path(name, item))
+        from rtcli.io.recorded_files import is_recording, recording_data
+
+        path = arguments.path(name, item)
+        if is_recording(path):
+            return recording_data(path, _goal_argument(goal))
+        return load_file(path)
     if not callable(getattr(item, "to_bytes", None)):
         raise arguments.wrong_type(name, item, "a file (str or os.PathLike) or a result (Run, …)")
     kind = type(item).__name__
@@ -297,11 +306,14 @@ def data_of(item: Input, position: int = 1, name: str = "item") -> FileData:
     return replace(data, path=Path(label_of(settings_of(data)) or kind))
 
 
-def datas_of(items: Sequence[Input], names: Sequence[str] = ()) -> list[FileData]:
+def datas_of(
+    items: Sequence[Input], names: Sequence[str] = (), goal: Input | None = None
+) -> list[FileData]:
     """`data_of` of several items (given as the arguments `names`, the last one for the
-    rest); results in memory named alike are told apart ('#2')."""
+    rest; recordings with `goal`); results in memory named alike are told apart ('#2')."""
     given = [names[min(k, len(names) - 1)] if names else "items" for k in range(len(items))]
-    datas = [data_of(item, k, n) for k, (item, n) in enumerate(zip(items, given, strict=True), 1)]
+    pairs = enumerate(zip(items, given, strict=True), 1)
+    datas = [data_of(item, k, n, goal) for k, (item, n) in pairs]
     seen: dict[Path, int] = {}
     out = []
     for item, data in zip(items, datas, strict=True):
@@ -312,6 +324,15 @@ def datas_of(items: Sequence[Input], names: Sequence[str] = ()) -> list[FileData
                 named = replace(data, path=Path(f"{data.path} #{seen[data.path]}"))
         out.append(named)
     return out
+
+
+def _goal_argument(goal: Input | None) -> Path | None:
+    """The goal file of a recording (None: not given)."""
+    if goal is None:
+        return None
+    if not isinstance(goal, str | PathLike):
+        raise arguments.wrong_type("goal", goal, "a voltages or run file (str or os.PathLike)")
+    return arguments.path("goal", goal)
 
 
 def named(summary: FileSummary, labelled: bool = False) -> str:
@@ -433,21 +454,26 @@ def report(
     max_rms: Mapping[str, float] | None = None,
     max_abs: Mapping[str, float] | None = None,
     error: str = "measured",
+    goal: Input | None = None,
 ) -> Report:
     """The statistics of a run (or of any rtcli file: a path's), as `rtcli report` shows
     them — what the encoders show, the true error beside (a simulated run's) and the
     encoders' floor — and the gates `max_rms`, `max_abs` ({axis: limit}, rad or m) applied
-    to the `error` ("measured", the default, or "true").
+    to the `error` ("measured", the default, or "true"). A rosbag2 recording of an exported
+    goal is read with `goal`, the voltages or run file `rtcli export` was given.
 
     Example: ``rtcli.report("run.mcap", max_rms={"arm": 2e-4}).passed``
     """
     thresholds = thresholds_of("--max-rms", max_rms) + thresholds_of("--max-abs", max_abs)
-    return report_with(item, thresholds, arguments.choice("error", error, ERRORS))
+    return report_with(item, thresholds, arguments.choice("error", error, ERRORS), goal)
 
 
-def report_with(item: Input, thresholds: Sequence[Threshold], error: str = "measured") -> Report:
+def report_with(
+    item: Input, thresholds: Sequence[Threshold], error: str = "measured",
+    goal: Input | None = None,
+) -> Report:  # fmt: skip
     """`report` with the gates already parsed (the command line's)."""
-    summary = summarize(data_of(item, name="item"))
+    summary = summarize(data_of(item, name="item", goal=goal))
     judged = summary.judged_on(error) if thresholds else summary
     return Report(summary, tuple(check_thresholds(judged, list(thresholds))), error)
 
@@ -522,20 +548,22 @@ def compare(
     axes: str | Sequence[str] | None = None,
     axis: str | Sequence[str] | None = None,
     error: str = "measured",
+    goal: Input | None = None,
 ) -> Comparison:
     """Compare runs with a base run: statistics side by side, ratios to the base ("… is
     6.3× better on the arm"), the settings that differ; `fail_if_worse` PCT checks every
     run's RMS on `axes` (or `axis`, as `--axis` names it: one axis or several; default:
     all three) against the base's; all of the `error` ("measured", the default, what the
     encoders show, or "true", the simulation's). Runs in memory are named by what they are
-    ('adaptive, 50 kg, simulation, replay 5').
+    ('adaptive, 50 kg, simulation, replay 5'). Recordings among them are read with `goal`
+    (`report`'s).
 
     Example: ``rtcli.compare(fixed, adaptive).sentences``
     """
     chosen = axes_of(axes, axis)
     fail_if_worse = check_fail_if_worse(fail_if_worse)
     error = arguments.choice("error", error, ERRORS)
-    files = datas_of((base, *others), ("base", "others"))
+    files = datas_of((base, *others), ("base", "others"), goal)
     for data in files:
         if data.run is None:
             raise InvalidInputError(

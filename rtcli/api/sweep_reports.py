@@ -154,12 +154,20 @@ def sweep_checks(name: str, sweep: Sweep, thresholds: Sequence[Threshold]) -> li
 
 
 def report_any(
-    file: str | PathLike[str], thresholds: Sequence[Threshold] = (), error: str = "measured"
-) -> Report | SweepReport:
+    file: str | PathLike[str], thresholds: Sequence[Threshold] = (), error: str = "measured",
+    goal: str | PathLike[str] | None = None,
+) -> Report | SweepReport:  # fmt: skip
     """`rtcli report` of any rtcli file: a sweep's report for a sweep file, a run's (or a
-    path's) otherwise, its gates on the `error` ("measured" or "true"). The file is read
-    once."""
-    contents = read_mcap(arguments.path("file", file))
+    path's) otherwise, its gates on the `error` ("measured" or "true"); of a rosbag2
+    recording read with its `goal` (`rtcli.api.recordings`). The file is read once."""
+    from rtcli.io.recorded_files import is_recording
+
+    path = arguments.path("file", file)
+    if is_recording(path):
+        from rtcli.api.reports import report_with
+
+        return report_with(path, thresholds, error, goal)
+    contents = read_mcap(path)
     if read_provenance(contents).kind == "sweep":
         sweep = sweep_of(contents)
         return SweepReport(str(file), sweep, tuple(sweep_checks(str(file), sweep, thresholds)))

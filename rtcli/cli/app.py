@@ -16,6 +16,7 @@ from rtcli.cli import (
     compare_cmd,
     feedforward_cmd,
     inspect_cmd,
+    learn_cmd,
     model_cmd,
     plot_cmd,
     profile_cmd,
@@ -69,6 +70,7 @@ app.command("inspect", cls=RtcliCommand, short_help="Show what an MCAP file hold
 app.command("feedforward", cls=RtcliCommand)(feedforward_cmd.feedforward)
 app.command("teach", cls=RtcliCommand)(teach_cmd.teach)
 app.command("replay", cls=RtcliCommand)(replay_cmd.replay)
+app.command("learn", cls=RtcliCommand)(learn_cmd.learn)
 app.command("sweep", cls=RtcliCommand, epilog=sweep_cmd.SPEC_FORMAT)(sweep_cmd.sweep)
 app.command("report", cls=RtcliCommand)(report_cmd.report)
 app.add_typer(compare_cmd.app, name="compare")

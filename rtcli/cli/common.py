@@ -50,6 +50,17 @@ def error_option(what: str) -> Any:
     )
 
 
+def goal_option() -> Any:
+    """--goal FILE: the voltages or run file a recording's goal was exported from."""
+    return typer.Option(
+        "--goal",
+        metavar="GOAL.mcap",
+        help="With a rosbag2 recording (a bag folder, or its .mcap) of an exported goal: "
+        "the voltages or run file 'rtcli export' was given for it.",
+        show_default=False,
+    )
+
+
 def seed_option(what: str) -> Any:
     """``--seed N``: the seed of `what` (the API checks it is >= 0)."""
     return typer.Option(

@@ -15,7 +15,7 @@ from typing import Annotated
 import typer
 
 from rtcli.cli.command_line import RtcliCommand, RtcliGroup, number
-from rtcli.cli.common import ErrorKind, error_option
+from rtcli.cli.common import ErrorKind, error_option, goal_option
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import ThresholdError, UsageError
 
@@ -74,24 +74,29 @@ def runs(
     ] = None,
     axis: Annotated[list[str] | None, AxisOption] = None,
     error: Annotated[ErrorKind, error_option("the comparison")] = ErrorKind.measured,
+    goal: Annotated[Path | None, goal_option()] = None,
 ) -> None:
     """Compare runs with a base run, side by side.
 
     The tracking-error statistics of each run as ratios to the base's ("... is 6.3x
     better on the arm"), the control effort and the settings that differ. Runs of
-    another path or profile than the base are compared with a warning.
+    another path or profile than the base are compared with a warning. A rosbag2
+    recording of an exported goal is a run too, read with --goal.
 
     \b
     Examples:
       rtcli compare runs base.mcap adaptive.mcap
       rtcli compare runs base.mcap new.mcap --fail-if-worse 5 --axis arm
       rtcli compare runs base.mcap new.mcap --error true
+      rtcli compare runs run.mcap recording/ --goal run.mcap
     """
     with user_errors():
         from rtcli.api.reports import compare
 
         axes = gated_axes(axis, fail_if_worse)
-        result = compare(base, *others, fail_if_worse=fail_if_worse, axes=axes, error=error.value)
+        result = compare(
+            base, *others, fail_if_worse=fail_if_worse, axes=axes, error=error.value, goal=goal
+        )
         for w in result.warnings:
             typer.echo(f"Warning: {w}", err=True)
         if json_output:

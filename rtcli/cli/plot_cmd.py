@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from rtcli.cli.command_line import choice
-from rtcli.cli.common import ForceOption
+from rtcli.cli.common import ForceOption, goal_option
 from rtcli.cli.errors import user_errors
 
 
@@ -54,13 +54,15 @@ def plot(
         ),
     ] = What.errors,
     force: bool = ForceOption,
+    goal: Annotated[Path | None, goal_option()] = None,
 ) -> None:
     """Plot tracking errors, paths, voltages, parameters or a sweep.
 
     The tracking errors are the paper's Figs. 7-11, the desired path its Fig. 6; several
     files are overlaid, each labelled by its settings. Every other wave (or segment) of
     the path is shaded; a run that diverged is marked where it stopped. A sweep file's
-    heat map: the worst RMS error of each load x model error, turntable and arm.
+    heat map: the worst RMS error of each load x model error, turntable and arm. A
+    rosbag2 recording of an exported goal is plotted as a run, read with --goal.
 
     \b
     Examples:
@@ -75,6 +77,6 @@ def plot(
 
         output_format(output)
         check_target(output, force)  # before the files are read, not after
-        figure = figure_of(files, what.value)
+        figure = figure_of(files, what.value, goal)
         save_figure(figure, output, force=force)
         typer.echo(f"{output}: {what.value} of {len(files)} file(s)")

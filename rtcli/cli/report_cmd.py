@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from rtcli.cli.common import ErrorKind, error_option
+from rtcli.cli.common import ErrorKind, error_option, goal_option
 from rtcli.cli.errors import user_errors
 from rtcli.core.errors import InvalidInputError, ThresholdError, UsageError
 
@@ -108,6 +108,7 @@ def report(
         ),
     ] = None,
     error: Annotated[ErrorKind, error_option("the gates")] = ErrorKind.measured,
+    goal: Annotated[Path | None, goal_option()] = None,
 ) -> None:
     """Show a run's tracking-error statistics and gate on them.
 
@@ -117,7 +118,9 @@ def report(
     control effort, the adapted parameters and the settings. A trajectory, voltages or
     teach file: the statistics of its path. A sweep file: its outcomes, the worst and best
     run per axis, the settings that vary and the table (--json: every row); a gate then
-    holds on its worst run, and fails if any diverged.
+    holds on its worst run, and fails if any diverged. A rosbag2 recording of a goal
+    'rtcli export' wrote (the bag's folder or its .mcap): its run on the goal's path, read
+    with --goal.
 
     Exit 0 when every gate holds, 4 when one fails (a diverged run fails every gate),
     2 for a malformed AXIS=VALUE or an unknown axis, 1 for a negative VALUE or a bad file.
@@ -127,12 +130,13 @@ def report(
       rtcli report run.mcap
       rtcli report run.mcap --json --max-rms arm=2e-4 --max-rms turntable=2e-4
       rtcli report run.mcap --error true --max-rms arm=3e-6
+      rtcli report recording/ --goal run.mcap
     """
     with user_errors():
         thresholds = parse_thresholds("--max-rms", max_rms) + parse_thresholds("--max-abs", max_abs)
         from rtcli.api.sweep_reports import SweepReport, report_any
 
-        result = report_any(file, thresholds, error.value)
+        result = report_any(file, thresholds, error.value, goal)
         if json_output:
             import json
 

@@ -272,11 +272,20 @@ def settings_of(data: FileData) -> dict[str, Setting]:
             out["turntable_state"] = run.get("turntable_state") or None
     elif data.info.seed is not None:
         out["seed"] = data.info.seed
+    if "recording" in data.metadata:  # a real robot's (`rtcli.io.recorded_files`)
+        record = data.metadata["recording"]
+        out["controller"] = record.get("controller") or None
+        out["goal"] = record.get("goal") or None
+        out["effort"] = record.get("effort") or None
+        out["turntable_state"] = record.get("turntable_state") or None
+        out["table_encoder"] = _flag(data, "recording", "table_encoder")
     return out
 
 
 def label_of(settings: Mapping[str, Setting]) -> str:
     """A short legend text from a file's settings: 'adaptive, 50 kg, simulation'."""
+    if "goal" in settings:
+        return f"recording of goal {settings['goal']}, {settings.get('effort')} efforts"
     if "adaptive" not in settings:
         return "path" if "model_error" not in settings else "feedforward"
     if settings.get("controller") == "jtc":

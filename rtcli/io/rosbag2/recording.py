@@ -308,20 +308,38 @@ def _controller_states(topic: _Topic, expected: Sequence[str]) -> ControllerStat
     )  # fmt: skip
 
 
+def controller_of(contents: McapContents) -> str:
+    """The controller whose goal or states a recording holds (/NAME/joint_trajectory,
+    /NAME/controller_state); "" when none; InvalidInputError when several."""
+    names = sorted({
+        topic.topic.split("/")[1]
+        for topic in contents.topics
+        if topic.topic.count("/") == 2
+        and topic.topic.rsplit("/", 1)[1] in ("joint_trajectory", "controller_state")
+    })  # fmt: skip
+    if len(names) > 1:
+        raise InvalidInputError(
+            f"{contents.path}: holds the topics of {len(names)} controllers "
+            f"({', '.join(names[:4])}); rtcli reads one goal's run at a time"
+        )
+    return names[0] if names else ""
+
+
 def read_recording(
     path: Path,
     joint_names: Sequence[str],
     *,
     sample_time: float,
     bounds: Array | None = None,
-    controller: str = "rt_trajectory_controller",
+    controller: str | None = None,
     effort_unit: str = "voltage",
     max_samples: int = MAX_SAMPLES,
 ) -> Recording:
     """The recording of a goal's run in the bag folder or MCAP file `path`: /joint_states
     of `joint_names` (J,) expected every `sample_time` s, each position within its joint's
     [low, high] of `bounds` (J, 2) if given; the goal and the states of `controller` if
-    recorded (the goal's efforts in `effort_unit`); at most `max_samples` messages a topic.
+    recorded (the goal's efforts in `effort_unit`; None: the one controller whose topics the
+    recording holds, `controller_of`); at most `max_samples` messages a topic.
     InvalidInputError, one line, for anything that makes it unusable (the module's
     docstring)."""
     file, meta = _bag_file(Path(path))
@@ -366,6 +384,8 @@ def read_recording(
     if bounds is not None:
         _refuse(where, checks.bounds_problem(stamps, q, joint_names, np.asarray(bounds)))
     goal, goal_time = None, None
+    if controller is None:
+        controller = controller_of(contents)
     goal_topic = f"/{controller}/joint_trajectory"
     if contents.has_topic(goal_topic):
         found = _goal(_Topic(contents, goal_topic, TRAJECTORY, 1), joint_names, effort_unit)
