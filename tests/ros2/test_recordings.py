@@ -107,7 +107,7 @@ def _broken(recording: Recording, tmp_path: Path, case: str) -> Path:
 
 @pytest.mark.parametrize(
     ("case", "message"),
-    [  # fmt: skip
+    [
         (
             "names",
             "/joint_states: has joints ['table', 'carriage', 'table_encoder']; missing "
@@ -130,7 +130,7 @@ def test_a_recording_that_does_not_fit_is_one_line(
 
 
 def test_a_recording_needs_its_goal(files: tuple[Path, Path, Recording], tmp_path: Path) -> None:
-    goal, folder, _ = files
+    _, folder, _ = files
     code, _, err = rtcli("report", folder)
     assert code == 1
     assert err.splitlines()[0] == (
