@@ -43,9 +43,11 @@ class Inspection(Shown):
 def inspect(file: str | PathLike[str]) -> Inspection:
     """Read any MCAP file whole (every CRC checked; a damaged file is an
     `InvalidInputError`) and decode the first message of each topic: CDR with a ros2msg
-    schema (any ROS 2 type) and JSON.
+    schema (any ROS 2 type) and JSON. A rosbag2 bag folder is read as its .mcap.
 
     Example: ``[t.topic for t in rtcli.inspect("run.mcap").contents.topics]``
     """
-    contents = read_mcap(arguments.path("file", file), known_types_only=False)
+    from rtcli.io.rosbag2.recording import storage_file
+
+    contents = read_mcap(storage_file(arguments.path("file", file)), known_types_only=False)
     return Inspection(contents, tuple(first_messages(contents)))

@@ -176,7 +176,11 @@ def show(inspection: Inspection, console: Console) -> None:
 
 def inspect(
     file: Annotated[
-        Path, typer.Argument(metavar="FILE.mcap", help="Any MCAP file (rtcli's or a ROS 2 bag).")
+        Path,
+        typer.Argument(
+            metavar="FILE.mcap",
+            help="Any MCAP file (rtcli's or a ROS 2 bag's), or a rosbag2 bag folder.",
+        ),
     ],
 ) -> None:
     """Show what an MCAP file holds: topics, types, encodings, message counts, time span,

@@ -81,6 +81,11 @@ def _bag_file(path: Path) -> tuple[Path, BagMetadata | None]:
     return path, None
 
 
+def storage_file(path: Path) -> Path:
+    """The .mcap of a bag folder (its metadata.yaml's one file), or `path` itself."""
+    return _bag_file(Path(path))[0] if Path(path).is_dir() else Path(path)
+
+
 def _read(file: Path) -> McapContents:
     try:
         size = os.stat(file).st_size
