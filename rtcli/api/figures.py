@@ -220,6 +220,9 @@ def figure_of(items: Sequence[Input], what: str = "errors", goal: Input | None =
     from rtcli.api import arguments
 
     what = arguments.choice("what", what, WHATS)
+    from rtcli.api.reports import goal_argument
+
+    goal = goal_argument(goal)
     if what == "heatmap":
         return _heatmap(items)
     from rtcli.api.reports import datas_of

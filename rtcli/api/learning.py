@@ -55,7 +55,10 @@ def _goal_voltages(goal: Any) -> Voltages:
     """The voltages a goal was exported from: a voltages file's, or a run's next table."""
     from rtcli.api.inputs import read
 
-    source = goal if isinstance(goal, Voltages | Run) else read(arguments.path("goal", goal))
+    if isinstance(goal, Voltages | Run):
+        source: Any = goal
+    else:
+        source = read(arguments.path("goal", goal))
     if isinstance(source, Run):
         return source.next
     if not isinstance(source, Voltages):

@@ -297,7 +297,7 @@ def data_of(
 
         path = arguments.path(name, item)
         if is_recording(path):
-            return recording_data(path, _goal_argument(goal))
+            return recording_data(path, goal_argument(goal))
         return load_file(path)
     if not callable(getattr(item, "to_bytes", None)):
         raise arguments.wrong_type(name, item, "a file (str or os.PathLike) or a result (Run, …)")
@@ -326,7 +326,7 @@ def datas_of(
     return out
 
 
-def _goal_argument(goal: Input | None) -> Path | None:
+def goal_argument(goal: Input | None) -> Path | None:
     """The goal file of a recording (None: not given)."""
     if goal is None:
         return None
@@ -465,7 +465,8 @@ def report(
     Example: ``rtcli.report("run.mcap", max_rms={"arm": 2e-4}).passed``
     """
     thresholds = thresholds_of("--max-rms", max_rms) + thresholds_of("--max-abs", max_abs)
-    return report_with(item, thresholds, arguments.choice("error", error, ERRORS), goal)
+    chosen = arguments.choice("error", error, ERRORS)
+    return report_with(item, thresholds, chosen, goal_argument(goal))
 
 
 def report_with(
@@ -563,7 +564,7 @@ def compare(
     chosen = axes_of(axes, axis)
     fail_if_worse = check_fail_if_worse(fail_if_worse)
     error = arguments.choice("error", error, ERRORS)
-    files = datas_of((base, *others), ("base", "others"), goal)
+    files = datas_of((base, *others), ("base", "others"), goal_argument(goal))
     for data in files:
         if data.run is None:
             raise InvalidInputError(
