@@ -28,12 +28,11 @@ from rtcli.io.run_summary import (
     label_of,
     load_contents,
     load_file,
-    number,
     same_path,
     settings_of,
     summarize,
-    summary_document,
 )
+from rtcli.io.summary_document import number, summary_document
 
 UNITS = AXIS_UNITS
 FIGURES = {"--max-rms": ("rms", "RMS"), "--max-abs": ("max_abs", "max |e|")}

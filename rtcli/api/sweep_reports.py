@@ -34,7 +34,8 @@ from rtcli.core.errors import InvalidInputError
 from rtcli.core.study.sweep import AXES, COLUMN_NAMES, SETTINGS, Row, SweepTable
 from rtcli.io.mcap import read_mcap
 from rtcli.io.robot_files import read_provenance
-from rtcli.io.run_summary import load_contents, number, summarize
+from rtcli.io.run_summary import load_contents, summarize
+from rtcli.io.summary_document import number
 
 SweepInput = str | PathLike[str] | Sweep
 """A sweep file or a sweep in memory."""

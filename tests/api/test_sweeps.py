@@ -234,7 +234,8 @@ def test_rosbags_reads_every_row_as_rtcli_does(in_process, tmp_path: Path) -> No
 
     path = in_process.to_mcap(tmp_path / "sweep.mcap")
     with AnyReader([path]) as reader:
-        messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
+        runs = [c for c in reader.connections if c.topic == "/sweep/runs"]
+        messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(runs)]
     assert len(messages) == 8
     for message, row in zip(messages, in_process.rows, strict=True):
         for name in (*SETTINGS, "outcome", "rms_turntable", "payload"):
@@ -260,7 +261,8 @@ def test_seeds_keep_their_width_in_every_table(tmp_path: Path) -> None:
     rows = list(csv.DictReader(io.StringIO(table_bytes(result.table, "csv").decode())))
     assert [int(r["seed"]) for r in rows] == seeds
     with AnyReader([path]) as reader:
-        decoded = [reader.deserialize(raw, c.msgtype).seed for c, _, raw in reader.messages()]
+        runs = [c for c in reader.connections if c.topic == "/sweep/runs"]
+        decoded = [reader.deserialize(raw, c.msgtype).seed for c, _, raw in reader.messages(runs)]
     assert decoded == seeds
     pq = pytest.importorskip("pyarrow.parquet")
     assert (

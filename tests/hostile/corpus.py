@@ -168,6 +168,13 @@ def rewrite(
             elif kind == "geometry_msgs/msg/WrenchStamped":
                 w = contents.wrenches(topic)
                 out.write_wrench(topic, w.t_ns, w.frame_id, w.force, w.torque)
+            elif kind == "std_msgs/msg/String":
+                from rtcli.io.robot_description import read_robot_description
+                from rtcli.io.rosbag2.bag import channel_metadata
+                from rtcli.io.rosbag2.metadata import LATCHED
+
+                out.write_messages(topic, kind, [0], [{"data": read_robot_description(contents)}],
+                                   channel_metadata=channel_metadata(kind, (LATCHED,)))  # fmt: skip
             else:
                 raise ValueError(f"cannot rewrite {topic} of {kind}")
     return target

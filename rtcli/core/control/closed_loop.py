@@ -39,7 +39,7 @@ from rtcli.core.control.parameters import (
     PATH_PARAMETERS,
 )
 from rtcli.core.control.run_result import RUNAWAY_FACTOR, RunResult, Stop, StopCode, divergence_of
-from rtcli.core.control.sample_hold import SampleStep, lookahead
+from rtcli.core.control.sample_hold import Hold, SampleStep, lookahead
 from rtcli.core.control.sensors import read_sensors
 from rtcli.core.control.seraji import AdaptationLaw
 
@@ -237,15 +237,7 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
             break
         u_ff = [0.0, 0.0]
         if inputs.feedforward:
-            following = min(k + 1, N - 1)  # the board reads its table τ ahead
-            stored = schedule.u_stored[k].tolist()
-            stored_next = schedule.u_stored[following].tolist()
-            rates, rates_next = _held(held, k, N), _held(held, following, N)
-            for a in range(2):
-                acc = lookahead(hold, lead, stored[a], stored_next[a])
-                for i, p in enumerate(moving):
-                    acc += lookahead(hold, lead, rates[i][a], rates_next[i][a]) * delta[p]
-                u_ff[a] = acc
+            u_ff = _feedforward(schedule.u_stored, held, k, hold, lead, moving, delta)
         signals = e + de
         u_fb = [0.0, 0.0]
         for g, (actuator, index) in enumerate(zip(GAIN_ACTUATOR, GAIN_SIGNAL, strict=True)):
@@ -289,6 +281,25 @@ def run(inputs: LoopInputs, step: SampleStep, progress: Progress | None = None) 
         if progress is not None and (k % 64 == 0 or k == N - 1):
             progress(k + 1, N)
     return _result(inputs, stop, record, law)
+
+
+def _feedforward(
+    u_stored: Array, held: Array | None, k: int, hold: Hold, lead: float, moving: list[int],
+    delta: list[float],
+) -> list[float]:  # fmt: skip
+    """The stored voltages (2) the board feeds forward at sample k: its table read τ ahead
+    (`lookahead`), with the moving parameters' change Δθ times their regressors."""
+    samples = u_stored.shape[0]
+    following = min(k + 1, samples - 1)
+    stored, stored_next = u_stored[k].tolist(), u_stored[following].tolist()
+    rates, rates_next = _held(held, k, samples), _held(held, following, samples)
+    u_ff = [0.0, 0.0]
+    for a in range(2):
+        acc = lookahead(hold, lead, stored[a], stored_next[a])
+        for i, p in enumerate(moving):
+            acc += lookahead(hold, lead, rates[i][a], rates_next[i][a]) * delta[p]
+        u_ff[a] = acc
+    return u_ff
 
 
 def _held(held: Array | None, k: int, samples: int) -> list[list[float]]:

@@ -39,7 +39,13 @@ from rtcli.core.errors import InvalidInputError
 from rtcli.core.profile import Profile
 from rtcli.core.ros2_control.goal import Goal, goal_of
 from rtcli.core.ros2_control.joint_mapping import JointGains, JointMapping, TurntableState
-from rtcli.core.ros2_control.jtc_sampling import NS, period_ns, sample_goal, update_times
+from rtcli.core.ros2_control.jtc_sampling import (
+    NS,
+    Sampled,
+    period_ns,
+    sample_goal,
+    update_times,
+)
 
 MAX_UPDATE_RATE = 10_000
 """The fastest controller_manager rate a replay simulates, Hz."""
@@ -79,6 +85,74 @@ def check_jtc(profile: Profile, settings: ReplaySettings, jtc: JtcSettings) -> N
         )
 
 
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """What a JTC run samples before it starts: its update times (M,) ns, the goal at
+    them (`now`: the PID's desired joints) and a period on (`ahead`: the feed-forward
+    effort), and the schedule's [φm, φ, x] at them (q_d, dq_d (M, 3): the run's errors
+    are recorded against these, by the same splines)."""
+
+    times: Nanoseconds
+    now: Sampled
+    ahead: Sampled
+    q_d: Array
+    dq_d: Array
+
+
+def _plan(goal: Goal, schedule: Schedule, period: int) -> _Plan:
+    times = update_times(int(goal.time_from_start[-1]), period)
+    points = goal.time_from_start
+    values = (goal.positions, goal.velocities, goal.accelerations, goal.effort)
+    schedule_times = np.round(schedule.t * NS).astype(np.int64)
+    desired = sample_goal(times, schedule_times, schedule.q_d, schedule.dq_d, schedule.ddq_d,
+                          np.zeros((schedule.samples, 1)))  # fmt: skip
+    return _Plan(
+        times=times,
+        now=sample_goal(times, points, *values),
+        ahead=sample_goal(times + period, points, *values),
+        q_d=desired.positions,
+        dq_d=desired.velocities,
+    )
+
+
+def _joint_states(
+    mapping: JointMapping, y: list[float], tacho: float, previous: list[float] | None, dt: float
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The joints' (positions, velocities) the hardware interface reports from the
+    encoders' readings y of [φm, φ, x] and the tacho (rad/s): the turntable's from the
+    motor (referred to the table) or the table's encoder, the arm's scale; a rate without
+    a tacho the backward difference over dt (0 at the first update)."""
+    ratio = float(mapping.motor_per_joint[0])
+    if mapping.turntable_state is TurntableState.MOTOR:
+        table, table_rate = y[0] / ratio, tacho / ratio
+    else:
+        table = y[1]
+        table_rate = 0.0 if previous is None else (y[1] - previous[1]) / dt
+    arm_rate = 0.0 if previous is None else (y[2] - previous[2]) / dt
+    return (table, y[2]), (table_rate, arm_rate)
+
+
+def _voltages(
+    mapping: JointMapping, plan: _Plan, k: int, gains: tuple[list[float], list[float]],
+    joints: tuple[tuple[float, float], tuple[float, float]], motor_rates: tuple[float, float],
+) -> tuple[Array, Array]:  # fmt: skip
+    """(The command, its feed-forward part) in volts at update k: per joint effort =
+    effort_ff + p e + d ė, turned into the voltage an ideal amplifier of the effort's kind
+    applies (a current amplifier cancels the back-EMF at the motor's speed while the
+    command acts, a period on: today's speed and the path's change over the period)."""
+    (p, d), (position, velocity) = gains, joints
+    effort_ff = plan.ahead.effort[k].tolist()
+    effort = [
+        effort_ff[j]
+        + p[j] * (float(plan.now.positions[k, j]) - position[j])
+        + d[j] * (float(plan.now.velocities[k, j]) - velocity[j])
+        for j in range(2)
+    ]
+    change = (plan.ahead.velocities[k] - plan.now.velocities[k]) * mapping.motor_per_joint
+    rates = np.array(motor_rates) + change
+    return mapping.voltage(np.array(effort), rates), mapping.voltage(np.array(effort_ff), rates)
+
+
 def replay_jtc(
     profile: Profile,
     schedule: Schedule,
@@ -100,42 +174,22 @@ def replay_jtc(
     mapping = jtc.mapping
     period = period_ns(jtc.rate(profile))
     dt = period / NS
-    goal = goal_of(schedule, mapping) if goal is None else goal
-    times = update_times(int(goal.time_from_start[-1]), period)
-    M = times.shape[0]
-    # the controller samples its goal: the desired joints now, the effort a period ahead;
-    # the run's errors of [φm, φ, x] are recorded against the schedule by the same splines
-    point_times = goal.time_from_start
-    now = sample_goal(times, point_times, goal.positions, goal.velocities,
-                      goal.accelerations, goal.effort)  # fmt: skip
-    ahead = sample_goal(times + period, point_times, goal.positions, goal.velocities,
-                        goal.accelerations, goal.effort)  # fmt: skip
-    schedule_times = np.round(schedule.t * NS).astype(np.int64)
-    desired = sample_goal(times, schedule_times, schedule.q_d, schedule.dq_d, schedule.ddq_d,
-                          np.zeros((schedule.samples, 1)))  # fmt: skip
-    q_d, dq_d = desired.positions, desired.velocities
-    joint_d, joint_rate_d = now.positions, now.velocities
+    plan = _plan(goal_of(schedule, mapping) if goal is None else goal, schedule, period)
+    M = plan.times.shape[0]
     gains = mapping.gains(schedule.parameters) if gains is None else gains
-    p, d = gains.p.tolist(), gains.d.tolist()
-    ratio = float(mapping.motor_per_joint[0])
-    on_motor = mapping.turntable_state is TurntableState.MOTOR
-
+    pid = (gains.p.tolist(), gains.d.tolist())
     x = schedule.q_d[:, 2]
     x_lo = max(float(x.min()) - 0.02, float(inputs.bounds.x_min))
     x_hi = min(float(x.max()) + 0.02, float(inputs.bounds.x_max))
     delay = min(settings.delay(profile), dt)
     step = exponential_sample(plant, held_steps(plant, x_lo, x_hi, dt, delay))
-    n = plant.n
-    measured = list(plant.measured)
-    motor_column = plant.model.input_matrix[:, 0].tolist()
-    arm_column = plant.model.input_matrix[:, 1].tolist()
+    n, measured = plant.n, list(plant.measured)
+    columns = [plant.model.input_matrix[:, a].tolist() for a in (0, 1)]
     resolution = inputs.sensors.resolution.tolist()
     noise = (inputs.sensors.tacho_noise[0]
              * np.random.default_rng(settings.seed).standard_normal(M)).tolist()  # fmt: skip
-    limits = plant.motors.voltage_limit
-    bounds = inputs.bounds
+    limits, bounds = plant.motors.voltage_limit, inputs.bounds
     max_error = bounds.max_error.tolist()
-
     rows: dict[str, list[list[float]]] = {k: [] for k in (
         "q", "y", "e", "de", "dy", "e_true", "de_true", "ff", "fb", "cmd", "applied")}  # fmt: skip
     z = inputs.initial_state.astype(np.float64).copy()
@@ -150,65 +204,41 @@ def replay_jtc(
         if not all(math.isfinite(v) for v in state):
             stop = Stop(k, StopCode.NON_FINITE_STATE, 0)
             break
-        motor_speed = sum(c * v for c, v in zip(motor_column, state[n : 2 * n], strict=True))
-        arm_motor_speed = sum(c * v for c, v in zip(arm_column, state[n : 2 * n], strict=True))
-        tacho = motor_speed + noise[k]
+        speeds = [sum(c * v for c, v in zip(column, state[n : 2 * n], strict=True))
+                  for column in columns]  # fmt: skip
+        tacho = speeds[0] + noise[k]
         y = [nearest_step(q, r) for q, r in zip(q_now, resolution, strict=True)]
-        qd_k, dqd_k = q_d[k].tolist(), dq_d[k].tolist()
+        qd_k, dqd_k = plan.q_d[k].tolist(), plan.dq_d[k].tolist()
         e = [a - b for a, b in zip(qd_k, y, strict=True)]
-        if previous_e is None:
-            de = [0.0, 0.0, 0.0]
-        else:
-            de = [(a - b) / dt for a, b in zip(e, previous_e, strict=True)]
+        de = [0.0] * 3 if previous_e is None else [
+            (a - b) / dt for a, b in zip(e, previous_e, strict=True)]  # fmt: skip
         de[0] = dqd_k[0] - tacho
         previous_e = e
         problem = _state_problem(k, q_now, e, bounds.x_min, bounds.x_max, max_error)
         if problem is not None:
             stop = problem
             break
-        # the hardware interface's joint states
-        if on_motor:
-            table, table_rate = y[0] / ratio, tacho / ratio
-        else:
-            table = y[1]
-            table_rate = 0.0 if previous_y is None else (y[1] - previous_y[1]) / dt
-        arm_rate = 0.0 if previous_y is None else (y[2] - previous_y[2]) / dt
+        joints = _joint_states(mapping, y, tacho, previous_y, dt)
         previous_y = y
-        position, velocity = (table, y[2]), (table_rate, arm_rate)
-        effort_ff = ahead.effort[k].tolist()
-        effort = [
-            effort_ff[j]
-            + p[j] * (float(joint_d[k, j]) - position[j])
-            + d[j] * (float(joint_rate_d[k, j]) - velocity[j])
-            for j in range(2)
-        ]
-        # an ideal current amplifier cancels the back-EMF at the motor's speed while the
-        # command acts, a period on: today's speed and the path's change over the period
-        rate_change = (ahead.velocities[k] - joint_rate_d[k]) * mapping.motor_per_joint
-        true_rates = np.array([motor_speed, arm_motor_speed]) + rate_change
-        command = mapping.voltage(np.array(effort), true_rates)
-        feedforward = mapping.voltage(np.array(effort_ff), true_rates)
+        command, feedforward = _voltages(mapping, plan, k, pid, joints, (speeds[0], speeds[1]))
         if not np.isfinite(command).all():
-            motor = int(np.flatnonzero(~np.isfinite(command))[0])
-            stop = Stop(k, StopCode.NON_FINITE_VOLTAGE, motor)
+            stop = Stop(
+                k, StopCode.NON_FINITE_VOLTAGE, int(np.flatnonzero(~np.isfinite(command))[0])
+            )
             break
         applied = np.clip(command, -limits, limits)
-        rows["q"].append(q_now)
-        rows["y"].append(y)
-        rows["e"].append(e)
-        rows["de"].append(de)
-        rows["dy"].append([a - b for a, b in zip(dqd_k, de, strict=True)])
-        rows["e_true"].append([a - b for a, b in zip(qd_k, q_now, strict=True)])
-        rows["de_true"].append([a - b for a, b in zip(dqd_k, dq_now, strict=True)])
-        rows["ff"].append(feedforward.tolist())
-        rows["fb"].append((command - feedforward).tolist())
-        rows["cmd"].append(command.tolist())
-        rows["applied"].append(applied.tolist())
+        for name, row in (("q", q_now), ("y", y), ("e", e), ("de", de),
+                          ("dy", [a - b for a, b in zip(dqd_k, de, strict=True)]),
+                          ("e_true", [a - b for a, b in zip(qd_k, q_now, strict=True)]),
+                          ("de_true", [a - b for a, b in zip(dqd_k, dq_now, strict=True)]),
+                          ("ff", feedforward.tolist()), ("fb", (command - feedforward).tolist()),
+                          ("cmd", command.tolist()), ("applied", applied.tolist())):  # fmt: skip
+            rows[name].append(row)
         z = step(z, previous_u, applied)
         previous_u = applied
         if progress is not None and (k % 64 == 0 or k == M - 1):
             progress(k + 1, M)
-    return _result(schedule, times, stop, rows, inputs.bounds, limits, q_d)
+    return _result(schedule, plan.times, stop, rows, inputs.bounds, limits, plan.q_d)
 
 
 def _state_problem(

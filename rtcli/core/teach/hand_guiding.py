@@ -41,7 +41,7 @@ from rtcli.core.control.replay import plant_of, sensors_of
 from rtcli.core.control.sensors import read_sensors
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_SAMPLES, check_samples
-from rtcli.core.mechanics.plant import Motors, etd2_step, step_tables
+from rtcli.core.mechanics.plant import Motors, Plant, StepTables, etd2_step, step_tables
 from rtcli.core.mechanics.robot_model import rigid_positions, turntable_inertia
 from rtcli.core.paths.path_limits import PathLimits, path_limits
 from rtcli.core.paths.skew_sine import cycloid
@@ -381,22 +381,39 @@ def session_samples(duration: float, ts: float) -> int:
     return k + 1
 
 
-def teach(
-    profile: Profile,
-    script: OperatorScript,
-    sensor: ForceSensor,
-    rng: np.random.Generator,
-    max_samples: int = MAX_SAMPLES,
-) -> TeachRecord:
-    """Simulate the session of `script` on the replay's simulation plant (no payload);
-    a session of more than `max_samples` samples is refused before it starts."""
+@dataclass(frozen=True, eq=False)
+class _Session:
+    """What a teach session fixes before its first sample: the hand's plan (or the
+    recorded force at each sample), the session's span and samples, the plant and its
+    tables, the controller's parameters and the sensor's filter, the noise drawn."""
+
+    plan: HandPlan | None
+    recorded: Array | None
+    touch: float
+    release: float
+    points: Array
+    t: Array
+    plant: Plant
+    tables: StepTables
+    theta: Array
+    start: Array
+    noise: Array
+    tacho: Array
+    limits: GuidingLimits
+
+
+def _session(
+    profile: Profile, script: OperatorScript, sensor: ForceSensor, rng: np.random.Generator,
+    max_samples: int,
+) -> _Session:  # fmt: skip
+    """The session of `script`, checked (the sensor, the script against the path's limits,
+    its samples against `max_samples`) before anything is simulated."""
     check_force_sensor(sensor)
     limits = guiding_limits(profile, sensor)
     problems = script_problems(script, path_limits(profile), sensor)
     if problems:
         raise InvalidInputError("\n".join(f"{k}: {m}" for k, m in problems))
     ts = profile.controller.sample_time
-    tip = profile.arm.tip_offset
     plan = plan_hand(script, profile) if script.recorded_force is None else None
     if plan is not None:
         duration, touch, release = plan.duration, plan.touch, plan.release
@@ -412,18 +429,41 @@ def teach(
     recorded = (
         recorded_force_at(script.recorded_force, t) if script.recorded_force is not None else None
     )
-
     plant = plant_of(profile, "simulation", 0.0)
     tables = step_tables(plant, profile.arm.stroke_min - 0.01, profile.arm.stroke_max + 0.01, ts)
+    start = np.array([script.start.turntable, script.start.arm])
+    theta = model_parameters(control_model(profile), Motors.of(profile), float(start[1]), 1.0)
+    theta[FEEDBACK_GAINS] = profile.controller.pd.as_array()
+    noise = rng.standard_normal((N, 6))
+    tacho = rng.standard_normal(N)
+    return _Session(plan, recorded, touch, release, points, t, plant, tables, theta, start,
+                    noise, tacho, limits)  # fmt: skip
+
+
+def teach(
+    profile: Profile,
+    script: OperatorScript,
+    sensor: ForceSensor,
+    rng: np.random.Generator,
+    max_samples: int = MAX_SAMPLES,
+) -> TeachRecord:
+    """Simulate the session of `script` on the replay's simulation plant (no payload);
+    a session of more than `max_samples` samples is refused before it starts."""
+    session = _session(profile, script, sensor, rng, max_samples)
+    plan, recorded, t, plant, tables = (session.plan, session.recorded, session.t,
+                                        session.plant, session.tables)  # fmt: skip
+    touch, release, points, theta, start = (session.touch, session.release, session.points,
+                                            session.theta, session.start)  # fmt: skip
+    noise, tacho, limits = session.noise, session.tacho, session.limits
+    ts = profile.controller.sample_time
+    tip = profile.arm.tip_offset
+    N = t.shape[0]
     n = plant.n
     im, it, ix = plant.measured
     gear = profile.rotation.gear_ratio
     motors = Motors.of(profile)
     sensors = sensors_of(profile)
     resolution = sensors.resolution.tolist()
-    start = np.array([script.start.turntable, script.start.arm])
-    theta = model_parameters(control_model(profile), motors, float(start[1]), 1.0)
-    theta[FEEDBACK_GAINS] = profile.controller.pd.as_array()
     k_r = float(motors.resistance[0] / motors.torque_constant[0])
     adm = sensor.admittance
     mass = np.array([adm.turntable_inertia, adm.arm_mass])
@@ -431,9 +471,6 @@ def teach(
     alpha = low_pass_gain(sensor, ts)
     k_w = wrench_size(sensor)
     n_tare = max(1, round(sensor.tare_time / ts))
-
-    noise = rng.standard_normal((N, 6))
-    tacho = rng.standard_normal(N)
     z = np.zeros(plant.state_size)
     z[:n] = rigid_positions(profile, plant.model.coordinates, float(start[0]), float(start[1]))
 
