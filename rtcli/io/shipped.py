@@ -115,11 +115,13 @@ def shipped_documents() -> list[ShippedDocument]:
     """Every shipped trajectory spec, operator script and sweep spec, by kind and name."""
     import yaml
 
+    from rtcli.io.strict_yaml import read_yaml_file
+
     out = []
     for folder, default in (("trajectories", "trajectory spec"), ("sweeps", "sweep spec")):
         for name in shipped_names(folder):
             path = shipped_file(folder, name)
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            data = yaml.safe_load(read_yaml_file(path, default))
             kind = document_kind(data) or default
             description = str(data.get("description", "")) if isinstance(data, dict) else ""
             out.append(ShippedDocument(name, kind, description, path))

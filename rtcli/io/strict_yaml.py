@@ -27,6 +27,7 @@ import yaml
 from rtcli.core.errors import InvalidInputError
 from rtcli.core.limits import MAX_YAML_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
 from rtcli.core.quantity import field_bounds, field_unit
+from rtcli.io.input_files import read_regular
 
 T = TypeVar("T")
 
@@ -174,30 +175,33 @@ _StrictLoader.add_implicit_resolver(
 
 
 def read_yaml_file(path: Path, what: str, hint: Callable[[], str] | None = None) -> str:
-    """The text of a YAML input file: at most `MAX_YAML_BYTES`, UTF-8; every failure an
-    InvalidInputError naming the file (`what`: "profile", "trajectory spec", ...; `hint()`
-    for a file that does not exist, computed only then)."""
-    try:
-        with path.open("rb") as handle:
-            data = handle.read(MAX_YAML_BYTES + 1)
-    except FileNotFoundError:
+    """The text of a YAML input file: a regular file (a FIFO, device or folder is refused
+    by name, nothing waits on a pipe) of at most `MAX_YAML_BYTES`, checked before it is
+    read, UTF-8; every failure an InvalidInputError naming the file (`what`: "profile",
+    "trajectory spec", ...; `hint()` for a file that does not exist, computed only then)."""
+
+    def missing() -> InvalidInputError:
         shown = None if hint is None else hint()
-        raise InvalidInputError(f"{path}: no such {what} file", hint=shown) from None
-    except IsADirectoryError:
-        raise InvalidInputError(f"{path}: is a folder, not a {what} file") from None
-    except OSError as error:
-        raise InvalidInputError(f"{path}: cannot read: {error.strerror or error}") from None
+        return InvalidInputError(f"{path}: no such {what} file", hint=shown)
+
+    data = read_regular(
+        path, f"{what} file", missing, MAX_YAML_BYTES, lambda _: _too_large(str(path), what)
+    )
     return yaml_text(data, str(path), what)
+
+
+def _too_large(source: str, what: str) -> InvalidInputError:
+    return InvalidInputError(
+        f"{source}: larger than MAX_YAML_BYTES = {MAX_YAML_BYTES:,} bytes, the limit of "
+        f"a {what} file",
+        hint="the limit is fixed in rtcli/core/limits.py",
+    )
 
 
 def yaml_text(data: bytes, source: str, what: str) -> str:
     """`data` as the UTF-8 text of a YAML input named `source`, within `MAX_YAML_BYTES`."""
     if len(data) > MAX_YAML_BYTES:
-        raise InvalidInputError(
-            f"{source}: larger than MAX_YAML_BYTES = {MAX_YAML_BYTES:,} bytes, the limit of "
-            f"a {what} file",
-            hint="the limit is fixed in rtcli/core/limits.py",
-        )
+        raise _too_large(source, what)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:

@@ -43,11 +43,14 @@ def assert_refused(outcome: Outcome, code: int, *needles: str) -> str:
     return outcome.stderr
 
 
-def refused_in_child(args: list[str | Path], folder: Path, code: int, *needles: str) -> str:
-    """`rtcli ARGS` in a child process, refused as `assert_refused` says, and nothing new
-    left in `folder` (its working directory, where any output would go)."""
+def refused_in_child(
+    args: list[str | Path], folder: Path, code: int, *needles: str, timeout: float = 600.0
+) -> str:
+    """`rtcli ARGS` in a child process, refused as `assert_refused` says within `timeout`
+    s (a hang fails the test), and nothing new left in `folder` (its working directory,
+    where any output would go)."""
     before = sorted(folder.iterdir())
-    outcome = run_rtcli(args, folder)
+    outcome = run_rtcli(args, folder, timeout=timeout)
     text = assert_refused(outcome, code, *needles)
     assert sorted(folder.iterdir()) == before
     return text

@@ -248,9 +248,12 @@ Not ru_maxrss: Linux carries the parent's resident size at fork over the exec, s
 of a large pytest process would report pytest's memory; VmHWM is the new image's own."""
 
 
-def run_rtcli(args: Sequence[str | Path], cwd: Path, prelude: str = "") -> Outcome:
+def run_rtcli(
+    args: Sequence[str | Path], cwd: Path, prelude: str = "", timeout: float | None = None
+) -> Outcome:
     """`python -m rtcli ARGS` in `cwd` (after `prelude`, Python run first in the child, e.g.
-    to inject a fault), with its own peak memory."""
+    to inject a fault), with its own peak memory; killed after `timeout` s if given (then
+    `subprocess.TimeoutExpired` is raised: a hang)."""
     with (
         tempfile.TemporaryDirectory() as scratch,
         tempfile.TemporaryFile() as out,
@@ -260,7 +263,9 @@ def run_rtcli(args: Sequence[str | Path], cwd: Path, prelude: str = "") -> Outco
         code = f"{PEAK_REPORT.format(path=str(report))}\n{prelude}\n"
         code += "from rtcli.cli.app import main\nmain()"
         command = [sys.executable, "-c", code, *map(str, args)]
-        proc = subprocess.run(command, cwd=cwd, stdout=out, stderr=err, check=False)
+        proc = subprocess.run(
+            command, cwd=cwd, stdout=out, stderr=err, check=False, timeout=timeout
+        )
         out.seek(0)
         err.seek(0)
         peak_kb = float(report.read_text().split()[1]) if report.exists() else math.inf
