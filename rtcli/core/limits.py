@@ -73,6 +73,11 @@ profile's deepest value sits at depth 5."""
 
 # --- MCAP ------------------------------------------------------------------------------------
 
+MAX_MCAP_BYTES = 16 << 30
+"""Bytes of one MCAP input file (16 GiB), checked before its first byte is read: the
+largest file rtcli writes, an adaptive run of 24 h (``--allow-long``), is about 5.3 GB
+(61 MB per 1,000 s)."""
+
 MAX_COMPRESSION_RATIO = 50
 """The chunks of an MCAP file may decompress to at most this many times the file's size
 (rtcli's own files compress 3-7×, an hour at rest included) ..."""

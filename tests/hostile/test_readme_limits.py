@@ -31,6 +31,9 @@ def test_the_limits_table_matches_the_limits() -> None:
         "size of a YAML input (file or attachment)": f"{limits.MAX_YAML_BYTES >> 20} MiB",
         "values of a YAML document, aliases expanded": f"{limits.MAX_YAML_NODES:,}",
         "nesting depth of a YAML document": f"{limits.MAX_YAML_DEPTH}",
+        "size of an MCAP input file (checked before it is read)": (
+            f"{limits.MAX_MCAP_BYTES >> 30} GiB"
+        ),
         "decompressed size of an MCAP file's chunks": (
             f"{limits.MAX_COMPRESSION_RATIO} × the file's size, or "
             f"{limits.MIN_CONTENT_ALLOWANCE >> 20} MiB"

@@ -1,6 +1,10 @@
 """What a validated MCAP file holds (`McapContents`) and its decoded views: the topics,
-metadata and attachments, and each channel's messages decoded for all samples at once
-(flat types, JointState, WrenchStamped, JointTrajectory) from offsets into one buffer."""
+metadata and attachments, and each channel's messages: the arrays its builder kept (flat
+types, JointState, WrenchStamped of one layout: `rtcli.io.mcap.channels`), or its payloads
+decoded one by one (a JointTrajectory's points all at once) when a view asks.
+
+The arrays a view returns are the channel's own, read-only and shared by every call (no
+copy is made: a caller that changes them copies first)."""
 
 from __future__ import annotations
 
@@ -13,34 +17,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rtcli.io import ros2_types
-from rtcli.io.cdr import CdrError, Columns, FixedLayout, decode
+from rtcli.io.cdr import CdrError, Columns, decode
+from rtcli.io.mcap.channels import ChannelData
 from rtcli.io.mcap.records import (
-    _GATHER_BLOCK,
-    _MESSAGE_PREFIX,
     NS_PER_S,
     CorruptFileError,
     TopicNotFoundError,
     UnsupportedContentError,
 )
 from rtcli.io.ros2_types import FLAT_TYPES, MSG_DEFS, FlatType, known_schema
-
-
-def _gather(buf: NDArray[np.uint8], starts: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
-    """(N, width) bytes: buf[starts[i] : starts[i] + width] for each i.
-
-    Gathered 8 bytes at a time through an overlapping (unaligned) uint64 view of `buf`,
-    which must therefore extend `_PADDING` bytes past the last row; in blocks, so that the
-    fancy index never outgrows `_GATHER_BLOCK` entries.
-    """
-    words = -(-width // 8)
-    view = np.ndarray((buf.shape[0] - 7,), dtype="<u8", buffer=buf, strides=(1,))
-    out = np.empty((starts.shape[0], words), dtype="<u8")
-    step = max(1, _GATHER_BLOCK // max(words, 1))
-    columns = 8 * np.arange(words, dtype=np.int64)
-    for lo in range(0, starts.shape[0], step):
-        out[lo : lo + step] = view[starts[lo : lo + step, None] + columns]
-    rows = out.view(np.uint8).reshape(starts.shape[0], 8 * words)
-    return rows if width == 8 * words else np.ascontiguousarray(rows[:, :width])
 
 
 @dataclass(frozen=True)
@@ -142,18 +127,6 @@ class JointTrajectory:
 
 
 @dataclass(frozen=True, eq=False)
-class _ChannelData:
-    topic: str
-    type_name: str
-    schema_encoding: str
-    schema_text: str
-    message_encoding: str
-    start: NDArray[np.int64]  # record starts in the blob, in log-time order
-    length: NDArray[np.int64]  # record lengths (opcode and length fields included)
-    log_time: NDArray[np.int64]
-
-
-@dataclass(frozen=True, eq=False)
 class McapContents:
     """A validated MCAP file: topics, metadata, attachments and typed accessors.
 
@@ -171,8 +144,7 @@ class McapContents:
     attachments: Mapping[str, Attachment]
     container: Container
     strict: bool
-    _blob: NDArray[np.uint8] = field(repr=False)
-    _channels: tuple[_ChannelData, ...] = field(repr=False)
+    _channels: tuple[ChannelData, ...] = field(repr=False)
 
     @property
     def start_ns(self) -> int | None:
@@ -188,103 +160,105 @@ class McapContents:
 
     def topic_type(self, topic: str) -> str:
         """The message type on `topic`; TopicNotFoundError if absent."""
-        return self._channel(topic).type_name
+        return self._find(topic).definition.type_name
 
     def has_topic(self, topic: str) -> bool:
-        return any(c.topic == topic for c in self._channels)
+        return any(c.definition.topic == topic for c in self._channels)
 
     def schema(self, topic: str) -> tuple[str, str, str]:
         """(name, encoding, text) of the schema of `topic` ('' for each without one)."""
-        c = self._find(topic)
-        return c.type_name, c.schema_encoding, c.schema_text
+        d = self._find(topic).definition
+        return d.type_name, d.schema_encoding, d.schema_text
 
     def payload(self, topic: str, index: int) -> bytes:
-        """The bytes of message `index` (in log-time order) on `topic`."""
-        return self._payload(self._find(topic), index)
+        """The bytes of message `index` (in log-time order) on `topic` (of a fixed-layout
+        channel beyond its first message: rebuilt, padding as zeros)."""
+        return self._find(topic).payload(index)
 
     def message_size(self, topic: str, index: int) -> int:
         """The size of message `index` on `topic` in bytes (its payload's)."""
-        return int(self._find(topic).length[index]) - _MESSAGE_PREFIX
+        return self._find(topic).message_size(index)
 
-    def _find(self, topic: str) -> _ChannelData:
-        found = [c for c in self._channels if c.topic == topic]
+    def _find(self, topic: str) -> ChannelData:
+        found = [c for c in self._channels if c.definition.topic == topic]
         if not found:
-            have = ", ".join(sorted({c.topic for c in self._channels})) or "none"
+            topics = {c.definition.topic for c in self._channels}
+            have = ", ".join(sorted(topics)) or "none"
             raise TopicNotFoundError(f"{self.path}: no topic {topic} (topics: {have})")
         if len(found) > 1:
             raise UnsupportedContentError(f"{self.path}: topic {topic} is on {len(found)} channels")
         return found[0]
 
-    def _channel(self, topic: str, expected: str | None = None) -> _ChannelData:
+    def _channel(self, topic: str, expected: str | None = None) -> ChannelData:
         c = self._find(topic)
-        if c.message_encoding != "cdr":
+        d = c.definition
+        if d.message_encoding != "cdr":
             raise UnsupportedContentError(
-                f"{self.path}: topic {topic} is {c.message_encoding or 'un'}-encoded; "
+                f"{self.path}: topic {topic} is {d.message_encoding or 'un'}-encoded; "
                 "rtcli reads ROS 2 CDR messages only"
             )
-        if expected is not None and c.type_name != expected:
+        if expected is not None and d.type_name != expected:
             raise UnsupportedContentError(
-                f"{self.path}: topic {topic} holds {c.type_name or 'schemaless messages'}, "
+                f"{self.path}: topic {topic} holds {d.type_name or 'schemaless messages'}, "
                 f"expected {expected}"
             )
-        if not known_schema(c.type_name, c.schema_encoding, c.schema_text):
+        if not known_schema(d.type_name, d.schema_encoding, d.schema_text):
             raise UnsupportedContentError(
-                f"{self.path}: topic {topic}: unknown schema {c.type_name!r} "
-                f"({c.schema_encoding or 'no encoding'}); its definition is not rtcli's"
+                f"{self.path}: topic {topic}: unknown schema {d.type_name!r} "
+                f"({d.schema_encoding or 'no encoding'}); its definition is not rtcli's"
             )
         return c
 
-    def _payloads(self, c: _ChannelData, size: int) -> NDArray[np.uint8] | None:
-        """(N, size) payloads if every message on `c` has exactly `size` bytes, else None."""
-        if np.any(c.length - _MESSAGE_PREFIX != size):
-            return None
-        return _gather(self._blob, c.start + _MESSAGE_PREFIX, size)
-
-    def _payload(self, c: _ChannelData, i: int) -> bytes:
-        lo = int(c.start[i]) + _MESSAGE_PREFIX
-        return self._blob[lo : int(c.start[i] + c.length[i])].tobytes()
-
-    def _decode(self, c: _ChannelData, i: int) -> dict[str, Any]:
+    def _decode(self, c: ChannelData, i: int) -> dict[str, Any]:
+        d = c.definition
+        if c.decoded is not None:
+            return c.decoded[i]
         try:
-            return decode(MSG_DEFS, c.type_name, self._payload(c, i))
+            return decode(MSG_DEFS, d.type_name, c.payload(i))
         except CdrError as error:
             raise CorruptFileError(
-                f"{self.path}: message {i} on {c.topic} is not a valid {c.type_name}: {error}"
+                f"{self.path}: message {i} on {d.topic} is not a valid {d.type_name}: {error}"
             ) from None
 
-    def _fixed(self, c: _ChannelData, layout: FixedLayout) -> NDArray[Any] | None:
-        """The structured records of `c` if all messages have `layout`, else None; in a
-        file of rtcli's, each record's header stamp must be its log time."""
-        payloads = self._payloads(c, layout.size)
-        if payloads is None or layout.first_mismatch(payloads) >= 0:
+    def _fixed(self, c: ChannelData) -> Mapping[str, NDArray[Any]] | None:
+        """The numeric fields of `c` if all its messages have one fixed layout, else None;
+        in a file of rtcli's, each message's header stamp must be its log time."""
+        if c.layout is None:
             return None
-        records = layout.view(payloads)
-        if self._stamped:
-            stamped = records["sec"].astype(np.int64) * NS_PER_S + records["nanosec"]
-            self._check_stamps(c, stamped)
-        return records
+        if self._stamped and c.stamps.index.size:
+            stamped = c.stamps.stamped_ns()
+            wrong = np.flatnonzero(stamped != c.log_time[c.stamps.index])
+            if wrong.size:
+                k = int(wrong[0])
+                self._stamp_error(c, int(c.stamps.index[k]), int(stamped[k]), wrong.size)
+        return c.columns
 
     @property
     def _stamped(self) -> bool:
         """Whether headers must hold the log times (see the class's docstring)."""
         return self.strict or "rtcli" in self.metadata
 
-    def _check_stamps(self, c: _ChannelData, stamped: NDArray[np.int64]) -> None:
+    def _stamp_error(self, c: ChannelData, k: int, stamped: int, count: int) -> None:
+        raise CorruptFileError(
+            f"{self.path}: message {k} on {c.definition.topic} is stamped {stamped} ns but "
+            f"logged at {int(c.log_time[k])} ns (in {count} messages); in a file "
+            "of rtcli's the two are the same"
+        )
+
+    def _check_stamps(self, c: ChannelData, stamped: NDArray[np.int64]) -> None:
         wrong = np.flatnonzero(stamped != c.log_time)
         if wrong.size:
             k = int(wrong[0])
-            raise CorruptFileError(
-                f"{self.path}: message {k} on {c.topic} is stamped {int(stamped[k])} ns but "
-                f"logged at {int(c.log_time[k])} ns (in {wrong.size} messages); in a file "
-                "of rtcli's the two are the same"
-            )
+            self._stamp_error(c, k, int(stamped[k]), wrong.size)
 
-    def _varying(self, c: _ChannelData, what: str) -> UnsupportedContentError:
-        return UnsupportedContentError(f"{self.path}: {what} changes between messages on {c.topic}")
+    def _varying(self, c: ChannelData, what: str) -> UnsupportedContentError:
+        return UnsupportedContentError(
+            f"{self.path}: {what} changes between messages on {c.definition.topic}"
+        )
 
-    def _messages(self, c: _ChannelData) -> list[dict[str, Any]]:
+    def _messages(self, c: ChannelData) -> list[dict[str, Any]]:
         """Every message on `c`, decoded one by one (messages of varying layouts)."""
-        messages = [self._decode(c, i) for i in range(c.log_time.shape[0])]
+        messages = [self._decode(c, i) for i in range(c.count)]
         if self._stamped:
             stamps = [m["header"]["stamp"] for m in messages]
             self._check_stamps(
@@ -298,54 +272,51 @@ class McapContents:
         """Log times (N,) and every message on `topic`, of `type_name`, decoded one by one
         (in a file of rtcli's, each stamped with its log time)."""
         c = self._channel(topic, type_name)
-        return c.log_time.copy(), self._messages(c)
+        return c.log_time, self._messages(c)
 
     def flat(self, topic: str, msg_type: FlatType | str | None = None) -> FlatSeries:
         """The messages of a flat type on `topic` (of `msg_type` if given)."""
         expected = msg_type.name if isinstance(msg_type, FlatType) else msg_type
         c = self._channel(topic, expected)
-        ftype = FLAT_TYPES.get(c.type_name)
+        type_name = c.definition.type_name
+        ftype = FLAT_TYPES.get(type_name)
         if ftype is None:
             raise UnsupportedContentError(
-                f"{self.path}: topic {topic} holds {c.type_name}, not an rtcli flat type"
+                f"{self.path}: topic {topic} holds {type_name}, not an rtcli flat type"
             )
-        n = c.log_time.shape[0]
-        frame_id = self._decode(c, 0)["header"]["frame_id"] if n else ""
-        records = self._fixed(c, ros2_types.flat_layout(ftype, frame_id))
+        columns = self._fixed(c)
         values: dict[str, NDArray[Any]] = {}
-        if records is not None or n == 0:
+        if columns is not None:
+            values = {name: columns[name] for name, _ in ftype.fields}
+        elif c.count == 0:
             layout = ros2_types.flat_layout(ftype)
             for name, ftype_name in ftype.fields:
-                column = (
-                    records[name].copy()
-                    if records is not None
-                    else np.zeros(0, dtype=layout.dtype[name])
-                )
-                values[name] = column != 0 if ftype_name == "bool" else column
+                kind = bool if ftype_name == "bool" else layout.dtype[name]
+                values[name] = np.zeros(0, dtype=kind)
         else:
+            self._decode(c, 0)
             messages = self._messages(c)
             for name, ftype_name in ftype.fields:
                 column = np.array([m[name] for m in messages])
                 values[name] = column.astype(bool if ftype_name == "bool" else column.dtype)
-        return FlatSeries(c.type_name, c.log_time.copy(), values)
+        return FlatSeries(type_name, c.log_time, values)
 
     def joint_states(self, topic: str) -> JointStates:
         """The JointState messages on `topic`; the names must be the same in every message."""
         c = self._channel(topic, "sensor_msgs/msg/JointState")
-        n = c.log_time.shape[0]
+        n = c.count
         if n == 0:
             empty = np.zeros((0, 0))
-            return JointStates(c.log_time.copy(), (), empty, empty, empty)
-        first = self._decode(c, 0)
-        names = tuple(first["name"])
-        counts = (len(first["position"]), len(first["velocity"]), len(first["effort"]))
-        layout = ros2_types.joint_state_layout(names, counts, first["header"]["frame_id"])
-        records = self._fixed(c, layout)
+            return JointStates(c.log_time, (), empty, empty, empty)
+        columns = self._fixed(c)
         arrays: list[NDArray[np.float64]] = []
-        if records is not None:
-            for key, count in zip(("position", "velocity", "effort"), counts, strict=True):
-                arrays.append(records[key].copy() if count else np.zeros((n, 0)))
+        if columns is not None:
+            names = c.names
+            for key in ("position", "velocity", "effort"):
+                arrays.append(columns[key] if key in columns else np.zeros((n, 0)))
         else:
+            first = self._decode(c, 0)
+            names = tuple(first["name"])
             messages = self._messages(c)
             if any(tuple(m["name"]) != names for m in messages):
                 raise self._varying(c, "the list of joint names")
@@ -353,34 +324,33 @@ class McapContents:
                 if len({len(m[key]) for m in messages}) != 1:
                     raise self._varying(c, f"the length of {key}")
                 arrays.append(np.array([m[key] for m in messages], dtype=np.float64))
-        return JointStates(c.log_time.copy(), names, *arrays)
+        return JointStates(c.log_time, names, *arrays)
 
     def wrenches(self, topic: str) -> Wrenches:
         """The WrenchStamped messages on `topic`."""
         c = self._channel(topic, "geometry_msgs/msg/WrenchStamped")
-        n = c.log_time.shape[0]
-        if n == 0:
-            return Wrenches(c.log_time.copy(), "", np.zeros((0, 3)), np.zeros((0, 3)))
-        frame_id: str = self._decode(c, 0)["header"]["frame_id"]
-        records = self._fixed(c, ros2_types.wrench_layout(frame_id))
-        if records is not None:
-            force, torque = records["force"].copy(), records["torque"].copy()
+        if c.count == 0:
+            return Wrenches(c.log_time, "", np.zeros((0, 3)), np.zeros((0, 3)))
+        columns = self._fixed(c)
+        if columns is not None:
+            frame_id, force, torque = c.frame_id, columns["force"], columns["torque"]
         else:
+            frame_id = self._decode(c, 0)["header"]["frame_id"]
             messages = self._messages(c)
             if any(m["header"]["frame_id"] != frame_id for m in messages):
                 raise self._varying(c, "frame_id")
             xyz = ("x", "y", "z")
             force = np.array([[m["wrench"]["force"][k] for k in xyz] for m in messages])
             torque = np.array([[m["wrench"]["torque"][k] for k in xyz] for m in messages])
-        return Wrenches(c.log_time.copy(), frame_id, force, torque)
+        return Wrenches(c.log_time, frame_id, force, torque)
 
     def joint_trajectory(self, topic: str) -> JointTrajectory:
         """The one JointTrajectory message on `topic` (its points decoded all at once when
         they share one layout, as rtcli writes them)."""
         c = self._channel(topic, "trajectory_msgs/msg/JointTrajectory")
-        if c.log_time.shape[0] != 1:
+        if c.count != 1:
             raise UnsupportedContentError(
-                f"{self.path}: topic {topic} holds {c.log_time.shape[0]} trajectories, expected one"
+                f"{self.path}: topic {topic} holds {c.count} trajectories, expected one"
             )
         message = self._messages(c)[0]
         points = message["points"]

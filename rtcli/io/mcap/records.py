@@ -99,7 +99,7 @@ def _compress(data: bytes, compression: str) -> bytes:
 class _Cursor:
     """Bounds-checked little-endian reads within data[pos:end]."""
 
-    def __init__(self, data: bytes | bytearray, pos: int, end: int) -> None:
+    def __init__(self, data: bytes | bytearray | memoryview, pos: int, end: int) -> None:
         self.data, self.pos, self.end = data, pos, end
 
     def take(self, size: int) -> int:

@@ -1,0 +1,466 @@
+"""Each channel's messages, gathered chunk by chunk into arrays of its own.
+
+The reader hands every decompressed chunk's message records, grouped by channel, to that
+channel's `ChannelBuilder` and then reuses the chunk's buffer: nothing of a chunk outlives
+it but what the builders copied out. A channel whose messages all have one fixed layout
+(rtcli's flat types, JointState with fixed names, WrenchStamped: `rtcli.io.cdr.FixedLayout`)
+keeps only its numbers, one array per field, as the layout gives them; any other channel
+keeps its payloads' bytes in one buffer with their offsets, to be decoded one by one when a
+view asks. Header stamps are not kept: those that differ from ``sec = t // 1e9, nanosec =
+t % 1e9`` of their log time t are noted with their index (in a file of rtcli's there are
+none), so that a payload can be rebuilt exactly (but for padding) and a view can say which
+message was stamped wrongly. `finish` puts every channel in log-time order and, in a file
+of rtcli's, checks its sequence numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rtcli.io import ros2_types
+from rtcli.io.cdr import CdrError, Columns, FixedLayout, decode, encode
+from rtcli.io.mcap.records import (
+    _GATHER_BLOCK,
+    _MESSAGE_PREFIX,
+    NS_PER_S,
+    CorruptFileError,
+)
+from rtcli.io.ros2_types import FLAT_TYPES, MSG_DEFS, known_schema
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
+_STAMP = ("sec", "nanosec")
+_RAW_BLOCK = 1 << 22
+"""Payload bytes gathered at once from a chunk of varying message sizes (bounds the index
+array of the gather to 32 MiB)."""
+
+
+def _gather(buf: NDArray[np.uint8], starts: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
+    """(N, width) bytes: buf[starts[i] : starts[i] + width] for each i.
+
+    Gathered 8 bytes at a time through an overlapping (unaligned) uint64 view of `buf`,
+    which must therefore extend `_PADDING` bytes past the last row; in blocks, so that the
+    fancy index never outgrows `_GATHER_BLOCK` entries.
+    """
+    words = -(-width // 8)
+    view = np.ndarray((buf.shape[0] - 7,), dtype="<u8", buffer=buf, strides=(1,))
+    out = np.empty((starts.shape[0], words), dtype="<u8")
+    step = max(1, _GATHER_BLOCK // max(words, 1))
+    columns = 8 * np.arange(words, dtype=np.int64)
+    for lo in range(0, starts.shape[0], step):
+        out[lo : lo + step] = view[starts[lo : lo + step, None] + columns]
+    rows = out.view(np.uint8).reshape(starts.shape[0], 8 * words)
+    return rows if width == 8 * words else np.ascontiguousarray(rows[:, :width])
+
+
+def _gather_varying(
+    buf: NDArray[np.uint8], starts: NDArray[np.int64], sizes: NDArray[np.int64]
+) -> NDArray[np.uint8]:
+    """buf[starts[i] : starts[i] + sizes[i]] for each i, one after another."""
+    out = np.empty(int(sizes.sum()), dtype=np.uint8)
+    ends = np.cumsum(sizes)
+    lo, pos = 0, 0
+    while lo < starts.shape[0]:
+        hi = max(lo + 1, int(np.searchsorted(ends, pos + _RAW_BLOCK, side="right")))
+        block = sizes[lo:hi]
+        total = int(block.sum())
+        if hi - lo == 1:
+            out[pos : pos + total] = buf[starts[lo] : starts[lo] + total]
+        else:
+            shift = np.repeat(starts[lo:hi] - (ends[lo:hi] - block - pos), block)
+            out[pos : pos + total] = buf[shift + np.arange(pos, pos + total)]
+        lo, pos = hi, pos + total
+    return out
+
+
+def field_at(blob: NDArray[np.uint8], offsets: NDArray[np.int64], dtype: str) -> NDArray[Any]:
+    """The little-endian numbers of `dtype` at byte `offsets` of `blob` (unaligned)."""
+    size = np.dtype(dtype).itemsize
+    view = np.ndarray((blob.shape[0] - size + 1,), dtype=dtype, buffer=blob, strides=(1,))
+    return view[offsets]
+
+
+def _frozen(array: NDArray[Any]) -> NDArray[Any]:
+    array.flags.writeable = False
+    return array
+
+
+def _frozen_message(value: Any) -> Any:
+    """A decoded message with every array in it made read-only (in place)."""
+    if isinstance(value, np.ndarray):
+        _frozen(value)
+    elif isinstance(value, Columns):
+        _frozen_message(dict(value.fields))
+    elif isinstance(value, dict):
+        for item in value.values():
+            _frozen_message(item)
+    elif isinstance(value, list):
+        for item in value:
+            _frozen_message(item)
+    return value
+
+
+def _known(d: Definition) -> bool:
+    """Whether messages of `d` are CDR of a schema rtcli defines."""
+    return d.message_encoding == "cdr" and known_schema(
+        d.type_name, d.schema_encoding, d.schema_text
+    )
+
+
+@dataclass(frozen=True)
+class Definition:
+    """What a channel record says: topic, message encoding, and its schema's name, encoding
+    and text ('' for each without a schema)."""
+
+    topic: str
+    message_encoding: str
+    type_name: str
+    schema_encoding: str
+    schema_text: str
+
+
+@dataclass(frozen=True)
+class Stamps:
+    """The header stamps that differ from their log times' ``(t // 1e9, t % 1e9)``: message
+    `index` (M,) in log-time order, its `sec` (M,) and `nanosec` (M,)."""
+
+    index: NDArray[np.int64]
+    sec: NDArray[np.int64]
+    nanosec: NDArray[np.int64]
+
+    def stamped_ns(self) -> NDArray[np.int64]:
+        """The stamps of those messages in ns, (M,)."""
+        return self.sec * NS_PER_S + self.nanosec
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelData:
+    """One channel's messages in log-time order: `log_time` (N,) ns; with a `layout`, every
+    message has it and `columns` holds its numeric fields ({field: (N, ...)}, bools as
+    bool) with `names` and `frame_id` of its constant strings; without one, `raw` holds the
+    payloads, message i at raw[offset[i] : offset[i] + size[i]], or (a JointTrajectory, the
+    whole path in one message) `decoded` holds the message decoded. With a layout, `first` is
+    message 0's payload as the file holds it (b"" otherwise). `stamps`: the header stamps
+    that are not the log times'. Every array is read-only."""
+
+    definition: Definition
+    log_time: NDArray[np.int64]
+    first: bytes
+    stamps: Stamps
+    layout: FixedLayout | None = None
+    columns: Mapping[str, NDArray[Any]] = field(default_factory=dict)
+    names: tuple[str, ...] = ()
+    frame_id: str = ""
+    raw: NDArray[np.uint8] | None = None
+    offset: NDArray[np.int64] | None = None
+    size: NDArray[np.int64] | None = None
+    decoded: tuple[dict[str, Any], ...] | None = None
+
+    @property
+    def count(self) -> int:
+        """Messages on the channel."""
+        return int(self.log_time.shape[0])
+
+    def message_size(self, i: int) -> int:
+        """Payload bytes of message `i`."""
+        if self.layout is not None:
+            range(self.count)[i]  # an IndexError, as for an array
+            return self.layout.size
+        assert self.size is not None
+        return int(self.size[i])
+
+    def payload(self, i: int) -> bytes:
+        """The payload of message `i` (log-time order); of a fixed layout rebuilt from its
+        numbers, the same bytes but for padding, which rtcli writes as zeros."""
+        if self.decoded is not None:
+            type_name = self.definition.type_name
+            return encode(MSG_DEFS, type_name, self.decoded[range(self.count)[i]])
+        if self.layout is None:
+            assert self.raw is not None and self.offset is not None and self.size is not None
+            lo = int(self.offset[i])
+            return self.raw[lo : lo + int(self.size[i])].tobytes()
+        i = range(self.count)[i]
+        if i == 0:
+            return self.first
+        t = int(self.log_time[i])
+        sec, nanosec = t // NS_PER_S, t % NS_PER_S
+        at = int(np.searchsorted(self.stamps.index, i))
+        if at < self.stamps.index.shape[0] and self.stamps.index[at] == i:
+            sec, nanosec = int(self.stamps.sec[at]), int(self.stamps.nanosec[at])
+
+        def fill(records: NDArray[Any]) -> None:
+            records["sec"], records["nanosec"] = sec, nanosec
+            for name, column in self.columns.items():
+                records[name] = column[i]
+
+        return self.layout.encode(1, fill).tobytes()
+
+
+def _layout_of(definition: Definition, payload: bytes) -> tuple[FixedLayout, dict[str, Any]] | None:
+    """The fixed layout of messages like `payload` on a channel of `definition`, and its
+    names and frame_id; None where the type has none (or the payload does not decode)."""
+    d = definition
+    if d.message_encoding != "cdr" or not known_schema(
+        d.type_name, d.schema_encoding, d.schema_text
+    ):
+        return None
+    ftype = FLAT_TYPES.get(d.type_name)
+    if ftype is None and d.type_name not in (JOINT_STATE, WRENCH):
+        return None
+    try:
+        message = decode(MSG_DEFS, d.type_name, payload)
+    except CdrError:
+        return None
+    frame_id = message["header"]["frame_id"]
+    if ftype is not None:
+        return ros2_types.flat_layout(ftype, frame_id), {"frame_id": frame_id}
+    if d.type_name == WRENCH:
+        return ros2_types.wrench_layout(frame_id), {"frame_id": frame_id}
+    names = tuple(message["name"])
+    counts = (len(message["position"]), len(message["velocity"]), len(message["effort"]))
+    layout = ros2_types.joint_state_layout(names, counts, frame_id)
+    return layout, {"frame_id": frame_id, "names": names}
+
+
+def _rebuild(
+    layout: FixedLayout,
+    values: Mapping[str, NDArray[Any]],
+    log_time: NDArray[np.int64],
+    stamps: Stamps,
+    first: int,
+) -> NDArray[np.uint8]:
+    """The payloads, one after another, of messages `first`, `first` + 1, ... of a channel
+    (file order) from their numeric fields `values`, log times (K,) and noted `stamps`."""
+    k = log_time.shape[0]
+    mine = (stamps.index >= first) & (stamps.index < first + k)
+    rows = stamps.index[mine] - first
+
+    def fill(records: NDArray[Any]) -> None:
+        sec, nanosec = log_time // NS_PER_S, log_time % NS_PER_S
+        sec[rows], nanosec[rows] = stamps.sec[mine], stamps.nanosec[mine]
+        records["sec"], records["nanosec"] = sec, nanosec
+        for name, column in values.items():
+            records[name] = column
+
+    return layout.encode(k, fill).reshape(-1)
+
+
+class _Column:
+    """Rows appended chunk by chunk into one array: allocated uninitialised (its pages are
+    committed only as rows are written), `capacity` rows at first, doubled when full."""
+
+    def __init__(self, dtype: Any, shape: tuple[int, ...] = (), capacity: int = 0) -> None:
+        self.data: NDArray[Any] = np.empty((capacity, *shape), dtype=dtype)
+        self.size = 0
+
+    def append(self, rows: NDArray[Any]) -> None:
+        k = rows.shape[0]
+        if self.size + k > self.data.shape[0]:
+            grown = max(2 * self.data.shape[0], self.size + k, 1024)
+            data = np.empty((grown, *self.data.shape[1:]), dtype=self.data.dtype)
+            data[: self.size] = self.data[: self.size]
+            self.data = data
+        self.data[self.size : self.size + k] = rows
+        self.size += k
+
+    def array(self) -> NDArray[Any]:
+        """The rows appended (a view: what was never written takes no memory)."""
+        return self.data[: self.size]
+
+
+class ChannelBuilder:
+    """The messages of one channel as the chunks give them (file order), kept as numbers
+    while they all share the first one's fixed layout, as bytes otherwise; `expected`
+    messages (a hint: the file's statistics) are made room for at once."""
+
+    def __init__(self, channel_id: int, definition: Definition | None, expected: int = 0) -> None:
+        self.channel_id, self.definition, self.expected = channel_id, definition, expected
+        self.decided = False
+        self.layout: FixedLayout | None = None
+        self.info: dict[str, Any] = {}
+        self.times = _Column(np.int64, capacity=expected)
+        self.sequences = _Column(np.uint32, capacity=expected)
+        self.columns: dict[str, _Column] = {}
+        self.raw = _Column(np.uint8)
+        self.sizes = _Column(np.int64)
+        self.stamps: list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]] = []
+        self.count = 0
+        self.first: tuple[int, bytes] | None = None
+
+    def add(
+        self,
+        blob: NDArray[np.uint8],
+        starts: NDArray[np.int64],
+        lengths: NDArray[np.int64],
+        log_time: NDArray[np.int64],
+        sequence: NDArray[np.uint32],
+    ) -> None:
+        """Messages of this channel in one chunk (`blob`, padded): record `starts` and
+        `lengths` (opcode and length included), log times, sequence numbers."""
+        k = starts.shape[0]
+        if k == 0:
+            return
+        payload = starts + _MESSAGE_PREFIX
+        sizes = lengths - _MESSAGE_PREFIX
+        if not self.decided:
+            self._decide(blob[int(payload[0]) : int(payload[0] + sizes[0])].tobytes())
+        if self.layout is not None and self._add_fixed(blob, payload, sizes, log_time):
+            i = int(np.argmin(log_time))
+            if self.first is None or log_time[i] < self.first[0]:
+                lo = int(payload[i])
+                self.first = (int(log_time[i]), blob[lo : lo + int(sizes[i])].tobytes())
+        else:
+            self._to_raw()
+            if np.all(sizes == sizes[0]) and sizes[0] > 0:
+                self.raw.append(_gather(blob, payload, int(sizes[0])).reshape(-1))
+            else:
+                self.raw.append(_gather_varying(blob, payload, sizes))
+            self.sizes.append(sizes)
+        self.times.append(log_time)
+        self.sequences.append(sequence)
+        self.count += k
+
+    def _decide(self, payload: bytes) -> None:
+        self.decided = True
+        found = None if self.definition is None else _layout_of(self.definition, payload)
+        if found is not None:
+            self.layout, self.info = found
+            fields: Mapping[str, Any] = self.layout.dtype.fields or {}
+            self.columns = {
+                name: _Column(kind.base, kind.shape, self.expected)
+                for name, (kind, *_) in fields.items()
+                if name not in _STAMP
+            }
+
+    def _add_fixed(
+        self,
+        blob: NDArray[np.uint8],
+        payload: NDArray[np.int64],
+        sizes: NDArray[np.int64],
+        log_time: NDArray[np.int64],
+    ) -> bool:
+        """Keep the numbers of messages that all have the layout; false if one has not.
+        Messages evenly spaced in the chunk (as rtcli writes them) are read through a
+        strided view of it, others gathered first."""
+        layout = self.layout
+        assert layout is not None
+        if np.any(sizes != layout.size):
+            return False
+        k = payload.shape[0]
+        step = np.diff(payload)
+        if k == 1 or (np.all(step == step[0]) and step[0] >= layout.size):
+            stride, start = layout.size if k == 1 else int(step[0]), int(payload[0])
+            payloads = np.ndarray((k, layout.size), np.uint8, blob, start, (stride, 1))
+            records = np.ndarray((k,), layout.dtype, blob, start, (stride,))
+        else:
+            payloads = _gather(blob, payload, layout.size)
+            records = layout.view(payloads)
+        if layout.first_mismatch(payloads) >= 0:
+            return False
+        sec, nanosec = records["sec"].astype(np.int64), records["nanosec"].astype(np.int64)
+        wrong = np.flatnonzero((sec != log_time // NS_PER_S) | (nanosec != log_time % NS_PER_S))
+        if wrong.size:
+            self.stamps.append((self.count + wrong, sec[wrong], nanosec[wrong]))
+        for name, column in self.columns.items():
+            column.append(records[name])
+        return True
+
+    def _to_raw(self) -> None:
+        """From now on keep payloads: those kept as numbers so far are rebuilt as bytes."""
+        if self.layout is None:
+            return
+        layout, columns, self.layout = self.layout, self.columns, None
+        self.columns, self.first = {}, None
+        if self.count:
+            values = {name: column.array() for name, column in columns.items()}
+            times = self.times.array()
+            self.raw.append(_rebuild(layout, values, times, self._stamps(None), 0))
+            self.sizes.append(np.full(self.count, layout.size, dtype=np.int64))
+        self.stamps = []
+
+    def _stamps(self, order: NDArray[np.int64] | None) -> Stamps:
+        """The noted stamps, indexed in log-time order (`order`: file positions in log-time
+        order, None if they are the same)."""
+        if not self.stamps:
+            empty = np.zeros(0, dtype=np.int64)
+            return Stamps(empty, empty, empty)
+        index, sec, nanosec = (np.concatenate(parts) for parts in zip(*self.stamps, strict=True))
+        if order is not None:
+            rank = np.empty(self.count, dtype=np.int64)
+            rank[order] = np.arange(self.count)
+            index = rank[index]
+        by = np.argsort(index, kind="stable")
+        return Stamps(*(_frozen(a[by]) for a in (index, sec, nanosec)))
+
+    def finish(self, path: Path, strict: bool) -> ChannelData:
+        """The channel in log-time order (`path` names the file in errors; `strict`: a file
+        of rtcli's, whose messages are numbered 0, 1, 2, ... in log-time order)."""
+        assert self.definition is not None
+        t = self.times.array()
+        order = None
+        if np.any(t[1:] < t[:-1]):
+            order = np.argsort(t, kind="stable")
+            t = t[order]
+        if strict:
+            sequence = self.sequences.array()
+            if order is not None:
+                sequence = sequence[order]
+            wrong = np.flatnonzero(sequence != np.arange(sequence.shape[0]))
+            if wrong.size:
+                k = int(wrong[0])
+                raise CorruptFileError(
+                    f"{path}: damaged MCAP file: message {k} on {self.definition.topic} (in "
+                    f"log-time order) has sequence number {int(sequence[k])}; rtcli numbers "
+                    "them 0, 1, 2, ... as it logs them"
+                )
+        del self.sequences
+        stamps = self._stamps(order)
+        t = _frozen(t)
+        if self.layout is not None:
+            columns = {}
+            for name, column in self.columns.items():
+                values = column.array()
+                columns[name] = _frozen(values if order is None else values[order])
+            if self.definition.type_name in FLAT_TYPES:
+                for name, kind in FLAT_TYPES[self.definition.type_name].fields:
+                    if kind == "bool":
+                        columns[name] = _frozen(columns[name] != 0)
+            return ChannelData(
+                self.definition,
+                t,
+                b"" if self.first is None else self.first[1],
+                stamps,
+                layout=self.layout,
+                columns=columns,
+                names=tuple(self.info.get("names", ())),
+                frame_id=str(self.info.get("frame_id", "")),
+            )
+        sizes = self.sizes.array()
+        if self.count == 1 and self.definition.type_name == TRAJECTORY and _known(self.definition):
+            try:  # one message of arrays: kept decoded, not twice (bytes and arrays)
+                message = decode(MSG_DEFS, TRAJECTORY, self.raw.array().tobytes())
+            except CdrError:  # the views say what is wrong
+                pass
+            else:
+                self.raw = _Column(np.uint8)
+                decoded = (_frozen_message(message),)
+                return ChannelData(self.definition, t, b"", stamps, size=sizes, decoded=decoded)
+        offsets = np.cumsum(sizes) - sizes
+        if order is not None:
+            offsets, sizes = offsets[order], sizes[order]
+        return ChannelData(
+            self.definition,
+            t,
+            b"",
+            stamps,
+            raw=_frozen(self.raw.array()),
+            offset=_frozen(offsets),
+            size=_frozen(sizes),
+        )
