@@ -1,28 +1,25 @@
-"""Reading and writing a long run file: time and peak memory.
+"""Reading a long run file, the code of a git revision side by side with this code.
 
 A run file of D simulated seconds (default 1,000 s, 142,858 samples at 7 ms) with every
 topic a replay writes (/trajectory as one JointTrajectory, /desired/joint_states,
 /desired/control_states, /stored_voltage, /control/parameters, /measured/joint_states,
-/tracking_error, /motor/voltage), synthetic but shaped like a real run, is written and
-read back the way `rtcli report` and `rtcli replay` read it (`read_mcap`, then the path,
-the stored control and the run's signals). Each phase runs in a fresh interpreter, so
-that its peak resident memory (VmHWM) is its own; the figure printed is the peak beyond
-that of an interpreter that only imported rtcli.
+/tracking_error, /motor/voltage), synthetic but shaped like a real run, is written once by
+this code and read back the way `rtcli report` and `rtcli replay` read it (`read_mcap`,
+then the path, the stored control and the run's signals), alternately by the `rtcli`
+package of revision `--against` (default ``main``, exported with ``git archive`` into a
+temporary folder and put first on PYTHONPATH) and by this code, `--repeats` times each.
+Each read runs in a fresh interpreter, so that its peak resident memory (VmHWM) is its
+own; the figure printed is the peak beyond that of an interpreter that only imported
+rtcli's reading modules.
 
-    python benchmarks/bench_read.py [--seconds 1000] [--repeats 3]
-
-Measured on the code before the reader rewrite (commit b07e083, 2 cores, 1,000 s,
-a 47.3 MB file, median of 3), quoted here because the old code is gone:
-
-    phase   time (s)   peak beyond imports (MB)
-    write      3.09      526
-    read       3.43      566      (12.0 × the file's size)
+    python benchmarks/bench_read.py [--seconds 1000] [--repeats 5] [--against main]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -30,9 +27,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-BEFORE = {"write": (3.09, 526.0), "read": (3.43, 566.0)}
-"""(s, MB) of each phase at 1,000 s on the code before the rewrite (see the docstring)."""
 
 
 def _peak_mb() -> float:
@@ -49,6 +43,7 @@ def _peak_mb() -> float:
 def _write(path: Path, seconds: float) -> None:
     import numpy as np
 
+    from rtcli.core.control.seraji import PARAMETER_NAMES
     from rtcli.core.paths.trajectory import Trajectory
     from rtcli.io.mcap import McapOutput
     from rtcli.io.robot_files import (
@@ -73,9 +68,10 @@ def _write(path: Path, seconds: float) -> None:
     u = np.column_stack([20.0 * np.cos(w * t), 8.0 * np.sin(w * t)])
     e = 1e-4 * rng.standard_normal((n, 3))
     trajectory = Trajectory(t, q, dq, ddq, np.array([[0.0, t[-1]]]), np.zeros((0, 2)))
-    stored = StoredControl(t, q3, dq3, ddq3, u, np.linspace(1.0, 2.0, 17))
+    theta = np.linspace(1.0, 2.0, len(PARAMETER_NAMES))
+    stored = StoredControl(t, q3, dq3, ddq3, u, theta)
     updates = np.arange(0, n, 20)
-    history = np.linspace(1.0, 2.0, 17)[None, :] * (1.0 + 1e-6 * updates[:, None])
+    history = theta[None, :] * (1.0 + 1e-6 * updates[:, None])
     with McapOutput(path, force=True) as out:
         write_trajectory(out, trajectory)
         write_stored_control(out, stored, np.array([30.0, 30.0]), t[updates], history)
@@ -98,7 +94,7 @@ def _read(path: Path) -> None:
 def _phase(phase: str, path: Path, seconds: float) -> None:
     """Run one phase in this interpreter and print {"time": s, "peak": MB} as JSON."""
     import rtcli.io.mcap
-    import rtcli.io.robot_files  # noqa: F401  (the imports are part of the baseline)
+    import rtcli.io.robot_files  # (the imports are part of the baseline)
 
     base = _peak_mb()
     start = time.perf_counter()
@@ -107,14 +103,22 @@ def _phase(phase: str, path: Path, seconds: float) -> None:
     elif phase == "read":
         _read(path)
     elapsed = time.perf_counter() - start
-    print(json.dumps({"time": elapsed, "peak": _peak_mb() - base}))
+    where = str(Path(rtcli.io.mcap.__file__).resolve().parents[3])
+    print(json.dumps({"time": elapsed, "peak": _peak_mb() - base, "code": where}))
 
 
-def _run(phase: str, path: Path, seconds: float) -> tuple[float, float]:
+def _run(phase: str, path: Path, seconds: float, old: Path | None = None) -> tuple[float, float]:
+    """(s, MB) of `phase` in a fresh interpreter, on the code in `old` if given."""
     command = [sys.executable, __file__, "--phase", phase, "--file", str(path)]
     command += ["--seconds", str(seconds)]
-    done = subprocess.run(command, check=True, capture_output=True, text=True)
+    env = dict(os.environ)
+    if old is not None:
+        env["PYTHONPATH"] = os.pathsep.join([str(old), env.get("PYTHONPATH", "")])
+    done = subprocess.run(command, check=True, capture_output=True, text=True, env=env)
     figures = json.loads(done.stdout.strip().splitlines()[-1])
+    expected = old if old is not None else Path(__file__).resolve().parent.parent
+    if Path(figures["code"]) != expected.resolve():
+        raise SystemExit(f"the {phase} phase ran the code in {figures['code']}, not {expected}")
     return float(figures["time"]), float(figures["peak"])
 
 
@@ -122,29 +126,35 @@ def main() -> None:
     """Print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=1000.0, help="simulated run length")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per phase (median)")
+    parser.add_argument("--repeats", type=int, default=5, help="reads per code (median)")
+    parser.add_argument("--against", default="main", help="git revision to compare with")
     parser.add_argument("--phase", choices=("write", "read"), help=argparse.SUPPRESS)
     parser.add_argument("--file", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.phase is not None:
         _phase(args.phase, args.file, args.seconds)
         return
+    from code_at import describe, package_at
+
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "long-run.mcap"
-        figures = {}
-        for phase in ("write", "read"):
-            runs = [_run(phase, path, args.seconds) for _ in range(args.repeats)]
-            figures[phase] = (
-                statistics.median(r[0] for r in runs),
-                statistics.median(r[1] for r in runs),
-            )
+        old = package_at(args.against, Path(folder) / "old")
+        write_time, _ = _run("write", path, args.seconds)
+        runs: dict[str, list[tuple[float, float]]] = {"before": [], "after": []}
+        for _ in range(args.repeats):  # alternately, so that both see the same machine
+            runs["before"].append(_run("read", path, args.seconds, old))
+            runs["after"].append(_run("read", path, args.seconds))
         size = path.stat().st_size / 1e6
-    print(f"run file of {args.seconds:g} s simulated ({size:.1f} MB), median of {args.repeats}")
-    print(f"{'phase':<7}{'time (s)':>10}{'before':>9}{'peak MB':>10}{'before':>9}")
-    for phase, (seconds, peak) in figures.items():
-        old_time, old_peak = BEFORE[phase] if args.seconds == 1000.0 else (float("nan"),) * 2
-        print(f"{phase:<7}{seconds:>10.2f}{old_time:>9.2f}{peak:>10.0f}{old_peak:>9.0f}")
-    print(f"peak of reading / file size: {figures['read'][1] / size:.1f}")
+    print(f"run file of {args.seconds:g} s simulated ({size:.1f} MB, written in "
+          f"{write_time:.2f} s), read {args.repeats} times by each code, alternately")  # fmt: skip
+    print(f"before: {describe(args.against)}")
+    print("after:  this work tree")
+    print(f"{'code':<8}{'read (s)':>10}{'min (s)':>9}{'peak MB':>9}{'/ file':>8}")
+    for code, figures in runs.items():
+        seconds = statistics.median(r[0] for r in figures)
+        fastest = min(r[0] for r in figures)
+        peak = statistics.median(r[1] for r in figures)
+        print(f"{code:<8}{seconds:>10.2f}{fastest:>9.2f}{peak:>9.0f}{peak / size:>7.1f}×")
 
 
 if __name__ == "__main__":

@@ -293,6 +293,7 @@ class ChannelBuilder:
         self.stamps: list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]] = []
         self.count = 0
         self.first: tuple[int, bytes] | None = None
+        self.decoded: dict[str, Any] | None = None
 
     def add(
         self,
@@ -316,7 +317,7 @@ class ChannelBuilder:
             if self.first is None or log_time[i] < self.first[0]:
                 lo = int(payload[i])
                 self.first = (int(log_time[i]), blob[lo : lo + int(sizes[i])].tobytes())
-        else:
+        elif not self._add_decoded(blob, payload, sizes):
             self._to_raw()
             if np.all(sizes == sizes[0]) and sizes[0] > 0:
                 self.raw.append(_gather(blob, payload, int(sizes[0])).reshape(-1))
@@ -372,8 +373,32 @@ class ChannelBuilder:
             column.append(records[name])
         return True
 
+    def _add_decoded(
+        self, blob: NDArray[np.uint8], payload: NDArray[np.int64], sizes: NDArray[np.int64]
+    ) -> bool:
+        """Keep a channel's first message decoded if it is a JointTrajectory (the whole path
+        in one message of arrays: kept once, not as bytes and then arrays too) and the only
+        one so far; false otherwise."""
+        if self.count or payload.shape[0] != 1 or self.definition is None:
+            return False
+        if self.definition.type_name != TRAJECTORY or not _known(self.definition):
+            return False
+        lo = int(payload[0])
+        try:
+            self.decoded = decode(MSG_DEFS, TRAJECTORY, blob[lo : lo + int(sizes[0])].tobytes())
+        except CdrError:  # kept as bytes: the views say what is wrong
+            return False
+        self.sizes.append(sizes)
+        return True
+
     def _to_raw(self) -> None:
-        """From now on keep payloads: those kept as numbers so far are rebuilt as bytes."""
+        """From now on keep payloads: those kept as numbers or decoded so far are rebuilt
+        as bytes."""
+        if self.decoded is not None:
+            data = encode(MSG_DEFS, TRAJECTORY, self.decoded)
+            self.decoded, self.sizes = None, _Column(np.int64)
+            self.raw.append(np.frombuffer(data, dtype=np.uint8))
+            self.sizes.append(np.array([len(data)], dtype=np.int64))
         if self.layout is None:
             return
         layout, columns, self.layout = self.layout, self.columns, None
@@ -443,15 +468,9 @@ class ChannelBuilder:
                 frame_id=str(self.info.get("frame_id", "")),
             )
         sizes = self.sizes.array()
-        if self.count == 1 and self.definition.type_name == TRAJECTORY and _known(self.definition):
-            try:  # one message of arrays: kept decoded, not twice (bytes and arrays)
-                message = decode(MSG_DEFS, TRAJECTORY, self.raw.array().tobytes())
-            except CdrError:  # the views say what is wrong
-                pass
-            else:
-                self.raw = _Column(np.uint8)
-                decoded = (_frozen_message(message),)
-                return ChannelData(self.definition, t, b"", stamps, size=sizes, decoded=decoded)
+        if self.decoded is not None:
+            decoded = (_frozen_message(self.decoded),)
+            return ChannelData(self.definition, t, b"", stamps, size=sizes, decoded=decoded)
         offsets = np.cumsum(sizes) - sizes
         if order is not None:
             offsets, sizes = offsets[order], sizes[order]

@@ -54,7 +54,6 @@ from rtcli.io.mcap.records import (
     _FOOTER,
     _FOOTER_SIZE,
     _HEADER,
-    _INDEX_ENTRY,
     _MESSAGE,
     _MESSAGE_INDEX,
     _MESSAGE_PREFIX,
@@ -69,6 +68,8 @@ from rtcli.io.mcap.records import (
     McapFileError,
     UnsupportedContentError,
     _Cursor,
+    _decompress_into,
+    _index_offsets,
 )
 from rtcli.io.mcap.source import BytesSource, Source, Window, open_source
 
@@ -526,27 +527,6 @@ class _Reader:
         )
 
 
-def _index_offsets(data: bytes | memoryview) -> list[NDArray[np.int64]]:
-    """The message offsets (relative to their chunk) of the MessageIndex records that
-    `data` holds one after another."""
-    channel_and_size = struct.Struct("<HI")
-    header = _RECORD_HEADER.unpack_from
-    out = []
-    pos, end = 0, len(data)
-    while pos < end:
-        _, length = header(data, pos)
-        stop = pos + 9 + length
-        if stop - pos < 9 + channel_and_size.size:
-            raise ValueError("a message index is too short")
-        _, size = channel_and_size.unpack_from(data, pos + 9)
-        if size % _INDEX_ENTRY.itemsize or pos + 15 + size != stop:
-            raise ValueError("a message index does not fill its record")
-        entries = np.frombuffer(data, _INDEX_ENTRY, size // _INDEX_ENTRY.itemsize, pos + 15)
-        out.append(entries["offset"].astype(np.int64))
-        pos = stop
-    return out
-
-
 def _walk(source: Source, pos: int, end: int) -> tuple[array[int], array[int], array[int]]:
     """The top-level records of [pos, end) as arrays of opcodes, starts and ends; they must
     tile the range exactly. Their headers are read through a small window, so that walking
@@ -566,37 +546,3 @@ def _walk(source: Source, pos: int, end: int) -> tuple[array[int], array[int], a
         stops.append(stop)
         pos = stop
     return opcodes, starts, stops
-
-
-def _decompress_into(out: memoryview, data: bytes | memoryview, compression: str) -> None:
-    """Decompress `data` into `out`, which it must fill exactly: never more output than
-    `out` holds is produced, whatever the compressed stream claims."""
-    size = len(out)
-    if compression == "":
-        if len(data) != size:
-            raise ValueError("an uncompressed chunk's size differs from its declared size")
-        out[:] = data
-        return
-    if compression == "zstd":
-        import zstandard
-
-        if zstandard.frame_content_size(data) not in (-1, size):
-            raise ValueError("a zstd frame's size differs from its chunk's")
-        reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
-        filled = 0
-        while filled < size:
-            got = reader.readinto(out[filled:])
-            if got == 0:
-                break
-            filled += got
-        extra = reader.read(1)
-    else:
-        import lz4.frame  # type: ignore[import-untyped]
-
-        decompressor = lz4.frame.LZ4FrameDecompressor()
-        part = decompressor.decompress(bytes(data), max_length=size)
-        filled = len(part)
-        out[:filled] = part
-        extra = b"" if decompressor.eof else b"?"
-    if filled != size or extra:
-        raise ValueError("a chunk does not decompress to its declared size")

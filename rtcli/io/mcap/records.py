@@ -1,5 +1,6 @@
 """The MCAP container's records: opcodes, constants, the errors of a bad file, the
-encoding of strings and maps, and a bounds-checked cursor over a record's bytes."""
+encoding of strings and maps, a bounds-checked cursor over a record's bytes, message
+indexes, and chunks' compression both ways."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rtcli import __version__
 from rtcli.core.errors import InvalidInputError
@@ -146,3 +148,58 @@ class _Cursor:
                 raise ValueError(f"the key {key[:40]!r} appears twice in a map")
             out[key] = inner.string()
         return out
+
+
+def _index_offsets(data: bytes | memoryview) -> list[NDArray[np.int64]]:
+    """The message offsets (relative to their chunk) of the MessageIndex records that
+    `data` holds one after another."""
+    channel_and_size = struct.Struct("<HI")
+    header = _RECORD_HEADER.unpack_from
+    out = []
+    pos, end = 0, len(data)
+    while pos < end:
+        _, length = header(data, pos)
+        stop = pos + 9 + length
+        if stop - pos < 9 + channel_and_size.size:
+            raise ValueError("a message index is too short")
+        _, size = channel_and_size.unpack_from(data, pos + 9)
+        if size % _INDEX_ENTRY.itemsize or pos + 15 + size != stop:
+            raise ValueError("a message index does not fill its record")
+        entries = np.frombuffer(data, _INDEX_ENTRY, size // _INDEX_ENTRY.itemsize, pos + 15)
+        out.append(entries["offset"].astype(np.int64))
+        pos = stop
+    return out
+
+
+def _decompress_into(out: memoryview, data: bytes | memoryview, compression: str) -> None:
+    """Decompress `data` into `out`, which it must fill exactly: never more output than
+    `out` holds is produced, whatever the compressed stream claims."""
+    size = len(out)
+    if compression == "":
+        if len(data) != size:
+            raise ValueError("an uncompressed chunk's size differs from its declared size")
+        out[:] = data
+        return
+    if compression == "zstd":
+        import zstandard
+
+        if zstandard.frame_content_size(data) not in (-1, size):
+            raise ValueError("a zstd frame's size differs from its chunk's")
+        reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
+        filled = 0
+        while filled < size:
+            got = reader.readinto(out[filled:])
+            if got == 0:
+                break
+            filled += got
+        extra = reader.read(1)
+    else:
+        import lz4.frame
+
+        decompressor = lz4.frame.LZ4FrameDecompressor()
+        part = decompressor.decompress(bytes(data), max_length=size)
+        filled = len(part)
+        out[:filled] = part
+        extra = b"" if decompressor.eof else b"?"
+    if filled != size or extra:
+        raise ValueError("a chunk does not decompress to its declared size")
