@@ -252,6 +252,38 @@ def _rebuild(
     return layout.encode(k, fill).reshape(-1)
 
 
+class _Rows:
+    """Payloads of one fixed layout copied out of a chunk into rows of their own, each
+    starting 4 bytes past a multiple of 8, so that the layout's numbers (CDR aligns them
+    from the byte after the 4-byte header) are aligned in memory; the constant bytes
+    (header, lengths, strings) checked against the layout's template, all rows at once.
+    One buffer, reused from chunk to chunk."""
+
+    def __init__(self, layout: FixedLayout) -> None:
+        self.layout, self.size = layout, layout.size
+        self.row = -(-(layout.size + 4) // 8) * 8
+        self.mask = np.where(layout.const_mask, 0xFF, 0).astype(np.uint8)
+        self.template = layout.template.astype(np.uint8) & self.mask
+        self.buffer = np.empty(0, dtype=np.uint8)
+
+    def records(self, blob: NDArray[np.uint8], payload: NDArray[np.int64]) -> NDArray[Any] | None:
+        """The (K,) structured records of the payloads at `payload` (K,) of `blob`, or None
+        if one's constant bytes differ. A view of the reused buffer: copy what is kept."""
+        k, size = payload.shape[0], self.size
+        if self.buffer.shape[0] < k * self.row:
+            self.buffer = np.empty(k * self.row, dtype=np.uint8)
+        rows = np.ndarray((k, size), np.uint8, self.buffer, 4, (self.row, 1))
+        step = np.diff(payload)
+        if k == 1 or (np.all(step == step[0]) and step[0] >= size):  # as rtcli writes them
+            stride = size if k == 1 else int(step[0])
+            rows[...] = np.ndarray((k, size), np.uint8, blob, int(payload[0]), (stride, 1))
+        else:
+            rows[...] = _gather(blob, payload, size)
+        if not ((rows & self.mask) == self.template).all():
+            return None
+        return np.ndarray((k,), self.layout.dtype, self.buffer, 4, (self.row,))
+
+
 class _Column:
     """Rows appended chunk by chunk into one array: allocated uninitialised (its pages are
     committed only as rows are written), `capacity` rows at first, doubled when full."""
@@ -288,6 +320,7 @@ class ChannelBuilder:
         self.times = _Column(np.int64, capacity=expected)
         self.sequences = _Column(np.uint32, capacity=expected)
         self.columns: dict[str, _Column] = {}
+        self.rows: _Rows | None = None
         self.raw = _Column(np.uint8)
         self.sizes = _Column(np.int64)
         self.stamps: list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]] = []
@@ -339,6 +372,7 @@ class ChannelBuilder:
                 for name, (kind, *_) in fields.items()
                 if name not in _STAMP
             }
+            self.rows = _Rows(self.layout)
 
     def _add_fixed(
         self,
@@ -354,16 +388,9 @@ class ChannelBuilder:
         assert layout is not None
         if np.any(sizes != layout.size):
             return False
-        k = payload.shape[0]
-        step = np.diff(payload)
-        if k == 1 or (np.all(step == step[0]) and step[0] >= layout.size):
-            stride, start = layout.size if k == 1 else int(step[0]), int(payload[0])
-            payloads = np.ndarray((k, layout.size), np.uint8, blob, start, (stride, 1))
-            records = np.ndarray((k,), layout.dtype, blob, start, (stride,))
-        else:
-            payloads = _gather(blob, payload, layout.size)
-            records = layout.view(payloads)
-        if layout.first_mismatch(payloads) >= 0:
+        assert self.rows is not None
+        records = self.rows.records(blob, payload)
+        if records is None:
             return False
         sec, nanosec = records["sec"].astype(np.int64), records["nanosec"].astype(np.int64)
         wrong = np.flatnonzero((sec != log_time // NS_PER_S) | (nanosec != log_time % NS_PER_S))
@@ -401,7 +428,7 @@ class ChannelBuilder:
             self.sizes.append(np.array([len(data)], dtype=np.int64))
         if self.layout is None:
             return
-        layout, columns, self.layout = self.layout, self.columns, None
+        layout, columns, self.layout, self.rows = self.layout, self.columns, None, None
         self.columns, self.first = {}, None
         if self.count:
             values = {name: column.array() for name, column in columns.items()}
@@ -453,6 +480,7 @@ class ChannelBuilder:
             for name, column in self.columns.items():
                 values = column.array()
                 columns[name] = _frozen(values if order is None else values[order])
+            self.rows = None
             if self.definition.type_name in FLAT_TYPES:
                 for name, kind in FLAT_TYPES[self.definition.type_name].fields:
                     if kind == "bool":

@@ -44,7 +44,7 @@ from rtcli.core.limits import (
     MIN_CONTENT_ALLOWANCE,
     content_allowance,
 )
-from rtcli.io.mcap.channels import ChannelBuilder, ChannelData, Definition, _gather, field_at
+from rtcli.io.mcap.channels import ChannelBuilder, ChannelData, Definition, field_at
 from rtcli.io.mcap.contents import Attachment, Container, McapContents, TopicInfo
 from rtcli.io.mcap.records import (
     _ATTACHMENT,
@@ -420,11 +420,10 @@ class _Reader:
         at = np.sort(np.concatenate(offsets))
         if at.size == 0 or at[0] != 0 or at[-1] >= size:
             return None
-        head = _gather(blob, at, 9)
-        length = head[:, 1:].copy().view("<u8").reshape(-1)
+        length = field_at(blob, at + 1, "<u8")
         ends = at + 9 + length.astype(np.int64)
         if (
-            np.any(head[:, 0] != _MESSAGE)
+            np.any(blob[at] != _MESSAGE)
             or np.any(length < _MESSAGE_PREFIX - 9)
             or np.any(length > size)
             or np.any(ends[:-1] != at[1:])
