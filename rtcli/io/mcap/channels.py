@@ -15,6 +15,7 @@ of rtcli's, checks its sequence numbers.
 
 from __future__ import annotations
 
+import mmap
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -284,19 +285,34 @@ class _Rows:
         return np.ndarray((k,), self.layout.dtype, self.buffer, 4, (self.row,))
 
 
+_MAPPED = 1 << 20
+"""Arrays of at least this many bytes (1 MiB) are given pages of their own (an anonymous
+mmap): committed only as they are written, and returned to the system as soon as they are
+freed, whatever the allocator's heap looks like."""
+
+
+def _empty(shape: tuple[int, ...], dtype: Any) -> NDArray[Any]:
+    """An uninitialised array (see `_MAPPED`)."""
+    kind = np.dtype(dtype)
+    size = int(np.prod(shape, dtype=np.int64)) * kind.itemsize
+    if size < _MAPPED:
+        return np.empty(shape, dtype=kind)
+    return np.frombuffer(mmap.mmap(-1, size), dtype=kind).reshape(shape)
+
+
 class _Column:
     """Rows appended chunk by chunk into one array: allocated uninitialised (its pages are
     committed only as rows are written), `capacity` rows at first, doubled when full."""
 
     def __init__(self, dtype: Any, shape: tuple[int, ...] = (), capacity: int = 0) -> None:
-        self.data: NDArray[Any] = np.empty((capacity, *shape), dtype=dtype)
+        self.data: NDArray[Any] = _empty((capacity, *shape), dtype)
         self.size = 0
 
     def append(self, rows: NDArray[Any]) -> None:
         k = rows.shape[0]
         if self.size + k > self.data.shape[0]:
             grown = max(2 * self.data.shape[0], self.size + k, 1024)
-            data = np.empty((grown, *self.data.shape[1:]), dtype=self.data.dtype)
+            data = _empty((grown, *self.data.shape[1:]), self.data.dtype)
             data[: self.size] = self.data[: self.size]
             self.data = data
         self.data[self.size : self.size + k] = rows
