@@ -98,6 +98,33 @@ def message_bomb(path: Path, file_size: int) -> Path:
     return mcap_file(path, [*channel_records(), chunk, attachment])
 
 
+def many_channels(path: Path, count: int = 65_535) -> Path:
+    """As many channels as ids allow (16-bit), each a JointState with one message, all in
+    zstd chunks: a few hundred kB asking for a channel's arrays 65,535 times."""
+    import numpy as np
+
+    from rtcli.io.cdr import encode
+    from rtcli.io.ros2_types import MSG_DEFS, schema_text
+
+    name = "sensor_msgs/msg/JointState"
+    header = {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""}
+    values = np.array([1.0, 2.0])
+    message = {"header": header, "name": ["a", "b"], "position": values, "velocity": values,
+               "effort": np.zeros(0)}  # fmt: skip
+    payload = encode(MSG_DEFS, name, message)
+    text = schema_text(name).encode()
+    records = [_record(0x03, struct.pack("<H", 1) + _string(name) + _string("ros2msg")
+                       + struct.pack("<I", len(text)) + text)]  # fmt: skip
+    for i in range(1, count + 1):
+        body = struct.pack("<HH", i, 1) + _string(f"/t{i}") + _string("cdr") + struct.pack("<I", 0)
+        records += [_record(0x04, body), message_record(i, 0, payload)]
+    step = 20_000
+    chunks = [
+        chunk_record(b"".join(records[k : k + step]), "zstd") for k in range(0, len(records), step)
+    ]
+    return mcap_file(path, chunks)
+
+
 # --- rtcli files with altered content (honest CRCs: rewritten by rtcli's own writer) ------
 
 Arrays = dict[str, Any]

@@ -15,6 +15,7 @@ from tests.hostile.checks import PEAK_MB, SKEW_SINE, cli, refused, refused_in_ch
 from tests.hostile.corpus import (
     chunk_record,
     lz4_liar,
+    many_channels,
     mcap_file,
     message_bomb,
     rewrite,
@@ -75,6 +76,14 @@ def test_a_file_of_a_million_tiny_messages_reads_within_bounds(
     assert "1,612,803 message(s)" in outcome.stdout
     assert outcome.peak_mb <= PEAK_MB, outcome.peak_mb
     refused_in_child(["report", path], folder, 1, "unknown schema 'std_msgs/msg/String'")
+
+
+def test_a_file_of_65535_channels_reads_within_bounds(tmp_path: Path, folder: Path) -> None:
+    """Every channel id used, one message each, in a file of a few hundred kB: each channel's
+    arrays are small, and nothing is quadratic in the channels (a minute at most)."""
+    path = many_channels(tmp_path / "channels.mcap")
+    assert path.stat().st_size < 1_000_000
+    refused_in_child(["report", path], folder, 1, "not an rtcli file", timeout=120.0)
 
 
 # --- content behind a valid container --------------------------------------------------------

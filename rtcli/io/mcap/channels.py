@@ -15,8 +15,10 @@ of rtcli's, checks its sequence numbers.
 
 from __future__ import annotations
 
+import functools
+import math
 import mmap
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,14 +110,19 @@ def _frozen_message(value: Any) -> Any:
     return value
 
 
+schema_known = functools.lru_cache(maxsize=1024)(known_schema)
+"""`rtcli.io.ros2_types.known_schema`, remembered (a file may hold thousands of channels of
+a few schemas)."""
+
+
 def _known(d: Definition) -> bool:
     """Whether messages of `d` are CDR of a schema rtcli defines."""
-    return d.message_encoding == "cdr" and known_schema(
+    return d.message_encoding == "cdr" and schema_known(
         d.type_name, d.schema_encoding, d.schema_text
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Definition:
     """What a channel record says: topic, message encoding, and its schema's name, encoding
     and text ('' for each without a schema)."""
@@ -127,7 +134,7 @@ class Definition:
     schema_text: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Stamps:
     """The header stamps that differ from their log times' ``(t // 1e9, t % 1e9)``: message
     `index` (M,) in log-time order, its `sec` (M,) and `nanosec` (M,)."""
@@ -141,7 +148,11 @@ class Stamps:
         return self.sec * NS_PER_S + self.nanosec
 
 
-@dataclass(frozen=True, eq=False)
+_NONE = _frozen(np.zeros(0, dtype=np.int64))
+_NO_STAMPS = Stamps(_NONE, _NONE, _NONE)
+
+
+@dataclass(frozen=True, eq=False, slots=True)
 class ChannelData:
     """One channel's messages in log-time order: `log_time` (N,) ns; with a `layout`, every
     message has it and `columns` holds its numeric fields ({field: (N, ...)}, bools as
@@ -204,30 +215,42 @@ class ChannelData:
         return self.layout.encode(1, fill).tobytes()
 
 
-def _layout_of(definition: Definition, payload: bytes) -> tuple[FixedLayout, dict[str, Any]] | None:
-    """The fixed layout of messages like `payload` on a channel of `definition`, and its
-    names and frame_id; None where the type has none (or the payload does not decode)."""
+Fixed = tuple["FixedLayout", dict[str, Any], "_Rows"]
+"""A fixed layout, the names and frame_id it holds, and the rows it is read through."""
+
+
+def _layout_of(definition: Definition, payload: bytes, known: dict[Any, Fixed]) -> Fixed | None:
+    """The fixed layout of messages like `payload` on a channel of `definition`, with its
+    names and frame_id and rows to read it through; None where the type has none (or the
+    payload does not decode). `known`: the layouts of the file so far, shared by channels
+    (they are read one chunk at a time, one channel after another)."""
     d = definition
-    if d.message_encoding != "cdr" or not known_schema(
-        d.type_name, d.schema_encoding, d.schema_text
-    ):
-        return None
     ftype = FLAT_TYPES.get(d.type_name)
-    if ftype is None and d.type_name not in (JOINT_STATE, WRENCH):
+    if (ftype is None and d.type_name not in (JOINT_STATE, WRENCH)) or not _known(d):
         return None
+    last = known.get((d.type_name, len(payload)))  # most channels share one layout
+    if last is not None and last[2].matches(payload):
+        return last
     try:
         message = decode(MSG_DEFS, d.type_name, payload)
     except CdrError:
         return None
     frame_id = message["header"]["frame_id"]
-    if ftype is not None:
-        return ros2_types.flat_layout(ftype, frame_id), {"frame_id": frame_id}
-    if d.type_name == WRENCH:
-        return ros2_types.wrench_layout(frame_id), {"frame_id": frame_id}
-    names = tuple(message["name"])
-    counts = (len(message["position"]), len(message["velocity"]), len(message["effort"]))
-    layout = ros2_types.joint_state_layout(names, counts, frame_id)
-    return layout, {"frame_id": frame_id, "names": names}
+    info: dict[str, Any] = {"frame_id": frame_id}
+    key: tuple[Any, ...] = (d.type_name, frame_id)
+    if d.type_name == JOINT_STATE:
+        info["names"] = tuple(message["name"])
+        key += (info["names"], *(len(message[k]) for k in ("position", "velocity", "effort")))
+    if key not in known:
+        if ftype is not None:
+            layout = ros2_types.flat_layout(ftype, frame_id)
+        elif d.type_name == WRENCH:
+            layout = ros2_types.wrench_layout(frame_id)
+        else:
+            layout = ros2_types.joint_state_layout(info["names"], key[3:6], frame_id)
+        known[key] = (layout, info, _Rows(layout))
+    known[(d.type_name, len(payload))] = known[key]
+    return known[key]
 
 
 def _rebuild(
@@ -267,6 +290,11 @@ class _Rows:
         self.template = layout.template.astype(np.uint8) & self.mask
         self.buffer = np.empty(0, dtype=np.uint8)
 
+    def matches(self, payload: bytes) -> bool:
+        """Whether one payload has this layout (its size and constant bytes)."""
+        data = np.frombuffer(payload, dtype=np.uint8)
+        return data.shape[0] == self.size and bool(((data & self.mask) == self.template).all())
+
     def records(self, blob: NDArray[np.uint8], payload: NDArray[np.int64]) -> NDArray[Any] | None:
         """The (K,) structured records of the payloads at `payload` (K,) of `blob`, or None
         if one's constant bytes differ. A view of the reused buffer: copy what is kept."""
@@ -274,9 +302,9 @@ class _Rows:
         if self.buffer.shape[0] < k * self.row:
             self.buffer = np.empty(k * self.row, dtype=np.uint8)
         rows = np.ndarray((k, size), np.uint8, self.buffer, 4, (self.row, 1))
-        step = np.diff(payload)
-        if k == 1 or (np.all(step == step[0]) and step[0] >= size):  # as rtcli writes them
-            stride = size if k == 1 else int(step[0])
+        step = np.diff(payload) if k > 1 else None
+        if step is None or (np.all(step == step[0]) and step[0] >= size):  # as rtcli writes
+            stride = size if step is None else int(step[0])
             rows[...] = np.ndarray((k, size), np.uint8, blob, int(payload[0]), (stride, 1))
         else:
             rows[...] = _gather(blob, payload, size)
@@ -294,7 +322,7 @@ freed, whatever the allocator's heap looks like."""
 def _empty(shape: tuple[int, ...], dtype: Any) -> NDArray[Any]:
     """An uninitialised array (see `_MAPPED`)."""
     kind = np.dtype(dtype)
-    size = int(np.prod(shape, dtype=np.int64)) * kind.itemsize
+    size = math.prod(shape) * kind.itemsize
     if size < _MAPPED:
         return np.empty(shape, dtype=kind)
     return np.frombuffer(mmap.mmap(-1, size), dtype=kind).reshape(shape)
@@ -302,39 +330,67 @@ def _empty(shape: tuple[int, ...], dtype: Any) -> NDArray[Any]:
 
 class _Column:
     """Rows appended chunk by chunk into one array: allocated uninitialised (its pages are
-    committed only as rows are written), `capacity` rows at first, doubled when full."""
+    committed only as rows are written) at the first rows, `capacity` rows or as many as
+    they are, doubled when full."""
+
+    __slots__ = ("capacity", "data", "dtype", "shape", "size")
 
     def __init__(self, dtype: Any, shape: tuple[int, ...] = (), capacity: int = 0) -> None:
-        self.data: NDArray[Any] = _empty((capacity, *shape), dtype)
+        self.dtype, self.shape, self.capacity = np.dtype(dtype), shape, capacity
+        self.data: NDArray[Any] | None = None
         self.size = 0
 
     def append(self, rows: NDArray[Any]) -> None:
         k = rows.shape[0]
-        if self.size + k > self.data.shape[0]:
-            grown = max(2 * self.data.shape[0], self.size + k, 1024)
-            data = _empty((grown, *self.data.shape[1:]), self.data.dtype)
-            data[: self.size] = self.data[: self.size]
+        have = 0 if self.data is None else self.data.shape[0]
+        if self.size + k > have:
+            grown = max(2 * have, self.size + k, self.capacity)
+            data = _empty((grown, *self.shape), self.dtype)
+            if self.data is not None:
+                data[: self.size] = self.data[: self.size]
             self.data = data
+        assert self.data is not None
         self.data[self.size : self.size + k] = rows
         self.size += k
 
     def array(self) -> NDArray[Any]:
-        """The rows appended (a view: what was never written takes no memory)."""
-        return self.data[: self.size]
+        """The rows appended: a view where the array is pages of its own (what was never
+        written takes no memory), else an array of their size."""
+        if self.data is None:
+            return np.zeros((0, *self.shape), dtype=self.dtype)
+        if self.size == self.data.shape[0]:
+            return self.data
+        rows = self.data[: self.size]
+        return rows if self.data.nbytes >= _MAPPED else rows.copy()
 
 
 class ChannelBuilder:
     """The messages of one channel as the chunks give them (file order), kept as numbers
     while they all share the first one's fixed layout, as bytes otherwise; `expected`
-    messages (a hint: the file's statistics) are made room for at once."""
+    messages (a hint: the file's statistics) are made room for at once; their sequence
+    numbers are kept only if `numbered` (a file of rtcli's, where they are checked)."""
 
-    def __init__(self, channel_id: int, definition: Definition | None, expected: int = 0) -> None:
+    __slots__ = (
+        "channel_id", "columns", "count", "decided", "decoded", "definition", "expected",
+        "first", "info", "layout", "layouts", "raw", "rows", "sequences", "sizes", "stamps",
+        "times",
+    )  # fmt: skip
+
+    def __init__(
+        self,
+        channel_id: int,
+        definition: Definition | None,
+        expected: int = 0,
+        layouts: dict[Any, Fixed] | None = None,
+        numbered: bool = False,
+    ) -> None:
         self.channel_id, self.definition, self.expected = channel_id, definition, expected
+        self.layouts = {} if layouts is None else layouts
         self.decided = False
         self.layout: FixedLayout | None = None
         self.info: dict[str, Any] = {}
         self.times = _Column(np.int64, capacity=expected)
-        self.sequences = _Column(np.uint32, capacity=expected)
+        self.sequences = _Column(np.uint32, capacity=expected) if numbered else None
         self.columns: dict[str, _Column] = {}
         self.rows: _Rows | None = None
         self.raw = _Column(np.uint8)
@@ -374,21 +430,23 @@ class ChannelBuilder:
                 self.raw.append(_gather_varying(blob, payload, sizes))
             self.sizes.append(sizes)
         self.times.append(log_time)
-        self.sequences.append(sequence)
+        if self.sequences is not None:
+            self.sequences.append(sequence)
         self.count += k
 
     def _decide(self, payload: bytes) -> None:
         self.decided = True
-        found = None if self.definition is None else _layout_of(self.definition, payload)
+        found = None
+        if self.definition is not None:
+            found = _layout_of(self.definition, payload, self.layouts)
         if found is not None:
-            self.layout, self.info = found
+            self.layout, self.info, self.rows = found
             fields: Mapping[str, Any] = self.layout.dtype.fields or {}
             self.columns = {
                 name: _Column(kind.base, kind.shape, self.expected)
                 for name, (kind, *_) in fields.items()
                 if name not in _STAMP
             }
-            self.rows = _Rows(self.layout)
 
     def _add_fixed(
         self,
@@ -457,8 +515,7 @@ class ChannelBuilder:
         """The noted stamps, indexed in log-time order (`order`: file positions in log-time
         order, None if they are the same)."""
         if not self.stamps:
-            empty = np.zeros(0, dtype=np.int64)
-            return Stamps(empty, empty, empty)
+            return _NO_STAMPS
         index, sec, nanosec = (np.concatenate(parts) for parts in zip(*self.stamps, strict=True))
         if order is not None:
             rank = np.empty(self.count, dtype=np.int64)
@@ -467,9 +524,15 @@ class ChannelBuilder:
         by = np.argsort(index, kind="stable")
         return Stamps(*(_frozen(a[by]) for a in (index, sec, nanosec)))
 
-    def finish(self, path: Path, strict: bool) -> ChannelData:
+    def finish(
+        self,
+        path: Path,
+        strict: bool,
+        shared: Callable[[NDArray[np.int64]], NDArray[np.int64]] = lambda t: t,
+    ) -> ChannelData:
         """The channel in log-time order (`path` names the file in errors; `strict`: a file
-        of rtcli's, whose messages are numbered 0, 1, 2, ... in log-time order)."""
+        of rtcli's, whose messages are numbered 0, 1, 2, ... in log-time order; `shared(t)`:
+        an equal array of log times already kept, or `t` itself)."""
         assert self.definition is not None
         t = self.times.array()
         order = None
@@ -477,7 +540,7 @@ class ChannelBuilder:
             order = np.argsort(t, kind="stable")
             t = t[order]
         if strict:
-            sequence = self.sequences.array()
+            sequence = np.zeros(0) if self.sequences is None else self.sequences.array()
             if order is not None:
                 sequence = sequence[order]
             wrong = np.flatnonzero(sequence != np.arange(sequence.shape[0]))
@@ -488,9 +551,9 @@ class ChannelBuilder:
                     f"log-time order) has sequence number {int(sequence[k])}; rtcli numbers "
                     "them 0, 1, 2, ... as it logs them"
                 )
-        del self.sequences
+        self.sequences = None
         stamps = self._stamps(order)
-        t = _frozen(t)
+        t = shared(_frozen(t))
         if self.layout is not None:
             columns = {}
             for name, column in self.columns.items():

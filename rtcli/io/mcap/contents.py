@@ -18,14 +18,14 @@ from numpy.typing import NDArray
 
 from rtcli.io import ros2_types
 from rtcli.io.cdr import CdrError, Columns, decode
-from rtcli.io.mcap.channels import ChannelData
+from rtcli.io.mcap.channels import ChannelData, schema_known
 from rtcli.io.mcap.records import (
     NS_PER_S,
     CorruptFileError,
     TopicNotFoundError,
     UnsupportedContentError,
 )
-from rtcli.io.ros2_types import FLAT_TYPES, MSG_DEFS, FlatType, known_schema
+from rtcli.io.ros2_types import FLAT_TYPES, MSG_DEFS, FlatType
 
 
 @dataclass(frozen=True)
@@ -145,6 +145,13 @@ class McapContents:
     container: Container
     strict: bool
     _channels: tuple[ChannelData, ...] = field(repr=False)
+    _by_topic: Mapping[str, tuple[ChannelData, ...]] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        by_topic: dict[str, tuple[ChannelData, ...]] = {}
+        for c in self._channels:
+            by_topic[c.definition.topic] = (*by_topic.get(c.definition.topic, ()), c)
+        object.__setattr__(self, "_by_topic", by_topic)
 
     @property
     def start_ns(self) -> int | None:
@@ -163,7 +170,7 @@ class McapContents:
         return self._find(topic).definition.type_name
 
     def has_topic(self, topic: str) -> bool:
-        return any(c.definition.topic == topic for c in self._channels)
+        return topic in self._by_topic
 
     def schema(self, topic: str) -> tuple[str, str, str]:
         """(name, encoding, text) of the schema of `topic` ('' for each without one)."""
@@ -180,10 +187,11 @@ class McapContents:
         return self._find(topic).message_size(index)
 
     def _find(self, topic: str) -> ChannelData:
-        found = [c for c in self._channels if c.definition.topic == topic]
+        found = self._by_topic.get(topic, ())
         if not found:
-            topics = {c.definition.topic for c in self._channels}
-            have = ", ".join(sorted(topics)) or "none"
+            have = ", ".join(sorted(self._by_topic)[:20]) or "none"
+            if len(self._by_topic) > 20:
+                have += f", ... ({len(self._by_topic):,} in all)"
             raise TopicNotFoundError(f"{self.path}: no topic {topic} (topics: {have})")
         if len(found) > 1:
             raise UnsupportedContentError(f"{self.path}: topic {topic} is on {len(found)} channels")
@@ -202,7 +210,7 @@ class McapContents:
                 f"{self.path}: topic {topic} holds {d.type_name or 'schemaless messages'}, "
                 f"expected {expected}"
             )
-        if not known_schema(d.type_name, d.schema_encoding, d.schema_text):
+        if not schema_known(d.type_name, d.schema_encoding, d.schema_text):
             raise UnsupportedContentError(
                 f"{self.path}: topic {topic}: unknown schema {d.type_name!r} "
                 f"({d.schema_encoding or 'no encoding'}); its definition is not rtcli's"

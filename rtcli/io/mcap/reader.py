@@ -25,7 +25,6 @@ never an object per message.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import struct
 import zlib
@@ -33,6 +32,7 @@ from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,7 +44,7 @@ from rtcli.core.limits import (
     MIN_CONTENT_ALLOWANCE,
     content_allowance,
 )
-from rtcli.io.mcap.channels import ChannelBuilder, ChannelData, Definition, field_at
+from rtcli.io.mcap.channels import ChannelBuilder, ChannelData, Definition, Fixed, field_at
 from rtcli.io.mcap.contents import Attachment, Container, McapContents, TopicInfo
 from rtcli.io.mcap.records import (
     _ATTACHMENT,
@@ -165,6 +165,7 @@ class _Reader:
         self.strict = False
         self.buffer: NDArray[np.uint8] | None = None
         self.expected: dict[int, int] = {}
+        self.layouts: dict[Any, Fixed] = {}
 
     def contents(self) -> McapContents:
         source, path = self.source, self.path
@@ -481,7 +482,8 @@ class _Reader:
             builder = self.builders.get(cid)
             if builder is None:
                 expected = self.expected.get(cid, 0)
-                builder = ChannelBuilder(cid, self.channels.get(cid), expected)
+                definition = self.channels.get(cid)
+                builder = ChannelBuilder(cid, definition, expected, self.layouts, self.strict)
                 self.builders[cid] = builder
             builder.add(blob, starts[mine], lengths[mine], log_time[mine], sequence[mine])
 
@@ -493,17 +495,20 @@ class _Reader:
             raise _corrupt(self.path, f"messages on undefined channel ids {unknown[:10]}")
         infos: list[TopicInfo] = []
         channels: list[ChannelData] = []
-        times: list[NDArray[np.int64]] = []
+        times: dict[tuple[int, int], list[NDArray[np.int64]]] = {}
+
+        def shared(t: NDArray[np.int64]) -> NDArray[np.int64]:
+            alike = times.setdefault((t.shape[0], zlib.crc32(np.ascontiguousarray(t).data)), [])
+            same = next((s for s in alike if np.array_equal(s, t)), None)
+            if same is None:
+                alike.append(t)
+            return t if same is None else same
+
         for cid, definition in sorted(self.channels.items()):
             builder = self.builders.pop(cid, None) or ChannelBuilder(cid, definition)
             builder.definition = definition
-            data = builder.finish(self.path, self.strict)
+            data = builder.finish(self.path, self.strict, shared)
             t = data.log_time
-            same = next((s for s in times if s.shape == t.shape and np.array_equal(s, t)), None)
-            if same is not None:
-                data = dataclasses.replace(data, log_time=same)
-            elif t.size:
-                times.append(t)
             channels.append(data)
             d = definition
             first, last = (int(t[0]), int(t[-1])) if t.size else (None, None)

@@ -6,6 +6,7 @@ that grow or shrink while they are read."""
 # mypy: disable-error-code="no-untyped-call"
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -163,7 +164,7 @@ def test_stamps_apart_from_log_times_in_another_tool_s_file(tmp_path: Path) -> N
     contents = read_mcap(path)
     np.testing.assert_array_equal(contents.joint_states("/js").position[:, 0], 0.1 * np.arange(200))
     assert contents.payload("/js", 150) == messages[150][2]
-    pretending = contents.__class__(**{**contents.__dict__, "metadata": {"rtcli": {}}})
+    pretending = dataclasses.replace(contents, metadata={"rtcli": {}})
     with pytest.raises(CorruptFileError, match="message 0 on /js is stamped 3 ns but logged at 0"):
         pretending.joint_states("/js")
 
