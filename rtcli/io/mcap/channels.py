@@ -342,6 +342,8 @@ class _Column:
 
     def append(self, rows: NDArray[Any]) -> None:
         k = rows.shape[0]
+        if k == 0:
+            return
         have = 0 if self.data is None else self.data.shape[0]
         if self.size + k > have:
             grown = max(2 * have, self.size + k, self.capacity)
