@@ -10,7 +10,8 @@ package of revision `--against` (default ``main``, exported with ``git archive``
 temporary folder and put first on PYTHONPATH) and by this code, `--repeats` times each.
 Each read runs in a fresh interpreter, so that its peak resident memory (VmHWM) is its
 own; the figure printed is the peak beyond that of an interpreter that only imported
-rtcli's reading modules.
+rtcli's reading modules. Times are wall and CPU (this process's): on a shared machine the
+CPU time is the steadier of the two.
 
     python benchmarks/bench_read.py [--seconds 1000] [--repeats 5] [--against main]
 """
@@ -97,18 +98,21 @@ def _phase(phase: str, path: Path, seconds: float) -> None:
     import rtcli.io.robot_files  # (the imports are part of the baseline)
 
     base = _peak_mb()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if phase == "write":
         _write(path, seconds)
     elif phase == "read":
         _read(path)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     where = str(Path(rtcli.io.mcap.__file__).resolve().parents[3])
-    print(json.dumps({"time": elapsed, "peak": _peak_mb() - base, "code": where}))
+    print(json.dumps({"time": elapsed, "cpu": cpu, "peak": _peak_mb() - base, "code": where}))
 
 
-def _run(phase: str, path: Path, seconds: float, old: Path | None = None) -> tuple[float, float]:
-    """(s, MB) of `phase` in a fresh interpreter, on the code in `old` if given."""
+def _run(
+    phase: str, path: Path, seconds: float, old: Path | None = None
+) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak MB) of `phase` in a fresh interpreter, on the code in `old` if
+    given."""
     command = [sys.executable, __file__, "--phase", phase, "--file", str(path)]
     command += ["--seconds", str(seconds)]
     env = dict(os.environ)
@@ -119,7 +123,7 @@ def _run(phase: str, path: Path, seconds: float, old: Path | None = None) -> tup
     expected = old if old is not None else Path(__file__).resolve().parent.parent
     if Path(figures["code"]) != expected.resolve():
         raise SystemExit(f"the {phase} phase ran the code in {figures['code']}, not {expected}")
-    return float(figures["time"]), float(figures["peak"])
+    return float(figures["time"]), float(figures["cpu"]), float(figures["peak"])
 
 
 def main() -> None:
@@ -139,8 +143,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "long-run.mcap"
         old = package_at(args.against, Path(folder) / "old")
-        write_time, _ = _run("write", path, args.seconds)
-        runs: dict[str, list[tuple[float, float]]] = {"before": [], "after": []}
+        write_time, _, _ = _run("write", path, args.seconds)
+        runs: dict[str, list[tuple[float, float, float]]] = {"before": [], "after": []}
         for _ in range(args.repeats):  # alternately, so that both see the same machine
             runs["before"].append(_run("read", path, args.seconds, old))
             runs["after"].append(_run("read", path, args.seconds))
@@ -149,12 +153,13 @@ def main() -> None:
           f"{write_time:.2f} s), read {args.repeats} times by each code, alternately")  # fmt: skip
     print(f"before: {describe(args.against)}")
     print("after:  this work tree")
-    print(f"{'code':<8}{'read (s)':>10}{'min (s)':>9}{'peak MB':>9}{'/ file':>8}")
+    print("read: wall and CPU s (median, fastest), peak MB beyond the imports (median)")
+    print(f"{'code':<8}{'wall':>7}{'min':>7}{'CPU':>7}{'min':>7}{'peak MB':>9}{'/ file':>8}")
     for code, figures in runs.items():
-        seconds = statistics.median(r[0] for r in figures)
-        fastest = min(r[0] for r in figures)
-        peak = statistics.median(r[1] for r in figures)
-        print(f"{code:<8}{seconds:>10.2f}{fastest:>9.2f}{peak:>9.0f}{peak / size:>7.1f}×")
+        wall, cpu, peak = (statistics.median(r[k] for r in figures) for k in range(3))
+        fastest, least = min(r[0] for r in figures), min(r[1] for r in figures)
+        print(f"{code:<8}{wall:>7.2f}{fastest:>7.2f}{cpu:>7.2f}{least:>7.2f}{peak:>9.0f}"
+              f"{peak / size:>7.1f}×")  # fmt: skip
 
 
 if __name__ == "__main__":
