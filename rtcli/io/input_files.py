@@ -66,6 +66,8 @@ def open_regular(
         raise missing() from None
     except OSError as failure:
         raise error(f"{path}: cannot read: {failure.strerror or failure}") from None
+    except ValueError:  # a NUL byte in the name
+        raise error(f"{str(path)!r}: not a file name (it holds a NUL byte)") from None
     if kind is not None:
         raise _refusal(path, kind, what, error)
     try:

@@ -126,6 +126,12 @@ def test_the_python_api_refuses_a_device_with_an_rtcli_error() -> None:
         assert "/dev/zero" in info.value.message
 
 
+def test_a_name_with_a_nul_byte_is_an_rtcli_error() -> None:
+    for call in (rtcli.inspect, rtcli.load_profile):
+        with pytest.raises(InvalidInputError, match="holds a NUL byte"):
+            call("run\0.mcap")
+
+
 def test_an_mcap_file_beyond_the_size_limit_is_refused_unread(tmp_path: Path, folder: Path) -> None:
     """A sparse file of 16 GiB and one byte: refused from its size alone."""
     path = tmp_path / "huge.mcap"
