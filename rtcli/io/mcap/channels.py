@@ -4,13 +4,14 @@ The reader hands every decompressed chunk's message records, grouped by channel,
 channel's `ChannelBuilder` and then reuses the chunk's buffer: nothing of a chunk outlives
 it but what the builders copied out. A channel whose messages all have one fixed layout
 (rtcli's flat types, JointState with fixed names, WrenchStamped: `rtcli.io.cdr.FixedLayout`)
-keeps only its numbers, one array per field, as the layout gives them; any other channel
-keeps its payloads' bytes in one buffer with their offsets, to be decoded one by one when a
-view asks. Header stamps are not kept: those that differ from ``sec = t // 1e9, nanosec =
-t % 1e9`` of their log time t are noted with their index (in a file of rtcli's there are
-none), so that a payload can be rebuilt exactly (but for padding) and a view can say which
-message was stamped wrongly. `finish` puts every channel in log-time order and, in a file
-of rtcli's, checks its sequence numbers.
+keeps only its numbers, one array per field, as the layout gives them; a JointTrajectory
+(the whole path in one message) is kept decoded; any other channel keeps its payloads'
+bytes in one buffer with their offsets, to be decoded one by one when a view asks. Arrays
+of 1 MiB or more are pages of their own (`_empty`). Header stamps are not kept: those that
+differ from ``sec = t // 1e9, nanosec = t % 1e9`` of their log time t are noted with their
+index (in a file of rtcli's there are none), so that a payload can be rebuilt exactly (but
+for padding) and a view can say which message was stamped wrongly. `finish` puts every
+channel in log-time order and, in a file of rtcli's, checks its sequence numbers.
 """
 
 from __future__ import annotations
