@@ -51,12 +51,13 @@ def refused_in_child(
     *needles: str,
     prelude: str = "",
     env: Mapping[str, str] | None = None,
+    timeout: float = 600.0,
 ) -> str:
     """`rtcli ARGS` in a child process (after `prelude`, with `env`), refused as
-    `assert_refused` says, and nothing new left in `folder` (its working directory, where
-    any output would go)."""
+    `assert_refused` says within `timeout` s (a hang fails the test), and nothing new left
+    in `folder` (its working directory, where any output would go)."""
     before = sorted(folder.iterdir())
-    outcome = run_rtcli(args, folder, prelude, env)
+    outcome = run_rtcli(args, folder, prelude, env, timeout=timeout)
     text = assert_refused(outcome, code, *needles)
     assert sorted(folder.iterdir()) == before
     return text
