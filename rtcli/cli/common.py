@@ -30,6 +30,32 @@ OutputOption = typer.Option(
 QuietOption = typer.Option(False, "--quiet", "-q", help="Show no progress bar.")
 
 
+def _adaptation_options() -> tuple[Any, Any]:
+    from rtcli.cli.command_line import integer, number
+
+    every = typer.Option(
+        None,
+        "--update-every",
+        metavar="N",
+        parser=integer,
+        help="Update the parameters every N samples (>= 1). Default: the profile's.",
+        show_default=False,
+    )
+    scale = typer.Option(
+        None,
+        "--adaptation-scale",
+        metavar="S",
+        parser=number,
+        help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
+        show_default=False,
+    )
+    return every, scale
+
+
+UpdateEveryOption, AdaptationScaleOption = _adaptation_options()
+"""The adaptation law's overrides, as `replay` and `learn` take them."""
+
+
 class ErrorKind(StrEnum):
     """Which tracking error a gate or a comparison judges."""
 

@@ -6,8 +6,14 @@ from pathlib import Path
 
 import typer
 
-from rtcli.cli.command_line import choice, integer, number
-from rtcli.cli.common import ForceOption, command_of, options_of
+from rtcli.cli.command_line import choice
+from rtcli.cli.common import (
+    AdaptationScaleOption,
+    ForceOption,
+    UpdateEveryOption,
+    command_of,
+    options_of,
+)
 from rtcli.cli.errors import user_errors
 from rtcli.cli.replay_cmd import StructureName
 
@@ -43,22 +49,8 @@ def learn(
         help="The adaptation structure (payload or paper). Default: the profile's.",
         show_default=False,
     ),
-    update_every: int | None = typer.Option(
-        None,
-        "--update-every",
-        metavar="N",
-        parser=integer,
-        help="Update the parameters every N samples (>= 1). Default: the profile's.",
-        show_default=False,
-    ),
-    adaptation_scale: float | None = typer.Option(
-        None,
-        "--adaptation-scale",
-        metavar="S",
-        parser=number,
-        help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
-        show_default=False,
-    ),
+    update_every: int | None = UpdateEveryOption,
+    adaptation_scale: float | None = AdaptationScaleOption,
     force: bool = ForceOption,
 ) -> None:
     """Learn the next stored voltages from a real robot's recorded run.

@@ -12,10 +12,12 @@ import typer
 from rtcli.cli.command_line import choice, integer, number
 from rtcli.cli.command_line import model_error as model_error_parser
 from rtcli.cli.common import (
+    AdaptationScaleOption,
     AllowLongOption,
     ForceOption,
     ProfileOption,
     QuietOption,
+    UpdateEveryOption,
     command_of,
     options_of,
     progress_bar,
@@ -122,22 +124,8 @@ def replay(
         help="Replay N times in succession, each from the last one's voltages and "
         "parameters; writes OUT-1.mcap … OUT-N.mcap and prints each one's RMS. Default: 1.",
     ),
-    update_every: int | None = typer.Option(
-        None,
-        "--update-every",
-        metavar="N",
-        parser=integer,
-        help="Update the parameters every N samples (>= 1). Default: the profile's.",
-        show_default=False,
-    ),
-    adaptation_scale: float | None = typer.Option(
-        None,
-        "--adaptation-scale",
-        metavar="S",
-        parser=number,
-        help="Multiply every adaptation gain by S (> 0). Default: the profile's.",
-        show_default=False,
-    ),
+    update_every: int | None = UpdateEveryOption,
+    adaptation_scale: float | None = AdaptationScaleOption,
     computation_delay: float | None = typer.Option(
         None,
         "--computation-delay",
