@@ -48,7 +48,7 @@ from rtcli.io.robot_files import (
     write_trajectory,
 )
 from rtcli.io.ros2_types import BRIDGE_VOLTAGES
-from rtcli.io.shipped import check_kind, not_found_hint, resolve
+from rtcli.io.shipped import check_kind, missing_file_error, resolve
 from rtcli.io.strict_yaml import (
     ProfileError,
     load_dataclass,
@@ -91,7 +91,9 @@ def parse_script(text: str, source: str, limits: PathLimits, sensor: ForceSensor
 def load_script(file: Path, limits: PathLimits, sensor: ForceSensor) -> LoadedScript:
     """Load and validate an operator script file (a shipped one by its bare name)."""
     file = resolve(file, "trajectories")
-    text = read_yaml_file(file, "operator script", lambda: not_found_hint("operator script"))
+    text = read_yaml_file(
+        file, "operator script", lambda: missing_file_error(file, "operator script")
+    )
     return LoadedScript(parse_script(text, str(file), limits, sensor), str(file), text)
 
 

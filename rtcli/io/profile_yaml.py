@@ -7,7 +7,7 @@ from pathlib import Path
 
 from rtcli.core.mechanics.model_check import all_problems
 from rtcli.core.profile import Profile
-from rtcli.io.shipped import check_kind, not_found_hint, resolve, shipped_file
+from rtcli.io.shipped import check_kind, missing_file_error, resolve, shipped_file
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 
 DEFAULT_PROFILE_NAME = "rt-robot.yaml"
@@ -47,5 +47,5 @@ def load_profile(path: Path | None = None) -> LoadedProfile:
     """Load and validate a profile file (the default profile when `path` is None; a shipped
     profile by its bare name)."""
     path = default_profile_path() if path is None else resolve(path, "profiles")
-    text = read_yaml_file(path, "profile", lambda: not_found_hint("profile"))
+    text = read_yaml_file(path, "profile", lambda: missing_file_error(path, "profile"))
     return LoadedProfile(parse_profile(text, str(path)), str(path), text)

@@ -42,10 +42,10 @@ recorded; "false": φ is the motor's, referred to the table)."""
 
 
 def is_recording(path: Path) -> bool:
-    """Whether `path` is a recording rather than an rtcli file: a folder (a bag's), or an
-    MCAP file without rtcli's metadata that holds /joint_states."""
+    """Whether `path` is a recording rather than an rtcli file: a bag folder (one with a
+    metadata.yaml), or an MCAP file without rtcli's metadata that holds /joint_states."""
     if path.is_dir():
-        return True
+        return (path / "metadata.yaml").exists()
     if path.suffix != ".mcap" or not path.is_file():
         return False
     contents = read_mcap(path)

@@ -93,6 +93,16 @@ def not_found_hint(kind: str) -> str:
     )
 
 
+def missing_file_error(path: Path, what: str) -> InvalidInputError:
+    """The error of a `what` file (a shipped kind) that does not exist: the shipped
+    document of another kind its bare name names, or 'no such …' with the shipped names of
+    its kind."""
+    other = wrong_kind_error(path, what)
+    if other is not None:
+        return other
+    return InvalidInputError(f"{path}: no such {what} file", hint=not_found_hint(what))
+
+
 def _article(noun: str) -> str:
     return "an" if noun[0] in "aeiou" else "a"
 

@@ -177,24 +177,22 @@ _StrictLoader.add_implicit_resolver(
 )
 
 
-def read_yaml_file(path: Path, what: str, hint: Callable[[], str] | None = None) -> str:
+def read_yaml_file(
+    path: Path, what: str, missing: Callable[[], InvalidInputError] | None = None
+) -> str:
     """The text of a YAML input file: a regular file (a FIFO, device or folder is refused
     by name, nothing waits on a pipe) of at most `MAX_YAML_BYTES`, checked before it is
     read, UTF-8; every failure an InvalidInputError naming the file (`what`: "profile",
-    "trajectory spec", ...; `hint()` for a file that does not exist, computed only then;
-    a shipped name of another kind says so)."""
+    "trajectory spec", ...; `missing()` the error of a file that does not exist, computed
+    only then: `rtcli.io.shipped.missing_file_error` for the shipped kinds)."""
 
-    def missing() -> InvalidInputError:
-        from rtcli.io.shipped import wrong_kind_error
-
-        other = wrong_kind_error(path, what)  # a shipped name of another kind
-        if other is not None:
-            return other
-        shown = None if hint is None else hint()
-        return InvalidInputError(f"{path}: no such {what} file", hint=shown)
+    def absent() -> InvalidInputError:
+        if missing is not None:
+            return missing()
+        return InvalidInputError(f"{path}: no such {what} file")
 
     data = read_regular(
-        path, f"{what} file", missing, MAX_YAML_BYTES, lambda _: _too_large(str(path), what)
+        path, f"{what} file", absent, MAX_YAML_BYTES, lambda _: _too_large(str(path), what)
     )
     return yaml_text(data, str(path), what)
 

@@ -33,7 +33,7 @@ from rtcli.core.study.sweep import (
 )
 from rtcli.io.mcap import McapContents, McapOutput
 from rtcli.io.ros2_types import SWEEP_RUN
-from rtcli.io.shipped import check_kind, not_found_hint, resolve
+from rtcli.io.shipped import check_kind, missing_file_error, resolve
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file
 
 SWEEP_TOPIC = "/sweep/runs"
@@ -56,7 +56,7 @@ def load_sweep(file: Path, defaults: Defaults) -> LoadedSweep:
     """Load and validate a sweep spec file (a shipped one by its name) against the
     profile's limits and defaults; every problem in one `ProfileError`."""
     file = resolve(file, "sweeps")
-    text = read_yaml_file(file, "sweep spec", lambda: not_found_hint("sweep spec"))
+    text = read_yaml_file(file, "sweep spec", lambda: missing_file_error(file, "sweep spec"))
     data = parse_yaml(text, str(file))
     check_kind(data, str(file), "sweep spec")
     spec = load_dataclass(SweepSpec, data, str(file), lambda s: sweep_problems(s, defaults))

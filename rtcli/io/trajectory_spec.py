@@ -18,7 +18,7 @@ from rtcli.core.paths.skew_sine import SkewSinePath, build_path_for_profile, sam
 from rtcli.core.paths.skew_sine_spec import SkewSineSpec, spec_problems
 from rtcli.core.paths.trajectory import Trajectory
 from rtcli.core.profile import Profile
-from rtcli.io.shipped import check_kind, not_found_hint, resolve
+from rtcli.io.shipped import check_kind, missing_file_error, resolve
 from rtcli.io.strict_yaml import load_dataclass, parse_yaml, read_yaml_file, text_digest
 
 
@@ -48,7 +48,9 @@ def parse_spec(text: str, source: str) -> SkewSineSpec:
 def _read(file: Path) -> tuple[Path, str]:
     """The file a spec argument names (a shipped spec by its bare name) and its text."""
     file = resolve(file, "trajectories")
-    return file, read_yaml_file(file, "trajectory spec", lambda: not_found_hint("trajectory spec"))
+    return file, read_yaml_file(
+        file, "trajectory spec", lambda: missing_file_error(file, "trajectory spec")
+    )
 
 
 def load_spec(file: Path) -> SkewSineSpec:

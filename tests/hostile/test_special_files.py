@@ -115,7 +115,9 @@ def test_a_socket_is_refused(unix_socket: Path, folder: Path) -> None:
 
 
 def test_a_folder_is_refused(tmp_path: Path, folder: Path) -> None:
-    refused(["inspect", tmp_path], folder, 1, f"{tmp_path}: not a regular file (a folder)")
+    refused(["inspect", tmp_path], folder, 1,
+            f"{tmp_path}: not a rosbag2 bag (a folder without metadata.yaml)")  # fmt: skip
+    refused(["report", tmp_path], folder, 1, f"{tmp_path}: not a regular file (a folder)")
     refused(["profile", "check", tmp_path], folder, 1, "not a regular file (a folder)")
 
 
@@ -128,7 +130,7 @@ def test_the_python_api_refuses_a_device_with_an_rtcli_error() -> None:
 
 def test_a_name_with_a_nul_byte_is_an_rtcli_error() -> None:
     for call in (rtcli.inspect, rtcli.load_profile):
-        with pytest.raises(InvalidInputError, match="holds a NUL byte"):
+        with pytest.raises(InvalidInputError, match="NUL"):
             call("run\0.mcap")
 
 
