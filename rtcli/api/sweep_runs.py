@@ -8,6 +8,7 @@ cannot be made is a row, never a crash.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -20,7 +21,7 @@ import numpy as np
 
 from rtcli.api.inputs import compute_voltages
 from rtcli.api.kept_runs import KeptNames
-from rtcli.api.replaying import replay_voltages, settings_of
+from rtcli.api.replaying import drift_warning, replay_voltages, settings_of
 from rtcli.api.results import NominalPath, Run, Voltages
 from rtcli.core.errors import RtcliError
 from rtcli.core.study.sweep import SETTINGS, Outcome, Row, SweepRun, failed_row, row_of
@@ -118,8 +119,12 @@ def run_one(context: SweepContext, run: SweepRun, between: Callable[[], None] | 
             update_every=run.update_every, adaptation_scale=run.adaptation_scale, seed=run.seed,
         )  # fmt: skip
         last: Run | None = None
+        best: dict[str, tuple[float, int]] = {}
+        drifted: str | None = None
         for generation in range(1, run.generations + 1):
             last = replay_voltages(voltages, settings)
+            if settings.adaptive and not last.diverged:  # the last replay against the best
+                drifted = drift_warning(last, best)
             if context.keep_runs is not None:
                 _keep(context, run, last)
             if last.diverged or generation == run.generations:
@@ -128,7 +133,7 @@ def run_one(context: SweepContext, run: SweepRun, between: Callable[[], None] | 
                 between()
             voltages = last.next
         assert last is not None  # generations >= 1
-        return row_of(run, _outcome(last))
+        return row_of(run, dataclasses.replace(_outcome(last), drifted=drifted))
     except RtcliError as error:
         return failed_row(run, error.message)
 

@@ -167,7 +167,7 @@ def test_a_diverged_run_is_a_row_not_a_crash(tmp_path: Path) -> None:
     assert ok["outcome"] == "ok" and diverged["outcome"] == "diverged"
     assert diverged["reason"].startswith("arm: runaway adaptation")
     assert 0.0 < diverged["diverged_time"] < 7.0 and diverged["samples"] < ok["samples"]
-    assert result.counts == {"ok": 1, "diverged": 1, "failed": 0}
+    assert result.counts == {"ok": 1, "diverged": 1, "failed": 0, "drifted": 0}
     assert result.worst("turntable")["index"] == 0  # a diverged run is listed apart
 
 
@@ -399,3 +399,17 @@ def test_the_size_of_a_sweep_is_known_before_it_runs(small: Path) -> None:
     assert prepared.estimated_seconds(compiled=False) == pytest.approx(
         100 * prepared.estimated_seconds()
     )
+
+
+def test_a_run_whose_error_drifts_over_its_generations_is_a_row_of_its_own(
+    tmp_path: Path,
+) -> None:
+    """Issue 20, rule 6: the adaptation 8× its speed at 50 kg on the Fig. 6 path: the
+    turntable's RMS falls to 6.2e-5 rad by the third replay, then climbs to 27× that by the
+    fifth (measured; the sixth diverges): the row says "drifted", and why, not "ok"."""
+    text = ("grid:\n  path: [skew-sine.yaml]\n  load: [50]\n  adaptive: [true]\n"
+            "  adaptation_scale: [8.0]\n  generations: [4, 5]\n")  # fmt: skip
+    rows = sweep(write(tmp_path, text), workers=1).rows
+    assert [r["outcome"] for r in rows] == ["ok", "drifted"]
+    assert rows[1]["reason"].startswith("replay 5: the turntable's RMS ")
+    assert rows[1]["reason"].endswith(": the adaptation drifts")

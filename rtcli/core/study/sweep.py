@@ -317,11 +317,13 @@ COLUMNS: tuple[Column, ...] = (
 )
 """The sweep table's columns, in order (the MCAP message's fields, the CSV's header)."""
 COLUMN_NAMES = tuple(c.name for c in COLUMNS)
-OUTCOMES = ("ok", "diverged", "failed")
+OUTCOMES = ("ok", "diverged", "failed", "drifted")
 """A row's states: replayed to the end; stopped as diverged (its figures of the samples
-before); no replay could be made (NaN figures). A new state (e.g. a run whose error drifts
-up over its generations) is one more name here and a case of `outcome_state`: the file's
-reader, the counts and the reports take it from this tuple."""
+before); no replay could be made (NaN figures); replayed to the end, but its error drifted
+up over its generations beyond `rtcli.api.replaying.DRIFT` × its best (its figures those
+of the last replay, the reason says by how much). A new state is one more name here and a
+case of `outcome_state`: the file's reader, the counts and the reports take it from this
+tuple."""
 
 Row = tuple[Any, ...]
 """One run's values in `COLUMNS` order (int, float, bool, str)."""
@@ -341,6 +343,7 @@ class Outcome:
     waves: NDArray[np.float64]
     payload: float
     diverged: tuple[float, str] | None = None
+    drifted: str | None = None
 
 
 def row_of(run: SweepRun, outcome: Outcome) -> Row:
@@ -374,6 +377,8 @@ def outcome_state(outcome: Outcome) -> tuple[str, str, float]:
     if outcome.diverged is not None:
         when, reason = outcome.diverged
         return "diverged", reason, float(when)
+    if outcome.drifted is not None:
+        return "drifted", outcome.drifted, math.nan
     return "ok", "", math.nan
 
 
