@@ -53,7 +53,7 @@ def learn(
     adaptation_scale: float | None = AdaptationScaleOption,
     force: bool = ForceOption,
 ) -> None:
-    """Learn the next stored voltages from a real robot's recorded run.
+    """Learn the next stored voltages from a robot's recorded run.
 
     The adaptation law 'rtcli replay --adaptive' runs on-line, driven off-line by the
     errors the recording shows along the goal's path (in a closed loop around the control
